@@ -1,0 +1,49 @@
+"""Exceptions with messages meant for a researcher, not a stack trace.
+
+Every error a user can cause derives from :class:`ShearnetError`; the CLI prints its
+message and exits with status 2 (see ``docs/reliability.md``).
+"""
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable
+
+
+class ShearnetError(Exception):
+    """Base class: the message names the problem and, where possible, the fix."""
+
+    exit_code = 2
+
+
+class ConfigError(ShearnetError, ValueError):
+    """Bad configuration: unknown key, wrong type, value out of range."""
+
+
+class InputFileError(ShearnetError, ValueError):
+    """A configuration / parameter / data file that cannot be read as what it claims."""
+
+
+class PluginError(ShearnetError, LookupError):
+    """Unknown model or backend name, or two plugins claiming one name."""
+
+
+class SolverError(ShearnetError, RuntimeError):
+    """The linear solve did not converge or the residual check failed."""
+
+
+class InstabilityError(ShearnetError, RuntimeError):
+    """The integration became unstable (NaN, overlap beyond the limit, ...)."""
+
+
+class OutputError(ShearnetError, OSError):
+    """The output file exists, is locked by another writer, or is incompatible."""
+
+
+class NotComputedError(ShearnetError, AttributeError):
+    """A result property was read before ``compute()`` was called."""
+
+
+def suggest(word: str, choices: Iterable[str]) -> str:
+    """Return ``" (did you mean 'x'?)"`` for the closest choice, or ``""``."""
+    close = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""

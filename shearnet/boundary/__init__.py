@@ -1,0 +1,1 @@
+"""Periodic cells: the Lees–Edwards sheared cube (spec §2–§3)."""

@@ -1,0 +1,1 @@
+"""Hydrodynamics: lubrication functions, resistance assembly and the linear solve (spec §4)."""

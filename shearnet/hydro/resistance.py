@@ -1,0 +1,268 @@
+"""Assembly of the 6N × 6N resistance matrix and the rate-proportional right-hand sides
+(spec §4.1, §4.4, §4.5, §4.7).
+
+Storage ("pair-block" format, no scipy in the hot loop): ``diag`` (N, 6, 6) holds Stokes
+drag plus every pair's self blocks R^{ii}, R^{jj}; ``offd`` (P, 6, 6) holds, for pair p =
+(i, j), the block R^{ji} (rows of j, columns of i); R^{ij} = (R^{ji})ᵀ. Unknowns per
+particle are (u_x, u_y, u_z, ω_x, ω_y, ω_z), non-affine.
+
+Pair kinds (``kind`` array): 0 inactive, 1 lubricated (0 < ξ < ξ_max), 2 contact dashpot
+(ξ ≤ 0). Lubrication models: 0 none, 1 normal (XA, XG, XM), 2 tangential (all).
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .lubrication import II, IJ, JI, JJ, XA, XG, XM, YA, YB, YC, YG, YH, YM, prefactors, singular_factors
+
+LUB_NONE, LUB_NORMAL, LUB_TANGENTIAL = 0, 1, 2
+KIND_NONE, KIND_LUB, KIND_DASHPOT = 0, 1, 2
+
+
+@njit(cache=True)
+def pair_kinds(xi: np.ndarray, ximax: float, lub_model: int, dashpot: bool) -> np.ndarray:
+    """Resistive kind of every pair: lubrication iff 0 < ξ < ξ_max, dashpot iff ξ ≤ 0."""
+    kind = np.zeros(xi.shape[0], dtype=np.int8)
+    for p in range(xi.shape[0]):
+        if xi[p] <= 0.0:
+            if dashpot:
+                kind[p] = KIND_DASHPOT
+        elif xi[p] < ximax and lub_model != LUB_NONE:
+            kind[p] = KIND_LUB
+    return kind
+
+
+@njit(cache=True)
+def pair_scalars(ai, aj, xi, kind, lub_model, delta, cn, ct):
+    """(9, 4) resistance scalars of one pair, L-factors (or dashpot constants) applied."""
+    t = prefactors(ai, aj)
+    if kind == KIND_LUB:
+        lx, ly = singular_factors(xi, delta)
+        if lub_model != LUB_TANGENTIAL:
+            ly = 0.0
+    else:  # dashpot: distance independent, no G/H/M terms
+        lx, ly = cn, ct
+    for e in range(4):
+        t[XA, e] *= lx
+        t[XG, e] *= lx
+        t[XM, e] *= lx
+        t[YA, e] *= ly
+        t[YB, e] *= ly
+        t[YC, e] *= ly
+        t[YG, e] *= ly
+        t[YH, e] *= ly
+        t[YM, e] *= ly
+    if kind == KIND_DASHPOT:
+        for e in range(4):
+            t[XG, e] = 0.0
+            t[XM, e] = 0.0
+            t[YG, e] = 0.0
+            t[YH, e] = 0.0
+            t[YM, e] = 0.0
+    return t
+
+
+@njit(cache=True, inline="always")
+def _add_block(out, n, xa, ya, yb, ybt, yc, sign):
+    """out += sign * [[xa P + ya Q, ybt N], [-yb N, yc Q]] (spec §4.4)."""
+    for a in range(3):
+        for b in range(3):
+            p = n[a] * n[b]
+            q = (1.0 if a == b else 0.0) - p
+            out[a, b] += sign * (xa * p + ya * q)
+            out[3 + a, 3 + b] += sign * (yc * q)
+    # N = [n]_x
+    nx, ny, nz = n[0], n[1], n[2]
+    # out[0:3, 3:6] += ybt * N ; out[3:6, 0:3] += -yb * N
+    out[0, 4] += sign * (-ybt * nz)
+    out[0, 5] += sign * (ybt * ny)
+    out[1, 3] += sign * (ybt * nz)
+    out[1, 5] += sign * (-ybt * nx)
+    out[2, 3] += sign * (-ybt * ny)
+    out[2, 4] += sign * (ybt * nx)
+    out[3, 1] += sign * (yb * nz)
+    out[3, 2] += sign * (-yb * ny)
+    out[4, 0] += sign * (-yb * nz)
+    out[4, 2] += sign * (yb * nx)
+    out[5, 0] += sign * (yb * ny)
+    out[5, 1] += sign * (-yb * nx)
+
+
+@njit(cache=True)
+def assemble(pi, pj, nvec, xi, kind, radius, sd_coeff, lub_model, delta, cn, ct):
+    """Resistance matrix in pair-block format: (diag (N,6,6), offd (P,6,6))."""
+    n_part = radius.shape[0]
+    m = pi.shape[0]
+    diag = np.zeros((n_part, 6, 6))
+    offd = np.zeros((m, 6, 6))
+    for k in range(n_part):
+        a = radius[k]
+        for c in range(3):
+            diag[k, c, c] = sd_coeff * a
+            diag[k, 3 + c, 3 + c] = sd_coeff * (4.0 / 3.0) * a * a * a
+    for p in range(m):
+        if kind[p] == KIND_NONE:
+            continue
+        i, j = pi[p], pj[p]
+        t = pair_scalars(radius[i], radius[j], xi[p], kind[p], lub_model, delta, cn, ct)
+        n = nvec[p]
+        _add_block(diag[i], n, t[XA, II], t[YA, II], t[YB, II], t[YB, II], t[YC, II], 1.0)
+        _add_block(diag[j], n, t[XA, JJ], t[YA, JJ], t[YB, JJ], t[YB, JJ], t[YC, JJ], 1.0)
+        _add_block(offd[p], n, t[XA, JI], t[YA, JI], t[YB, JI], t[YB, IJ], t[YC, JI], 1.0)
+    return diag, offd
+
+
+@njit(cache=True)
+def matvec(diag, offd, pi, pj, kind, x):
+    """y = R x for the pair-block matrix; x, y of shape (N, 6)."""
+    n_part = diag.shape[0]
+    y = np.zeros((n_part, 6))
+    for k in range(n_part):
+        for a in range(6):
+            s = 0.0
+            for b in range(6):
+                s += diag[k, a, b] * x[k, b]
+            y[k, a] = s
+    for p in range(pi.shape[0]):
+        if kind[p] == KIND_NONE:
+            continue
+        i, j = pi[p], pj[p]
+        o = offd[p]
+        for a in range(6):
+            sj = 0.0
+            si = 0.0
+            for b in range(6):
+                sj += o[a, b] * x[i, b]
+                si += o[b, a] * x[j, b]
+            y[j, a] += sj
+            y[i, a] += si
+    return y
+
+
+@njit(cache=True, inline="always")
+def _strain_vectors(n, rate):
+    """E∞·n and e = n·E∞·n for simple shear with Ê_xz = Ê_zx = rate/2."""
+    h = 0.5 * rate
+    en0 = h * n[2]
+    en1 = 0.0
+    en2 = h * n[0]
+    e = 2.0 * h * n[0] * n[2]
+    return en0, en1, en2, e
+
+
+@njit(cache=True)
+def rhs_strain(pi, pj, nvec, xi, kind, radius, lub_model, delta, rate, out):
+    """Add F^E = R_FE : E∞ of every lubricated pair to ``out`` (N, 6) (spec §4.5)."""
+    for p in range(pi.shape[0]):
+        if kind[p] != KIND_LUB:
+            continue
+        i, j = pi[p], pj[p]
+        t = pair_scalars(radius[i], radius[j], xi[p], kind[p], lub_model, delta, 0.0, 0.0)
+        n = nvec[p]
+        en0, en1, en2, e = _strain_vectors(n, rate)
+        en = (en0, en1, en2)
+        xgi = t[XG, II] + t[XG, JI]
+        xgj = t[XG, IJ] + t[XG, JJ]
+        ygi = 2.0 * (t[YG, II] + t[YG, JI])
+        ygj = 2.0 * (t[YG, IJ] + t[YG, JJ])
+        yhi = 2.0 * (t[YH, II] + t[YH, JI])
+        yhj = 2.0 * (t[YH, IJ] + t[YH, JJ])
+        # n × (E∞·n)
+        c0 = n[1] * en[2] - n[2] * en[1]
+        c1 = n[2] * en[0] - n[0] * en[2]
+        c2 = n[0] * en[1] - n[1] * en[0]
+        cr = (c0, c1, c2)
+        for a in range(3):
+            tang = en[a] - e * n[a]
+            out[i, a] += xgi * e * n[a] + ygi * tang
+            out[j, a] += xgj * e * n[a] + ygj * tang
+            out[i, 3 + a] += yhi * cr[a]
+            out[j, 3 + a] += yhj * cr[a]
+
+
+@njit(cache=True)
+def rhs_dashpot(pi, pj, nvec, dvec, kind, radius, cn, ct, rate, out):
+    """Add F^{d,∞}: dashpot response to the imposed flow (spec §4.7).
+
+    Force from the block product on total affine velocities (U∞_i = 0, U∞_j = rate d_z e_x,
+    Ω∞ = (0, rate/2, 0)); torques by LF_DEM's contact-point lever rule
+    T_i = a_i n × F_i, T_j = a_j n × F_i (spec §4.7, reproduced as in LF_DEM).
+    """
+    w = 0.5 * rate
+    for p in range(pi.shape[0]):
+        if kind[p] != KIND_DASHPOT:
+            continue
+        i, j = pi[p], pj[p]
+        t = pair_scalars(radius[i], radius[j], 0.0, kind[p], LUB_TANGENTIAL, 1.0, cn, ct)
+        n = nvec[p]
+        # velocities: u_i = 0, u_j = (rate*dz, 0, 0), ω_i = ω_j = (0, w, 0)
+        uj0 = rate * dvec[p, 2]
+        # A^{ij} u_j
+        pn = n[0] * uj0  # n·u_j
+        f = np.zeros(3)
+        xa_ij = t[XA, IJ]
+        ya_ij = t[YA, IJ]
+        for a in range(3):
+            uj = uj0 if a == 0 else 0.0
+            f[a] -= xa_ij * pn * n[a] + ya_ij * (uj - pn * n[a])
+        # B̃^{ii} ω_i + B̃^{ij} ω_j = (YB_ii + YB_ji) n × Ω∞
+        yb = t[YB, II] + t[YB, JI]
+        nxw0 = n[1] * 0.0 - n[2] * w
+        nxw1 = n[2] * 0.0 - n[0] * 0.0
+        nxw2 = n[0] * w - n[1] * 0.0
+        f[0] -= yb * nxw0
+        f[1] -= yb * nxw1
+        f[2] -= yb * nxw2
+        tx = n[1] * f[2] - n[2] * f[1]
+        ty = n[2] * f[0] - n[0] * f[2]
+        tz = n[0] * f[1] - n[1] * f[0]
+        ai, aj = radius[i], radius[j]
+        for a in range(3):
+            out[i, a] += f[a]
+            out[j, a] -= f[a]
+        if ct > 0.0:
+            out[i, 3] += ai * tx
+            out[i, 4] += ai * ty
+            out[i, 5] += ai * tz
+            out[j, 3] += aj * tx
+            out[j, 4] += aj * ty
+            out[j, 5] += aj * tz
+
+
+@njit(cache=True)
+def dashpot_forces(pi, pj, nvec, dvec, kind, radius, cn, ct, rate, vel):
+    """Total dashpot force on i of each contact pair, for the contact xF stress.
+
+    ``vel`` (N, 6) are non-affine velocities; the affine part is added with the
+    Lees–Edwards image velocity (spec §4.7: dashpots act on total velocities).
+    """
+    m = pi.shape[0]
+    fout = np.zeros((m, 3))
+    w = 0.5 * rate
+    for p in range(m):
+        if kind[p] != KIND_DASHPOT:
+            continue
+        i, j = pi[p], pj[p]
+        t = pair_scalars(radius[i], radius[j], 0.0, kind[p], LUB_TANGENTIAL, 1.0, cn, ct)
+        n = nvec[p]
+        ui = vel[i, 0:3].copy()
+        uj = vel[j, 0:3].copy()
+        uj[0] += rate * dvec[p, 2]
+        oi = vel[i, 3:6].copy()
+        oj = vel[j, 3:6].copy()
+        oi[1] += w
+        oj[1] += w
+        # F_i = -(A^{ii} u_i + A^{ij} u_j + B̃^{ii} ω_i + B̃^{ij} ω_j)
+        ni = n[0] * ui[0] + n[1] * ui[1] + n[2] * ui[2]
+        nj = n[0] * uj[0] + n[1] * uj[1] + n[2] * uj[2]
+        for a in range(3):
+            fout[p, a] = -(
+                t[XA, II] * ni * n[a] + t[YA, II] * (ui[a] - ni * n[a])
+                + t[XA, IJ] * nj * n[a] + t[YA, IJ] * (uj[a] - nj * n[a])
+            )
+        c_i = np.array([n[1] * oi[2] - n[2] * oi[1], n[2] * oi[0] - n[0] * oi[2], n[0] * oi[1] - n[1] * oi[0]])
+        c_j = np.array([n[1] * oj[2] - n[2] * oj[1], n[2] * oj[0] - n[0] * oj[2], n[0] * oj[1] - n[1] * oj[0]])
+        for a in range(3):
+            fout[p, a] -= t[YB, II] * c_i[a] + t[YB, JI] * c_j[a]
+    return fout

@@ -1,0 +1,613 @@
+"""Numba kernels of the frictional-contact-network analysis (paper §III–IV).
+
+Arrays in, arrays out; no Python objects. The orchestration lives in
+:mod:`shearnet.analysis.backends`. Conventions:
+
+* a graph is ``n`` nodes and two int arrays ``ei, ej`` of equal length (undirected edges);
+* :func:`build_csr` turns it into a compressed adjacency (``indptr``, ``nbr``) and checks it
+  (no self-loop, no duplicate edge, indices in range);
+* component labels are *canonical*: components are numbered in the order of their smallest
+  node, so every backend produces the same labels;
+* Lees–Edwards geometry uses :func:`shearnet.boundary.lees_edwards.minimum_image`
+  (flow x, gradient z, vorticity y; the image cell above is shifted by ``+offset`` in x).
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..boundary.lees_edwards import minimum_image
+
+#: error codes returned by :func:`build_csr` / :func:`analyze_batch`
+ERR_OK = 0
+ERR_RANGE = 1
+ERR_SELF = 2
+ERR_DUP = 3
+
+
+# ---------------------------------------------------------------------------------------
+# graph construction
+# ---------------------------------------------------------------------------------------
+@njit(cache=True)
+def build_csr(n, ei, ej):
+    """Compressed adjacency of an undirected graph.
+
+    Returns ``(indptr, nbr, err, bad)``: ``nbr[indptr[v]:indptr[v+1]]`` are the neighbours of
+    ``v`` in the order the edges are listed; ``err`` is one of the ``ERR_*`` codes and ``bad``
+    the index of the first offending edge (-1 if none).
+    """
+    m = ei.shape[0]
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    nbr = np.empty(2 * m, dtype=np.int64)
+    for e in range(m):
+        a = ei[e]
+        b = ej[e]
+        if a < 0 or b < 0 or a >= n or b >= n:
+            return indptr, nbr[:0], ERR_RANGE, e
+        if a == b:
+            return indptr, nbr[:0], ERR_SELF, e
+        indptr[a + 1] += 1
+        indptr[b + 1] += 1
+    for v in range(n):
+        indptr[v + 1] += indptr[v]
+    fill = indptr[:-1].copy()
+    for e in range(m):
+        a = ei[e]
+        b = ej[e]
+        nbr[fill[a]] = b
+        fill[a] += 1
+        nbr[fill[b]] = a
+        fill[b] += 1
+    # duplicates: stamp the neighbours of each node
+    stamp = np.full(n, -1, dtype=np.int64)
+    for v in range(n):
+        for p in range(indptr[v], indptr[v + 1]):
+            u = nbr[p]
+            if stamp[u] == v:
+                # the later of the two copies is reported
+                bad = -1
+                for e in range(m - 1, -1, -1):
+                    if (ei[e] == v and ej[e] == u) or (ei[e] == u and ej[e] == v):
+                        bad = e
+                        break
+                return indptr, nbr, ERR_DUP, bad
+            stamp[u] = v
+    return indptr, nbr, ERR_OK, -1
+
+
+@njit(cache=True)
+def degrees(n, ei, ej):
+    """Degree of every node."""
+    deg = np.zeros(n, dtype=np.int64)
+    for e in range(ei.shape[0]):
+        deg[ei[e]] += 1
+        deg[ej[e]] += 1
+    return deg
+
+
+# ---------------------------------------------------------------------------------------
+# connected components (BFS in node order -> canonical labels)
+# ---------------------------------------------------------------------------------------
+@njit(cache=True)
+def _components_csr(n, indptr, nbr, allowed, labels, queue):
+    """Label the components of the subgraph induced by ``allowed`` (bool, n).
+
+    Nodes outside ``allowed`` get label -1. Labels are canonical (order of smallest node).
+    Returns the number of components; ``queue`` is scratch of length n.
+    """
+    for v in range(n):
+        labels[v] = -1
+    nc = 0
+    for s in range(n):
+        if not allowed[s] or labels[s] >= 0:
+            continue
+        labels[s] = nc
+        head = 0
+        tail = 1
+        queue[0] = s
+        while head < tail:
+            v = queue[head]
+            head += 1
+            for p in range(indptr[v], indptr[v + 1]):
+                u = nbr[p]
+                if allowed[u] and labels[u] < 0:
+                    labels[u] = nc
+                    queue[tail] = u
+                    tail += 1
+        nc += 1
+    return nc
+
+
+@njit(cache=True)
+def connected_components(n, ei, ej):
+    """Canonical component label of every node (isolated nodes are their own component)."""
+    indptr, nbr, err, bad = build_csr(n, ei, ej)
+    labels = np.empty(n, dtype=np.int64)
+    if err != ERR_OK:
+        labels[:] = -1
+        return labels
+    allowed = np.ones(n, dtype=np.bool_)
+    queue = np.empty(n, dtype=np.int64)
+    _components_csr(n, indptr, nbr, allowed, labels, queue)
+    return labels
+
+
+@njit(cache=True)
+def canonical_labels(labels):
+    """Renumber arbitrary component labels so that components are ordered by smallest node."""
+    n = labels.shape[0]
+    mx = 0
+    for v in range(n):
+        if labels[v] > mx:
+            mx = labels[v]
+    remap = np.full(mx + 1, -1, dtype=np.int64)
+    out = np.empty(n, dtype=np.int64)
+    nc = 0
+    for v in range(n):
+        lab = labels[v]
+        if lab < 0:
+            out[v] = -1
+            continue
+        if remap[lab] < 0:
+            remap[lab] = nc
+            nc += 1
+        out[v] = remap[lab]
+    return out
+
+
+@njit(cache=True)
+def union_find_components(n, ei, ej):
+    """Canonical labels by union–find (path halving, union by size); cross-check of BFS."""
+    parent = np.arange(n)
+    size = np.ones(n, dtype=np.int64)
+    for e in range(ei.shape[0]):
+        a = ei[e]
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        b = ej[e]
+        while parent[b] != b:
+            parent[b] = parent[parent[b]]
+            b = parent[b]
+        if a == b:
+            continue
+        if size[a] < size[b]:
+            a, b = b, a
+        parent[b] = a
+        size[a] += size[b]
+    roots = np.empty(n, dtype=np.int64)
+    for v in range(n):
+        r = v
+        while parent[r] != r:
+            r = parent[r]
+        roots[v] = r
+    return canonical_labels(roots)
+
+
+# ---------------------------------------------------------------------------------------
+# k-core decomposition (Batagelj & Zaversnik 2003, O(m))
+# ---------------------------------------------------------------------------------------
+@njit(cache=True)
+def _core_numbers_csr(n, indptr, nbr, deg, vert, pos, binstart):
+    """Coreness of every node; ``deg`` (copy of the degrees) is overwritten with it.
+
+    ``vert``, ``pos`` (length n) and ``binstart`` (length max degree + 2) are scratch.
+    """
+    md = 0
+    for v in range(n):
+        if deg[v] > md:
+            md = deg[v]
+    for d in range(md + 2):
+        binstart[d] = 0
+    for v in range(n):
+        binstart[deg[v]] += 1
+    start = 0
+    for d in range(md + 1):
+        num = binstart[d]
+        binstart[d] = start
+        start += num
+    for v in range(n):
+        pos[v] = binstart[deg[v]]
+        vert[pos[v]] = v
+        binstart[deg[v]] += 1
+    for d in range(md, 0, -1):
+        binstart[d] = binstart[d - 1]
+    binstart[0] = 0
+    for i in range(n):
+        v = vert[i]
+        dv = deg[v]
+        for p in range(indptr[v], indptr[v + 1]):
+            u = nbr[p]
+            du = deg[u]
+            if du > dv:
+                pu = pos[u]
+                pw = binstart[du]
+                w = vert[pw]
+                if u != w:
+                    pos[u] = pw
+                    vert[pu] = w
+                    pos[w] = pu
+                    vert[pw] = u
+                binstart[du] += 1
+                deg[u] = du - 1
+    return md
+
+
+@njit(cache=True)
+def core_numbers(n, ei, ej):
+    """Coreness (largest k such that the node is in the k-core) of every node."""
+    indptr, nbr, err, bad = build_csr(n, ei, ej)
+    core = np.zeros(n, dtype=np.int64)
+    if err != ERR_OK:
+        core[:] = -1
+        return core
+    for v in range(n):
+        core[v] = indptr[v + 1] - indptr[v]
+    md = 0
+    for v in range(n):
+        if core[v] > md:
+            md = core[v]
+    vert = np.empty(n, dtype=np.int64)
+    pos = np.empty(n, dtype=np.int64)
+    binstart = np.empty(md + 2, dtype=np.int64)
+    _core_numbers_csr(n, indptr, nbr, core, vert, pos, binstart)
+    return core
+
+
+@njit(cache=True)
+def core_numbers_peeling(n, ei, ej):
+    """Coreness by the paper's literal pruning procedure (repeatedly remove degree < k).
+
+    O(k_max · m); used only to cross-check :func:`core_numbers` in tests.
+    """
+    indptr, nbr, err, bad = build_csr(n, ei, ej)
+    core = np.zeros(n, dtype=np.int64)
+    alive = np.ones(n, dtype=np.bool_)
+    deg = np.empty(n, dtype=np.int64)
+    for v in range(n):
+        deg[v] = indptr[v + 1] - indptr[v]
+    k = 1
+    remaining = n
+    while remaining > 0:
+        changed = True
+        while changed:
+            changed = False
+            for v in range(n):
+                if alive[v] and deg[v] < k:
+                    alive[v] = False
+                    remaining -= 1
+                    core[v] = k - 1
+                    changed = True
+                    for p in range(indptr[v], indptr[v + 1]):
+                        u = nbr[p]
+                        if alive[u]:
+                            deg[u] -= 1
+        k += 1
+    return core
+
+
+# ---------------------------------------------------------------------------------------
+# Lees–Edwards unwrapping and percolation
+# ---------------------------------------------------------------------------------------
+@njit(cache=True)
+def bfs_tree(n, indptr, nbr, root):
+    """Breadth-first order and parents of the component of ``root`` (parent[root] = -1)."""
+    parent = np.full(n, -2, dtype=np.int64)
+    order = np.empty(n, dtype=np.int64)
+    parent[root] = -1
+    order[0] = root
+    head = 0
+    tail = 1
+    while head < tail:
+        v = order[head]
+        head += 1
+        for p in range(indptr[v], indptr[v + 1]):
+            u = nbr[p]
+            if parent[u] == -2:
+                parent[u] = v
+                order[tail] = u
+                tail += 1
+    return order[:tail], parent
+
+
+@njit(cache=True)
+def unwrap_tree(order, parent, pos, box, offset):
+    """Unwrapped positions along a spanning tree: ``u[child] = u[parent] + d_min``.
+
+    ``order`` lists the tree's nodes with every parent before its children; rows of ``u``
+    for nodes not in the tree are NaN.
+    """
+    n = pos.shape[0]
+    u = np.full((n, 3), np.nan)
+    d = np.empty(3)
+    for idx in range(order.shape[0]):
+        v = order[idx]
+        w = parent[v]
+        if w < 0:
+            for c in range(3):
+                u[v, c] = pos[v, c]
+            continue
+        for c in range(3):
+            d[c] = pos[v, c] - pos[w, c]
+        minimum_image(d, box, offset)
+        for c in range(3):
+            u[v, c] = u[w, c] + d[c]
+    return u
+
+
+@njit(cache=True)
+def cluster_geometry(ei, ej, members, u, pos, box, offset):
+    """Extent (fraction of box side, x y z) and percolation flags of an unwrapped cluster.
+
+    Every edge inside the cluster is checked: ``u_i + d_min(i, j) - u_j`` must be a lattice
+    vector of the sheared cell, ``(n_x L_x + n_z δ, n_y L_y, n_z L_z)``; a non-zero ``n_a``
+    means the cluster connects to its own periodic image along ``a`` (it percolates).
+    These winding vectors generate every image the cluster touches, so the flags do not
+    depend on the spanning tree used for unwrapping. The extent is ``1`` along a
+    percolating direction and ``min(1, span/L)`` otherwise; for a cluster that winds along
+    z but not x, physical x is defined only up to multiples of δ and the x span is taken
+    in the sheared coordinate ``x - δ z / L_z`` (which is tree independent).
+    """
+    perc = np.zeros(3, dtype=np.bool_)
+    extent = np.zeros(3)
+    d = np.empty(3)
+    cnt = 0
+    for e in range(ei.shape[0]):
+        a = ei[e]
+        b = ej[e]
+        if not (members[a] and members[b]):
+            continue
+        cnt += 1
+        for c in range(3):
+            d[c] = pos[b, c] - pos[a, c]
+        minimum_image(d, box, offset)
+        dz = u[a, 2] + d[2] - u[b, 2]
+        dy = u[a, 1] + d[1] - u[b, 1]
+        dx = u[a, 0] + d[0] - u[b, 0]
+        nz = np.round(dz / box[2])
+        ny = np.round(dy / box[1])
+        nx = np.round((dx - nz * offset) / box[0])
+        if nz != 0:
+            perc[2] = True
+        if ny != 0:
+            perc[1] = True
+        if nx != 0:
+            perc[0] = True
+    if cnt == 0:
+        return extent, perc
+    lo = np.full(4, np.inf)
+    hi = np.full(4, -np.inf)
+    slope = offset / box[2]
+    for v in range(members.shape[0]):
+        if not members[v]:
+            continue
+        for c in range(3):
+            if u[v, c] < lo[c]:
+                lo[c] = u[v, c]
+            if u[v, c] > hi[c]:
+                hi[c] = u[v, c]
+        xs = u[v, 0] - slope * u[v, 2]
+        if xs < lo[3]:
+            lo[3] = xs
+        if xs > hi[3]:
+            hi[3] = xs
+    for c in range(3):
+        if perc[c]:
+            extent[c] = 1.0
+        else:
+            cc = c
+            if c == 0 and perc[2]:
+                cc = 3
+            span = (hi[cc] - lo[cc]) / box[c]
+            extent[c] = span if span < 1.0 else 1.0
+    return extent, perc
+
+
+# ---------------------------------------------------------------------------------------
+# the whole per-run analysis in one compiled call
+# ---------------------------------------------------------------------------------------
+@njit(cache=True)
+def max_frame_degree(n, pi, pj, state, offsets, use_state):
+    """Largest degree over all frames (edges with ``use_state[state]``)."""
+    deg = np.zeros(n, dtype=np.int64)
+    md = 0
+    for t in range(offsets.shape[0] - 1):
+        for e in range(offsets[t], offsets[t + 1]):
+            s = state[e]
+            if s >= 0 and s < use_state.shape[0] and use_state[s]:
+                deg[pi[e]] += 1
+                deg[pj[e]] += 1
+        for e in range(offsets[t], offsets[t + 1]):
+            s = state[e]
+            if s >= 0 and s < use_state.shape[0] and use_state[s]:
+                a = pi[e]
+                b = pj[e]
+                if a >= 0 and a < n and deg[a] > md:
+                    md = deg[a]
+                if b >= 0 and b < n and deg[b] > md:
+                    md = deg[b]
+                if a >= 0 and a < n:
+                    deg[a] = 0
+                if b >= 0 and b < n:
+                    deg[b] = 0
+    return md
+
+
+@njit(cache=True)
+def analyze_batch(n, pi, pj, state, offsets, use_state, positions, has_pos, box, le_offset,
+                  stress_xz, has_stress, lcc_only, kcap):
+    """Every per-frame measure of a run in one call.
+
+    ``positions`` is (T, N, 3) (ignored unless ``has_pos``); ``stress_xz`` is (3, T, N)
+    (total, hydro, contact xz stresslets; ignored unless ``has_stress``); ``kcap`` bounds
+    the coreness (max degree + 1). With ``lcc_only`` coreness is computed within the
+    largest connected component (paper §IV), otherwise within the whole network.
+
+    Returns a tuple, see :func:`shearnet.analysis.backends.NumbaBackend.analyze`.
+    """
+    T = offsets.shape[0] - 1
+    degree = np.zeros((T, n), dtype=np.int32)
+    coreness = np.zeros((T, n), dtype=np.int32)
+    n_active = np.zeros(T, dtype=np.int64)
+    zsum = np.zeros(T, dtype=np.int64)
+    z2sum = np.zeros(T, dtype=np.int64)
+    n_clusters = np.zeros(T, dtype=np.int64)
+    lcc_size = np.zeros(T, dtype=np.int64)
+    extent = np.full((T, 3), np.nan)
+    perc = np.zeros((T, 3), dtype=np.bool_)
+    kmax = np.zeros(T, dtype=np.int64)
+    shell = np.zeros((T, kcap), dtype=np.int64)
+    core_stress = np.full((3, T, kcap), np.nan)
+    n_core_clusters = np.zeros((T, kcap), dtype=np.int64)
+    largest_core_cluster = np.zeros((T, kcap), dtype=np.int64)
+    cap = 16
+    cl_frame = np.empty(cap, dtype=np.int64)
+    cl_k = np.empty(cap, dtype=np.int64)
+    cl_size = np.empty(cap, dtype=np.int64)
+    ncl = 0
+    # scratch
+    labels = np.empty(n, dtype=np.int64)
+    queue = np.empty(n, dtype=np.int64)
+    allowed = np.empty(n, dtype=np.bool_)
+    deg = np.empty(n, dtype=np.int64)
+    vert = np.empty(n, dtype=np.int64)
+    posi = np.empty(n, dtype=np.int64)
+    binstart = np.empty(kcap + 2, dtype=np.int64)
+    csize = np.empty(n + 1, dtype=np.int64)
+    err = ERR_OK
+    err_frame = -1
+    err_edge = -1
+    for t in range(T):
+        # frictional edges of the frame
+        m = 0
+        for e in range(offsets[t], offsets[t + 1]):
+            s = state[e]
+            if s >= 0 and s < use_state.shape[0] and use_state[s]:
+                m += 1
+        ei = np.empty(m, dtype=np.int64)
+        ej = np.empty(m, dtype=np.int64)
+        eid = np.empty(m, dtype=np.int64)
+        m = 0
+        for e in range(offsets[t], offsets[t + 1]):
+            s = state[e]
+            if s >= 0 and s < use_state.shape[0] and use_state[s]:
+                ei[m] = pi[e]
+                ej[m] = pj[e]
+                eid[m] = e
+                m += 1
+        indptr, nbr, code, bad = build_csr(n, ei, ej)
+        if code != ERR_OK:
+            err = code
+            err_frame = t
+            err_edge = eid[bad]
+            break
+        # degrees
+        na = 0
+        s1 = 0
+        s2 = 0
+        for v in range(n):
+            dv = indptr[v + 1] - indptr[v]
+            degree[t, v] = dv
+            deg[v] = dv
+            if dv > 0:
+                na += 1
+            s1 += dv
+            s2 += dv * dv
+            allowed[v] = dv > 0
+        n_active[t] = na
+        zsum[t] = s1
+        z2sum[t] = s2
+        # components of the network (particles with Z_i > 0)
+        nc = _components_csr(n, indptr, nbr, allowed, labels, queue)
+        n_clusters[t] = nc
+        for c in range(nc):
+            csize[c] = 0
+        for v in range(n):
+            if labels[v] >= 0:
+                csize[labels[v]] += 1
+        best = -1
+        bsize = 0
+        for c in range(nc):
+            if csize[c] > bsize:
+                bsize = csize[c]
+                best = c
+        lcc_size[t] = bsize
+        # coreness
+        _core_numbers_csr(n, indptr, nbr, deg, vert, posi, binstart)
+        km = 0
+        for v in range(n):
+            inside = (labels[v] == best) if lcc_only else True
+            if best < 0 or not inside:
+                deg[v] = 0
+            coreness[t, v] = deg[v]
+            if deg[v] > km:
+                km = deg[v]
+            shell[t, deg[v]] += 1
+        kmax[t] = km
+        if has_stress:
+            for g in range(3):
+                for k in range(km + 1):
+                    core_stress[g, t, k] = 0.0
+                for v in range(n):
+                    core_stress[g, t, deg[v]] += stress_xz[g, t, v]
+                for k in range(km + 1):
+                    if shell[t, k] > 0:
+                        core_stress[g, t, k] *= n / shell[t, k]
+                    else:
+                        core_stress[g, t, k] = np.nan
+        # k-core clusters (components of the k-core of the LCC, or of the network)
+        for k in range(km + 1):
+            for v in range(n):
+                if lcc_only:
+                    allowed[v] = labels[v] == best and best >= 0 and deg[v] >= k
+                else:
+                    allowed[v] = labels[v] >= 0 and deg[v] >= k
+            nk = _components_csr(n, indptr, nbr, allowed, queue, vert)
+            # queue holds labels now; count sizes
+            for c in range(nk):
+                csize[c] = 0
+            for v in range(n):
+                if queue[v] >= 0:
+                    csize[queue[v]] += 1
+            n_core_clusters[t, k] = nk
+            lg = 0
+            for c in range(nk):
+                if csize[c] > lg:
+                    lg = csize[c]
+                if ncl == cap:
+                    cap *= 2
+                    a1 = np.empty(cap, dtype=np.int64)
+                    a2 = np.empty(cap, dtype=np.int64)
+                    a3 = np.empty(cap, dtype=np.int64)
+                    a1[:ncl] = cl_frame[:ncl]
+                    a2[:ncl] = cl_k[:ncl]
+                    a3[:ncl] = cl_size[:ncl]
+                    cl_frame = a1
+                    cl_k = a2
+                    cl_size = a3
+                cl_frame[ncl] = t
+                cl_k[ncl] = k
+                cl_size[ncl] = csize[c]
+                ncl += 1
+            largest_core_cluster[t, k] = lg
+        # geometry of the LCC
+        if has_pos and best >= 0:
+            root = -1
+            for v in range(n):
+                if labels[v] == best:
+                    root = v
+                    break
+            order, parent = bfs_tree(n, indptr, nbr, root)
+            u = unwrap_tree(order, parent, positions[t], box, le_offset[t])
+            for v in range(n):
+                allowed[v] = labels[v] == best
+            ext, pc = cluster_geometry(ei, ej, allowed, u, positions[t], box, le_offset[t])
+            for c in range(3):
+                extent[t, c] = ext[c]
+                perc[t, c] = pc[c]
+        elif has_pos:
+            for c in range(3):
+                extent[t, c] = 0.0
+    return (degree, coreness, n_active, zsum, z2sum, n_clusters, lcc_size, extent, perc,
+            kmax, shell, core_stress, n_core_clusters, largest_core_cluster,
+            cl_frame[:ncl], cl_k[:ncl], cl_size[:ncl], err, err_frame, err_edge)

@@ -21,10 +21,13 @@ KIND_NONE, KIND_LUB, KIND_DASHPOT = 0, 1, 2
 
 
 @njit(cache=True)
-def pair_kinds(xi: np.ndarray, ximax: float, lub_model: int, dashpot: bool) -> np.ndarray:
-    """Resistive kind of every pair: lubrication iff 0 < ξ < ξ_max, dashpot iff ξ ≤ 0."""
+def pair_kinds(xi: np.ndarray, active: np.ndarray, ximax: float, lub_model: int, dashpot: bool) -> np.ndarray:
+    """Resistive kind of every pair: lubrication iff 0 < ξ < ξ_max, dashpot iff ξ ≤ 0;
+    inactive (just created) pairs are inert."""
     kind = np.zeros(xi.shape[0], dtype=np.int8)
     for p in range(xi.shape[0]):
+        if not active[p]:
+            continue
         if xi[p] <= 0.0:
             if dashpot:
                 kind[p] = KIND_DASHPOT

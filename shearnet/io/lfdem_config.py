@@ -224,7 +224,7 @@ def _validate(pos, rad, box, offset, name, where, max_overlap):
         _, _, _, worst, oi, oj = pair_gap_extremes(pos, rad, box, float(offset))
         if worst > max_overlap:
             raise InputFileError(
-                f"{name}: particles {oi} and {oj} overlap by {100 * worst:.3g}% of the smaller radius "
+                f"{name}: {where(oi)} and {where(oj)} overlap by {100 * worst:.3g}% of the smaller radius "
                 f"(radii {rad[oi]:g}, {rad[oj]:g}); tolerance {100 * max_overlap:.3g}% "
                 "(worst pair; pass max_overlap=None to skip this check)"
             )

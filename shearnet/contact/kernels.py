@@ -1,0 +1,179 @@
+"""Numba kernels of the contact model (spec §5).
+
+Contact states (LF_DEM codes): 0 no contact, 1 frictionless contact, 2 frictional
+sticking, 3 frictional sliding. Friction laws: 0 none (μ = 0), 1 Coulomb (static/dynamic
+μ), 2 critical load (friction only above F_CL, bound μ(f_n − F_CL) or μ f_n), 3 critical
+load with μ = ∞.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+LAW_NONE, LAW_COULOMB, LAW_CRITICAL_LOAD, LAW_CRITICAL_LOAD_INF = 0, 1, 2, 3
+BOUND_SHIFTED, BOUND_PLAIN = 0, 1
+
+
+@njit(cache=True)
+def increment_stretch(pi, pj, nvec, dvec, state, radius, vel, rate, dt, xt_old, xt, vslip_out):
+    """ξ_t = ξ_t^old + v_slip dt with the *current* (pre-move) geometry (spec §5.2).
+
+    ``vel`` are non-affine velocities (N, 6); the affine relative velocity of j's image
+    is rate·d_z e_x and Ω∞ = (0, rate/2, 0). Only pairs already in contact accumulate.
+    Returns max |v_slip| over frictional contacts.
+    """
+    vmax = 0.0
+    w = 0.5 * rate
+    for p in range(pi.shape[0]):
+        if state[p] == 0:
+            vslip_out[p] = 0.0
+            continue
+        i, j = pi[p], pj[p]
+        n = nvec[p]
+        ai, aj = radius[i], radius[j]
+        # Ω_i a_i + Ω_j a_j (total angular velocities)
+        wx = ai * vel[i, 3] + aj * vel[j, 3]
+        wy = ai * (vel[i, 4] + w) + aj * (vel[j, 4] + w)
+        wz = ai * vel[i, 5] + aj * vel[j, 5]
+        cx = wy * n[2] - wz * n[1]
+        cy = wz * n[0] - wx * n[2]
+        cz = wx * n[1] - wy * n[0]
+        vx = vel[j, 0] - vel[i, 0] + rate * dvec[p, 2] - cx
+        vy = vel[j, 1] - vel[i, 1] - cy
+        vz = vel[j, 2] - vel[i, 2] - cz
+        vn = vx * n[0] + vy * n[1] + vz * n[2]
+        vx -= vn * n[0]
+        vy -= vn * n[1]
+        vz -= vn * n[2]
+        xt[p, 0] = xt_old[p, 0] + vx * dt
+        xt[p, 1] = xt_old[p, 1] + vy * dt
+        xt[p, 2] = xt_old[p, 2] + vz * dt
+        s = np.sqrt(vx * vx + vy * vy + vz * vz)
+        vslip_out[p] = s
+        if state[p] >= 2 and s > vmax:
+            vmax = s
+    return vmax
+
+
+@njit(cache=True)
+def friction_law(pi, pj, nvec, xi, state, radius, xt, fn_out, kn, kt, mu_s, mu_d, fcl, law, bound):
+    """Contact on/off, projection of ξ_t, normal load and the friction law, in place.
+
+    Spec §5.1–§5.4: contact iff ξ ≤ 0 (new contacts start with ξ_t = 0); ξ_t projected on
+    the new tangent plane; f_n = kn ā |h| (spring only); Coulomb or critical-load bound,
+    sliding rescales the stored stretch so |F_t| equals the bound.
+    """
+    n_slide = 0
+    for p in range(pi.shape[0]):
+        i, j = pi[p], pj[p]
+        abar = 0.5 * (radius[i] + radius[j])
+        if xi[p] > 0.0:
+            state[p] = 0
+            fn_out[p] = 0.0
+            xt[p, 0] = 0.0
+            xt[p, 1] = 0.0
+            xt[p, 2] = 0.0
+            continue
+        was = state[p]
+        if was == 0:
+            xt[p, 0] = 0.0
+            xt[p, 1] = 0.0
+            xt[p, 2] = 0.0
+        n = nvec[p]
+        dot = xt[p, 0] * n[0] + xt[p, 1] * n[1] + xt[p, 2] * n[2]
+        for c in range(3):
+            xt[p, c] -= dot * n[c]
+        fn = -kn * abar * abar * xi[p]
+        fn_out[p] = fn
+        if law == LAW_NONE:
+            state[p] = 1
+            xt[p, 0] = 0.0
+            xt[p, 1] = 0.0
+            xt[p, 2] = 0.0
+            continue
+        if law >= LAW_CRITICAL_LOAD:
+            if fn < fcl:
+                state[p] = 1
+                xt[p, 0] = 0.0
+                xt[p, 1] = 0.0
+                xt[p, 2] = 0.0
+                continue
+            if law == LAW_CRITICAL_LOAD_INF:
+                state[p] = 2
+                continue
+            limit = mu_s * (fn - fcl) if bound == BOUND_SHIFTED else mu_s * fn
+            slide_to = limit
+        else:
+            if was == 0 or was == 1:
+                was = 2
+            limit = mu_s * fn if was == 2 else mu_d * fn
+            slide_to = mu_d * fn
+        ft = kt * abar * np.sqrt(xt[p, 0] ** 2 + xt[p, 1] ** 2 + xt[p, 2] ** 2)
+        if ft > limit:
+            state[p] = 3
+            n_slide += 1
+            scale = slide_to / ft if ft > 0.0 else 0.0
+            for c in range(3):
+                xt[p, c] *= scale
+        else:
+            state[p] = 2
+    return n_slide
+
+
+@njit(cache=True)
+def spring_forces(pi, pj, nvec, xi, state, radius, xt, kn, kt):
+    """Spring force on i and torques of every contact (spec §5.1–§5.2, §5.6)."""
+    m = pi.shape[0]
+    f = np.zeros((m, 3))
+    ti = np.zeros((m, 3))
+    tj = np.zeros((m, 3))
+    for p in range(m):
+        if state[p] == 0:
+            continue
+        i, j = pi[p], pj[p]
+        ai, aj = radius[i], radius[j]
+        abar = 0.5 * (ai + aj)
+        n = nvec[p]
+        kn_s = kn * abar * abar * xi[p]
+        ft = np.zeros(3)
+        if state[p] >= 2:
+            for c in range(3):
+                ft[c] = kt * abar * xt[p, c]
+        for c in range(3):
+            f[p, c] = kn_s * n[c] + ft[c]
+        cx = n[1] * ft[2] - n[2] * ft[1]
+        cy = n[2] * ft[0] - n[0] * ft[2]
+        cz = n[0] * ft[1] - n[1] * ft[0]
+        ti[p, 0], ti[p, 1], ti[p, 2] = ai * cx, ai * cy, ai * cz
+        tj[p, 0], tj[p, 1], tj[p, 2] = aj * cx, aj * cy, aj * cz
+    return f, ti, tj
+
+
+@njit(cache=True)
+def repulsion_forces(pi, pj, nvec, r, radius, amplitude, length, max_length):
+    """Screened electrostatic repulsion f_R = F_R a* exp(−h/λ), saturated at contact (spec §6)."""
+    m = pi.shape[0]
+    f = np.zeros((m, 3))
+    for p in range(m):
+        i, j = pi[p], pj[p]
+        ai, aj = radius[i], radius[j]
+        astar = ai * aj / (ai + aj)
+        h = r[p] - ai - aj
+        mag = amplitude * astar * (np.exp(-h / length) if h > 0.0 else 1.0)
+        if max_length > 0.0:
+            mag *= 0.5 * (1.0 + np.tanh((max_length - h) / 1e-3))
+        for c in range(3):
+            f[p, c] = -mag * nvec[p, c]
+    return f
+
+
+@njit(cache=True)
+def scatter(pi, pj, force_i, torque_i, torque_j, out):
+    """Add pair forces to the per-particle (N, 6) force/torque vector: F_j = −F_i."""
+    for p in range(pi.shape[0]):
+        i, j = pi[p], pj[p]
+        for c in range(3):
+            out[i, c] += force_i[p, c]
+            out[j, c] -= force_i[p, c]
+            out[i, 3 + c] += torque_i[p, c]
+            out[j, 3 + c] += torque_j[p, c]

@@ -1,0 +1,207 @@
+"""Linear solvers for the resistance system R u = F (spec §4.8).
+
+The default, ``cg``, is a preconditioned conjugate gradient on the pair-block matrix
+(6×6 block-Jacobi, warm-started from the previous solution, capped iterations) written in
+numba: no conversion to a sparse format, no symbolic analysis when pairs appear or vanish
+(which LF_DEM pays almost every step). If it does not reach the tolerance within the cap it
+falls back to a direct sparse solve; if that residual check also fails, ``SolverError``.
+Direct solvers: ``splu`` (SciPy SuperLU, always available) and ``pardiso`` (MKL PARDISO via
+pypardiso, optional extra). ``dense`` (LAPACK Cholesky) is for tests on small systems.
+Measured comparison: docs/benchmarks.md.
+"""
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from numba import njit
+
+from ..errors import SolverError
+from ..interfaces import LinearSolver
+from .resistance import KIND_NONE, matvec
+
+
+@njit(cache=True)
+def block_inverse(diag):
+    n = diag.shape[0]
+    inv = np.empty_like(diag)
+    for k in range(n):
+        inv[k] = np.linalg.inv(diag[k])
+    return inv
+
+
+@njit(cache=True)
+def _precond(dinv, r):
+    n = r.shape[0]
+    z = np.empty_like(r)
+    for k in range(n):
+        for a in range(6):
+            s = 0.0
+            for b in range(6):
+                s += dinv[k, a, b] * r[k, b]
+            z[k, a] = s
+    return z
+
+
+@njit(cache=True)
+def _dot(a, b):
+    s = 0.0
+    for k in range(a.shape[0]):
+        for c in range(6):
+            s += a[k, c] * b[k, c]
+    return s
+
+
+@njit(cache=True)
+def pcg(diag, offd, pi, pj, kind, dinv, b, x0, rtol, maxiter):
+    """Block-Jacobi PCG; returns (x, iterations, relative residual ‖b − R x‖/‖b‖)."""
+    bnorm = np.sqrt(_dot(b, b))
+    if bnorm == 0.0:
+        return np.zeros_like(b), 0, 0.0
+    x = x0.copy()
+    r = b - matvec(diag, offd, pi, pj, kind, x)
+    z = _precond(dinv, r)
+    p = z.copy()
+    rz = _dot(r, z)
+    it = 0
+    res = np.sqrt(_dot(r, r)) / bnorm
+    while res > rtol and it < maxiter:
+        q = matvec(diag, offd, pi, pj, kind, p)
+        alpha = rz / _dot(p, q)
+        x += alpha * p
+        r -= alpha * q
+        res = np.sqrt(_dot(r, r)) / bnorm
+        it += 1
+        if res <= rtol:
+            break
+        z = _precond(dinv, r)
+        rz_new = _dot(r, z)
+        p = z + (rz_new / rz) * p
+        rz = rz_new
+    # true residual (guards against drift of the recurrence)
+    rt = b - matvec(diag, offd, pi, pj, kind, x)
+    return x, it, np.sqrt(_dot(rt, rt)) / bnorm
+
+
+def to_csr(diag: np.ndarray, offd: np.ndarray, pi: np.ndarray, pj: np.ndarray, kind: np.ndarray) -> sp.csr_matrix:
+    """The full symmetric matrix in CSR (for direct solvers and tests)."""
+    n = diag.shape[0]
+    act = kind != KIND_NONE
+    bi = np.concatenate([np.arange(n), pj[act], pi[act]])
+    bj = np.concatenate([np.arange(n), pi[act], pj[act]])
+    blocks = np.concatenate([diag, offd[act], np.transpose(offd[act], (0, 2, 1))])
+    a6 = np.arange(6)
+    rows = (6 * bi[:, None, None] + a6[None, :, None]) + 0 * a6[None, None, :]
+    cols = (6 * bj[:, None, None] + a6[None, None, :]) + 0 * a6[None, :, None]
+    return sp.csr_matrix((blocks.ravel(), (rows.ravel(), cols.ravel())), shape=(6 * n, 6 * n))
+
+
+class _Base(LinearSolver):
+    param_names: ClassVar[tuple[str, ...]] = ("rtol",)
+
+    def __init__(self, rtol: float = 1e-10) -> None:
+        if not rtol > 0:
+            from ..errors import ConfigError
+
+            raise ConfigError(f"solver rtol must be > 0, got {rtol!r}")
+        self.rtol = float(rtol)
+        self.last_iterations = 0
+        self.last_residual = 0.0
+        self.fallbacks = 0
+
+    def _check(self, a, x, b) -> None:
+        bn = np.linalg.norm(b)
+        res = np.linalg.norm(a @ x - b) / bn if bn > 0 else 0.0
+        self.last_residual = float(res)
+        if not np.isfinite(res) or res > max(1e3 * self.rtol, 1e-8):
+            raise SolverError(
+                f"linear solve failed: relative residual {res:.3e} exceeds the tolerance "
+                f"{max(1e3 * self.rtol, 1e-8):.1e} (ill-conditioned resistance matrix; "
+                "check sd_coeff > 0 and the overlaps)"
+            )
+
+    def solve_blocks(self, diag, offd, pi, pj, kind, rhs, x0=None):
+        """Solve R x = rhs with rhs (N, 6) or (k, N, 6)."""
+        raise NotImplementedError
+
+    def solve(self, matrix, rhs, x0=None):
+        diag, offd, pi, pj, kind = matrix
+        return self.solve_blocks(diag, offd, pi, pj, kind, rhs, x0)
+
+
+class DirectSolver(_Base):
+    """Direct sparse solve with residual check (SuperLU, or PARDISO when installed)."""
+
+    name = "splu"
+
+    def _factor_solve(self, a: sp.csr_matrix, b: np.ndarray) -> np.ndarray:
+        lu = spla.splu(a.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                       options={"SymmetricMode": True})
+        return lu.solve(b)
+
+    def solve_blocks(self, diag, offd, pi, pj, kind, rhs, x0=None):
+        a = to_csr(diag, offd, pi, pj, kind)
+        n = diag.shape[0]
+        b = rhs.reshape(-1, 6 * n).T
+        x = self._factor_solve(a, np.ascontiguousarray(b))
+        x = x.reshape(6 * n, -1)
+        for k in range(x.shape[1]):
+            self._check(a, x[:, k], b[:, k])
+        return x.T.reshape(rhs.shape)
+
+
+class PardisoSolver(DirectSolver):
+    name = "pardiso"
+
+    def _factor_solve(self, a, b):
+        try:
+            import pypardiso
+        except ImportError as exc:
+            raise SolverError("solver 'pardiso' needs the optional package pypardiso: pip install 'shearnet[pardiso]'") from exc
+        return pypardiso.spsolve(a.tocsr(), b)
+
+
+class DenseSolver(DirectSolver):
+    name = "dense"
+
+    def _factor_solve(self, a, b):
+        import scipy.linalg as sla
+
+        return sla.cho_solve(sla.cho_factor(a.toarray()), b)
+
+
+class CGSolver(_Base):
+    """Block-Jacobi PCG with warm start and a direct fallback (the default)."""
+
+    name = "cg"
+    param_names = ("rtol", "maxiter", "fallback")
+
+    def __init__(self, rtol: float = 1e-10, maxiter: int = 2000, fallback: str = "splu") -> None:
+        super().__init__(rtol)
+        self.maxiter = int(maxiter)
+        self.fallback = fallback
+        self._fallback_solver: DirectSolver | None = None
+
+    def solve_blocks(self, diag, offd, pi, pj, kind, rhs, x0=None):
+        dinv = block_inverse(diag)
+        single = rhs.ndim == 2
+        bs = rhs[None] if single else rhs
+        out = np.empty_like(bs)
+        for k in range(bs.shape[0]):
+            guess = np.zeros_like(bs[k]) if x0 is None else (x0 if x0.ndim == 2 else x0[k])
+            x, it, res = pcg(diag, offd, pi, pj, kind, dinv, bs[k], guess, self.rtol, self.maxiter)
+            self.last_iterations = it
+            self.last_residual = res
+            if not (res <= self.rtol * 10) or not np.isfinite(res):
+                self.fallbacks += 1
+                if self._fallback_solver is None:
+                    self._fallback_solver = {"splu": DirectSolver, "pardiso": PardisoSolver,
+                                             "dense": DenseSolver}[self.fallback](self.rtol)
+                x = self._fallback_solver.solve_blocks(diag, offd, pi, pj, kind, bs[k])
+            out[k] = x
+        return out[0] if single else out
+
+
+SOLVERS = (CGSolver, DirectSolver, PardisoSolver, DenseSolver)

@@ -1,0 +1,1 @@
+"""Time integrators (spec §7): Euler and predictor–corrector with the adaptive step."""

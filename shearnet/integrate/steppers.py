@@ -1,0 +1,90 @@
+"""Euler and predictor–corrector steps (spec §7.1) with the displacement-limited step (§7.2)."""
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, ClassVar
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..interfaces import Integrator
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..simulation import Simulation
+
+
+class _Stepper(Integrator):
+    """Common step-size control.
+
+    ``dt = disp_max / max(v_max, v_slip,max)``, at most ``disp_max/γ̇`` in strain, clamped to
+    ``[dt_min, dt_max]`` when those are > 0, and shortened to land exactly on the next
+    output (spec §7.2). ``fixed_dt`` uses ``dt`` as given (in strain units).
+    """
+
+    param_names: ClassVar[tuple[str, ...]] = ("disp_max", "fixed_dt", "dt", "dt_min", "dt_max")
+
+    def __init__(self, disp_max: float = 1e-3, fixed_dt: bool = False, dt: float = 1e-4,
+                 dt_min: float = -1.0, dt_max: float = -1.0) -> None:
+        for k, v in (("disp_max", disp_max), ("dt", dt)):
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ConfigError(f"integrator parameter {k} must be a positive number, got {v!r}")
+        self.disp_max = float(disp_max)
+        self.fixed_dt = bool(fixed_dt)
+        self.dt = float(dt)
+        self.dt_min = float(dt_min)
+        self.dt_max = float(dt_max)
+
+    def choose_dt(self, sim: "Simulation", vel: np.ndarray, dt_cap: float) -> float:
+        rate = abs(sim.state.rate)
+        if self.fixed_dt:
+            dt = self.dt
+        else:
+            vmax = float(np.sqrt((vel[:, :3] ** 2).sum(axis=1)).max()) if len(vel) else 0.0
+            v = max(vmax, sim.max_slip)
+            dt = self.disp_max / v if v > 0 else math.inf
+            if rate > 0:
+                dt = min(dt, self.disp_max / rate)
+            if self.dt_max > 0:
+                dt = min(dt, self.dt_max)
+            if self.dt_min > 0:
+                dt = max(dt, self.dt_min)
+            if not math.isfinite(dt):
+                dt = self.dt
+        # land exactly on the next output instant; avoid a sliver step afterwards
+        if dt >= dt_cap * (1 - 1e-9) or dt_cap - dt < 1e-3 * dt:
+            dt = dt_cap
+        return dt
+
+
+class Euler(_Stepper):
+    name = "euler"
+
+    def step(self, sim: "Simulation", dt_cap: float) -> float:
+        vel = sim.velocities()
+        dt = self.choose_dt(sim, vel, dt_cap)
+        x0 = sim.state.pos.copy()
+        sim.advance_cell(dt)
+        sim.displace(x0, vel, dt)
+        sim.update_interactions(vel, dt, save_old=True)
+        sim.search_pairs()
+        return dt
+
+
+class PredictorCorrector(_Stepper):
+    """Heun's method on positions; stretches re-integrated from ξ_t^old in the corrector."""
+
+    name = "predictor_corrector"
+
+    def step(self, sim: "Simulation", dt_cap: float) -> float:
+        vel_m = sim.velocities()
+        dt = self.choose_dt(sim, vel_m, dt_cap)
+        x0 = sim.state.pos.copy()
+        sim.advance_cell(dt)
+        sim.displace(x0, vel_m, dt)
+        sim.update_interactions(vel_m, dt, save_old=True)
+        vel_p = sim.velocities()
+        vel = 0.5 * (vel_m + vel_p)
+        sim.displace(x0, vel, dt, predictor_vel=vel_m)
+        sim.update_interactions(vel, dt, save_old=False)
+        sim.search_pairs()
+        return dt

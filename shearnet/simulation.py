@@ -1,0 +1,391 @@
+"""The central :class:`Simulation`: owns the state and runs its operations.
+
+Loop order of :meth:`Simulation.run` (HOOMD-blue style: state + operations on triggers)::
+
+    first call:  search pairs; update interactions with dt = 0  (spec §7.1 preliminaries)
+                 sample at the start strain if it is on the sample clock
+    repeat until the end strain:
+        integrator.step(sim, dt_cap)    # dt_cap lands exactly on the next event
+        if a sample is due:  stress (component solve, stresslets) → writers
+        if a frame is due:   network + per-particle stresslets → writers, analysers
+        if a checkpoint is due: writers.checkpoint(...)
+
+Physics of one step: :mod:`shearnet.integrate.steppers`; the primitives it calls
+(``velocities``, ``displace``, ``update_interactions``, ``search_pairs``) are methods here.
+Work is skipped when the scene does not need it: no slip/stretch kernels for frictionless
+contacts, no stresslets between samples, no graph work unless an analyser is attached.
+"""
+from __future__ import annotations
+
+import math
+import time as _time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .boundary.neighbours import find_pairs
+from .boundary.sheared_cube import LeesEdwards
+from .contact import kernels as CK
+from .contact.models import ContactModel
+from .errors import ConfigError, InstabilityError
+from .hydro import resistance as HR
+from .hydro.solver import CGSolver
+from .interfaces import Boundary, ForceModel, Integrator, LinearSolver
+from .integrate.steppers import PredictorCorrector
+from .state import PairList, State
+from .stress import ROT_YH, ROT_YM, bulk, derived, solvent, stresslet_gu, stresslet_me, stresslet_xf
+from .units import Units
+
+LUB_CODES = {"none": HR.LUB_NONE, "normal": HR.LUB_NORMAL, "tangential": HR.LUB_TANGENTIAL}
+GROUPS = ("contact", "dashpot", "hydro", "repulsion")
+
+
+@dataclass
+class HydroParams:
+    """Hydrodynamic model (spec §4): lubrication model, δ, cut-off, Stokes drag."""
+
+    lubrication: str = "tangential"
+    delta: float = 1e-3
+    lub_max_gap: float = 0.5
+    sd_coeff: float = 1.0
+    interaction_range: float = -1.0
+    #: LF_DEM quirk switches (spec §13): "YM" reproduces LF_DEM, "YH" is textbook
+    rotational_stresslet: str = "YM"
+    #: add the one-body Einstein stresslet (10/9) a³ Ê (off in LF_DEM)
+    einstein_stresslet: bool = False
+
+    def __post_init__(self) -> None:
+        if self.lubrication not in LUB_CODES:
+            raise ConfigError(f"lubrication must be one of {', '.join(LUB_CODES)}, got {self.lubrication!r}")
+        for k in ("delta", "lub_max_gap"):
+            v = getattr(self, k)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ConfigError(f"{k} must be a positive number, got {v!r}")
+        if not (isinstance(self.sd_coeff, (int, float)) and self.sd_coeff > 0 and math.isfinite(self.sd_coeff)):
+            raise ConfigError(f"sd_coeff must be > 0 (Stokes drag keeps R positive definite), got {self.sd_coeff!r}")
+        if self.lubrication == "tangential" and self.lub_max_gap >= 1:
+            raise ConfigError("lub_max_gap must be < 1 with tangential lubrication (the log terms change sign)")
+        if self.rotational_stresslet not in ("YM", "YH"):
+            raise ConfigError(f"rotational_stresslet must be 'YM' (LF_DEM) or 'YH', got {self.rotational_stresslet!r}")
+
+
+@dataclass
+class Sample:
+    """Bulk quantities at one output instant (internal units; see :meth:`Simulation.sample`)."""
+
+    strain: float
+    time: float
+    rate: float
+    stress: dict[str, np.ndarray]  # group → (6,), plus "total"
+    particle_stress: dict[str, np.ndarray] | None  # group → (N, 6), plus "total"
+    derived: dict[str, float]
+
+
+class Trigger:
+    """Fires every ``period`` strain starting at ``phase`` (strain clock, like LF_DEM)."""
+
+    def __init__(self, period: float, phase: float = 0.0) -> None:
+        if not (period > 0 and math.isfinite(period)):
+            raise ConfigError(f"trigger period must be positive, got {period!r}")
+        self.period = float(period)
+        self.phase = float(phase)
+
+    def next_after(self, strain: float) -> float:
+        k = math.floor((strain - self.phase) / self.period + 1e-9) + 1
+        return self.phase + k * self.period
+
+    def fires_at(self, strain: float) -> bool:
+        k = round((strain - self.phase) / self.period)
+        return abs(self.phase + k * self.period - strain) < 1e-8
+
+
+class Simulation:
+    """State + operations. Build it from arrays (subclassing / scripting) or a config."""
+
+    def __init__(
+        self,
+        positions: np.ndarray,
+        radius: np.ndarray,
+        box: Sequence[float],
+        *,
+        contact: ContactModel,
+        forces: Sequence[ForceModel] = (),
+        integrator: Integrator | None = None,
+        solver: LinearSolver | None = None,
+        boundary: Boundary | None = None,
+        hydro: HydroParams | None = None,
+        units: Units | None = None,
+        strain: float = 0.0,
+        le_offset: float = 0.0,
+    ) -> None:
+        pos = np.array(positions, dtype=float, copy=True)
+        rad = np.array(radius, dtype=float, copy=True)
+        boxa = np.array(box, dtype=float)
+        if pos.ndim != 2 or pos.shape[1] != 3 or rad.shape != (pos.shape[0],):
+            raise ConfigError(f"positions must be (N, 3) and radius (N,), got {pos.shape} and {rad.shape}")
+        if pos.shape[0] < 2:
+            raise ConfigError(f"need at least N = 2 particles, got {pos.shape[0]}")
+        if not np.isfinite(pos).all() or not np.isfinite(rad).all() or (rad <= 0).any():
+            raise ConfigError("positions must be finite and radii positive")
+        self.units = units or Units()
+        self.hydro = hydro or HydroParams()
+        self.boundary = boundary or LeesEdwards()
+        self.boundary.setup(boxa, strain, le_offset)
+        self.state = State(pos=pos, radius=rad, box=boxa, strain=float(strain), offset=self.boundary.offset)
+        self.boundary.wrap(self.state.pos)
+        self.contact = contact
+        self.forces = list(forces)
+        self.integrator = integrator or PredictorCorrector()
+        self.solver = solver or CGSolver()
+        self.pairs = PairList()
+        self._lub = LUB_CODES[self.hydro.lubrication]
+        self._rot = ROT_YM if self.hydro.rotational_stresslet == "YM" else ROT_YH
+        for m in [self.contact, *self.forces]:
+            m.bind(self)
+        self.needs = set(self.contact.needs).union(*(m.needs for m in self.forces))
+        self.tangential = "tangential" in self.needs and getattr(self.contact, "frictional", True)
+        self.max_slip = 0.0
+        self._vel: np.ndarray | None = None  # cached non-affine velocity at the current state
+        self._vel_guess: np.ndarray | None = None
+        self._components: dict[str, np.ndarray] | None = None
+        self.writers: list[tuple[Trigger, Any]] = []
+        self.analyzers: list[tuple[Trigger, Any]] = []
+        self.steps = 0
+        self.timers: dict[str, float] = {k: 0.0 for k in ("search", "geometry", "contacts", "assembly", "solve", "stress", "output")}
+        self._initialized = False
+        self._dt_sum = 0.0
+        self._dt_count = 0
+
+    # ------------------------------------------------------------------ operations ---
+    def add_writer(self, writer: Any, period: float, phase: float = 0.0) -> None:
+        """Attach an object with ``write_sample(sim, sample)`` / ``write_frame(sim, sample)``."""
+        self.writers.append((Trigger(period, phase), writer))
+
+    def add_analyzer(self, analyzer: Any, period: float, phase: float = 0.0) -> None:
+        """Attach an object with ``on_frame(frame)``; frames are built only if one is attached."""
+        self.analyzers.append((Trigger(period, phase), analyzer))
+
+    # ------------------------------------------------------------------ primitives ---
+    def search_pairs(self) -> None:
+        """Find pairs within the interaction range; new pairs start with no history (spec §3.2)."""
+        t0 = _time.perf_counter()
+        st = self.state
+        ni, nj = find_pairs(st.pos, st.radius, st.box, st.offset, self.hydro.lub_max_gap, self.hydro.interaction_range)
+        new = self.pairs.merge(ni, nj, st.n)
+        self.timers["search"] += _time.perf_counter() - t0
+        if len(new):
+            # geometry only: new interactions stay inert until their first update (LF_DEM)
+            sub = self.pairs.select(new)
+            sub.update_geometry(st)
+            for name in ("d", "sz", "r", "n", "xi"):
+                getattr(self.pairs, name)[new] = getattr(sub, name)
+        self._invalidate()
+
+    def update_interactions(self, vel: np.ndarray, dt: float, save_old: bool) -> None:
+        """Stretch increment with the pre-move geometry, new geometry, contact law (spec §7.1 step 4/7)."""
+        st, pl = self.state, self.pairs
+        t0 = _time.perf_counter()
+        if self.tangential and len(pl):
+            if save_old:
+                pl.xt_old[:] = pl.xt
+            self.max_slip = CK.increment_stretch(pl.i, pl.j, pl.n, pl.d, pl.state, st.radius, vel, st.rate, dt,
+                                                 pl.xt_old, pl.xt, pl.vslip)
+        t1 = _time.perf_counter()
+        pl.update_geometry(st)
+        pl.active[:] = True
+        t2 = _time.perf_counter()
+        self.contact.update(st, pl, dt)
+        for m in self.forces:
+            m.update(st, pl, dt)
+        self.timers["geometry"] += t2 - t1
+        self.timers["contacts"] += (t1 - t0) + (_time.perf_counter() - t2)
+        self._invalidate()
+
+    def advance_cell(self, dt: float) -> None:
+        st = self.state
+        self.boundary.advance(st.time, dt, st.rate)
+        st.time += dt
+        st.strain = self.boundary.strain
+        st.offset = self.boundary.offset
+        st.dt = dt
+        self._dt_sum += dt
+        self._dt_count += 1
+
+    def displace(self, x0: np.ndarray, vel: np.ndarray, dt: float, predictor_vel: np.ndarray | None = None) -> None:
+        """x = x0 + (u + U∞) dt, wrapped (spec §2.3). With ``predictor_vel`` the affine part is
+        the average of U∞ at x0 and at the predicted position (Heun on U∞ = γ̇ z e_x)."""
+        st = self.state
+        rate = st.rate
+        pos = x0 + vel[:, :3] * dt
+        zmid = x0[:, 2] if predictor_vel is None else x0[:, 2] + 0.5 * predictor_vel[:, 2] * dt
+        pos[:, 0] += rate * zmid * dt
+        self.boundary.wrap(pos)
+        st.pos = pos
+        self._invalidate()
+
+    def _invalidate(self) -> None:
+        if self._vel is not None:
+            self._vel_guess = self._vel
+        self._vel = None
+        self._components = None
+
+    # ------------------------------------------------------------------ hydrodynamics -
+    def _system(self):
+        st, pl = self.state, self.pairs
+        kind = HR.pair_kinds(pl.xi, pl.active, self.hydro.lub_max_gap, self._lub, True)
+        diag, offd = HR.assemble(pl.i, pl.j, pl.n, pl.xi, kind, st.radius, self.hydro.sd_coeff, self._lub,
+                                 self.hydro.delta, self.contact.cn, self.contact.ct)
+        return kind, diag, offd
+
+    def _rhs(self, kind: np.ndarray) -> dict[str, np.ndarray]:
+        """Right-hand side by force component (spec §4.9)."""
+        st, pl = self.state, self.pairs
+        N = st.n
+        comps: dict[str, np.ndarray] = {}
+        h = np.zeros((N, 6))
+        HR.rhs_strain(pl.i, pl.j, pl.n, pl.xi, kind, st.radius, self._lub, self.hydro.delta, st.rate, h)
+        comps["hydro"] = h
+        dsh = np.zeros((N, 6))
+        HR.rhs_dashpot(pl.i, pl.j, pl.n, pl.d, kind, st.radius, self.contact.cn, self.contact.ct, st.rate, dsh)
+        comps["dashpot"] = dsh
+        self._pair_forces = {}
+        for m in [self.contact, *self.forces]:
+            pf = m.forces(st, pl)
+            self._pair_forces[id(m)] = pf
+            out = comps.setdefault(m.group, np.zeros((N, 6)))
+            CK.scatter(pl.i, pl.j, pf.force, pf.torque_i, pf.torque_j, out)
+        return comps
+
+    def velocities(self, components: bool = False):
+        """Non-affine velocities (N, 6) at the current state; with ``components`` a dict by group."""
+        if components and self._components is not None:
+            return self._components
+        if not components and self._vel is not None:
+            return self._vel
+        t0 = _time.perf_counter()
+        kind, diag, offd = self._system()
+        rhs = self._rhs(kind)
+        self._kind = kind
+        t1 = _time.perf_counter()
+        self.timers["assembly"] += t1 - t0
+        pl = self.pairs
+        if components:
+            names = [k for k in rhs if np.any(rhs[k])]
+            if names:
+                sols = self.solver.solve_blocks(diag, offd, pl.i, pl.j, kind, np.stack([rhs[k] for k in names]))
+            comp = {k: np.zeros_like(v) for k, v in rhs.items()}
+            for k, s in zip(names, sols if names else []):
+                comp[k] = s
+            self._components = comp
+            vel = sum(comp.values())
+        else:
+            total = sum(rhs.values())
+            guess = self._vel_guess if self._vel_guess is not None and self._vel_guess.shape == total.shape else None
+            vel = self.solver.solve_blocks(diag, offd, pl.i, pl.j, kind, total, guess)
+        self.timers["solve"] += _time.perf_counter() - t1
+        if not np.isfinite(vel).all():
+            raise InstabilityError(f"non-finite velocities at strain {self.state.strain:.6g}")
+        self._vel = vel
+        return self._components if components else vel
+
+    # ------------------------------------------------------------------ stress --------
+    def sample(self, per_particle: bool = True) -> Sample:
+        """Stress by group at the current configuration (spec §8), internal units."""
+        comps = self.velocities(components=True)
+        t0 = _time.perf_counter()
+        st, pl = self.state, self.pairs
+        kind = self._kind
+        N = st.n
+        S = {g: np.zeros((N, 6)) for g in set(GROUPS) | set(comps)}
+        for g, v in comps.items():
+            stresslet_gu(pl.i, pl.j, pl.n, pl.xi, kind, st.radius, self._lub, self.hydro.delta, v, self._rot, S[g])
+        stresslet_me(pl.i, pl.j, pl.n, pl.xi, kind, st.radius, self._lub, self.hydro.delta, st.rate, S["hydro"])
+        if self.hydro.einstein_stresslet:
+            S["hydro"][:, 2] += (10.0 / 9.0) * st.radius**3 * 0.5 * st.rate
+        vel = self._vel
+        in_contact = pl.state > 0
+        # contact xF: springs + dashpot (total velocities)
+        fd = HR.dashpot_forces(pl.i, pl.j, pl.n, pl.d, kind, st.radius, self.contact.cn, self.contact.ct, st.rate, vel)
+        for m in [self.contact, *self.forces]:
+            pf = self._pair_forces[id(m)]
+            f = pf.force + fd if m is self.contact else pf.force
+            w = pf.stress_weight_i if pf.stress_weight_i is not None else np.full(len(pl), 0.5)
+            active = in_contact if m is self.contact else np.ones(len(pl), bool)
+            stresslet_xf(pl.i, pl.j, pl.d, f, w, active, S[m.group])
+        S["total"] = sum(S[g] for g in list(S))
+        V = st.volume
+        bulk_s = {g: bulk(S[g], V) for g in S}
+        sol = solvent(st.rate)
+        bulk_s["hydro"] = bulk_s["hydro"] + sol
+        bulk_s["total"] = bulk_s["total"] + sol
+        d = derived(bulk_s["total"], st.rate)
+        d["pressure_contact"] = -(bulk_s["contact"][0] + bulk_s["contact"][4] + bulk_s["contact"][5]) / 3.0
+        for g in GROUPS:
+            d[f"viscosity_{g}"] = 6.0 * math.pi * bulk_s[g][2] / st.rate
+        self.timers["stress"] += _time.perf_counter() - t0
+        return Sample(st.strain, st.time, st.rate, bulk_s, S if per_particle else None, d)
+
+    # ------------------------------------------------------------------ diagnostics ---
+    def diagnostics(self) -> dict[str, float]:
+        pl, st = self.pairs, self.state
+        nc = int(np.count_nonzero(pl.state > 0))
+        nf = int(np.count_nonzero(pl.state >= 2))
+        return {
+            "min_gap": float(pl.xi.min()) if len(pl) else math.inf,
+            "max_tangential_stretch": float(np.sqrt((pl.xt**2).sum(1)).max()) if len(pl) else 0.0,
+            "contacts_per_particle": 2.0 * nc / st.n,
+            "frictional_contacts_per_particle": 2.0 * nf / st.n,
+            "n_interactions": float(len(pl)),
+            "dt_mean": self._dt_sum / self._dt_count if self._dt_count else st.dt,
+        }
+
+    # ------------------------------------------------------------------ run loop ------
+    def initialize(self) -> None:
+        if self._initialized:
+            return
+        self.search_pairs()
+        self.pairs.update_geometry(self.state)
+        self.pairs.active[:] = True
+        self.contact.update(self.state, self.pairs, 0.0)
+        self._initialized = True
+
+    def run(self, strain: float, progress: Callable[["Simulation"], None] | None = None) -> None:
+        """Integrate to cumulative strain ``strain`` (see the module docstring for the order)."""
+        if not (math.isfinite(strain)):
+            raise ConfigError(f"end strain must be finite, got {strain!r}")
+        self.initialize()
+        st = self.state
+        if not self.steps:
+            self._fire(st.strain)
+        ops = [t for t, _ in self.writers] + [t for t, _ in self.analyzers]
+        while st.strain < strain - 1e-10:
+            nxt = min([strain] + [t.next_after(st.strain) for t in ops])
+            cap = (nxt - st.strain) / st.rate
+            self.integrator.step(self, cap)
+            self.steps += 1
+            if abs(st.strain - nxt) < 1e-8:
+                # snap the strain to the output instant (LF_DEM hits it within 1e-8)
+                st.strain = self.boundary.strain = nxt
+            self._check_health()
+            self._fire(st.strain)
+            if progress is not None:
+                progress(self)
+
+    def _check_health(self) -> None:
+        if not np.isfinite(self.state.pos).all():
+            raise InstabilityError(f"non-finite positions at strain {self.state.strain:.6g}")
+
+    def _fire(self, strain: float) -> None:
+        due_w = [w for t, w in self.writers if t.fires_at(strain)]
+        due_a = [a for t, a in self.analyzers if t.fires_at(strain)]
+        if not (due_w or due_a):
+            return
+        smp = self.sample(per_particle=True)
+        t0 = _time.perf_counter()
+        for w in due_w:
+            w.write(self, smp)
+        for a in due_a:
+            a.on_frame(self, smp)
+        self.timers["output"] += _time.perf_counter() - t0

@@ -1,0 +1,120 @@
+"""``shearnet analyze``: the network analysis of a run file or of LF_DEM outputs.
+
+    shearnet analyze RUN.h5 [--backend numba|igraph|networkx] [--overwrite]
+    shearnet analyze --lfdem PAR INT [--pst PST] --out OUT.h5 [--overwrite]
+
+Results go to the ``/analysis`` group (docs/analysis.md); a summary table is printed.
+The lead wires :func:`add_parser` / :func:`main` into ``shearnet/cli.py``.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ConfigError, OutputError, ShearnetError
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "analyze", help="frictional contact network analysis (k-cores, percolation, ...)",
+        description="Analyse the frictional contact network of a shearnet run (RUN.h5) or of "
+                    "LF_DEM outputs (--lfdem PAR INT --out OUT.h5); results go to /analysis.")
+    p.add_argument("run", nargs="?", help="shearnet run file (HDF5)")
+    p.add_argument("--lfdem", nargs=2, metavar=("PAR", "INT"), help="LF_DEM par_ and int_ files")
+    p.add_argument("--pst", help="LF_DEM pst_ file (per-particle stresslets, for stress by core)")
+    p.add_argument("--out", help="output HDF5 file for --lfdem")
+    p.add_argument("--backend", default="numba", help="graph backend: numba (default), igraph, networkx")
+    p.add_argument("--scope", default="lcc", choices=("lcc", "network"),
+                   help="coreness within the largest component (paper, default) or the whole network")
+    p.add_argument("--discard-strain", type=float, default=0.0, help="transient excluded from the averages")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing /analysis group")
+    p.set_defaults(func=main)
+    return p
+
+
+def main(args) -> int:
+    """Run the command; returns the exit status (ShearnetError messages -> status 2)."""
+    try:
+        return _main(args)
+    except ShearnetError as exc:
+        print(f"shearnet analyze: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+
+
+def _main(args) -> int:
+    import h5py
+
+    from .backends import get_backend
+    from .frames import Frames
+    from .run import RunStatistics
+
+    if (args.run is None) == (args.lfdem is None):
+        raise ConfigError("give either a run file (shearnet analyze RUN.h5) or --lfdem PAR INT --out OUT.h5")
+    backend = get_backend(args.backend)
+    t0 = time.perf_counter()
+    if args.lfdem:
+        if not args.out:
+            raise ConfigError("--lfdem needs --out OUT.h5 (where /analysis is written)")
+        frames = Frames.from_lfdem(args.lfdem[0], args.lfdem[1], args.pst)
+        target, mode = Path(args.out), "a"
+    else:
+        if args.out:
+            raise ConfigError("--out is only for --lfdem; a run file gets its /analysis group in place")
+        frames = Frames.from_h5(args.run)
+        target, mode = Path(args.run), "a"
+    t_read = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    res = backend.analyze(frames, lcc_only=args.scope == "lcc")
+    t_an = time.perf_counter() - t0
+    stats = RunStatistics(discard_strain=args.discard_strain).compute(res)
+    try:
+        h5 = h5py.File(target, mode)
+    except OSError as exc:
+        raise OutputError(f"{target}: cannot open for writing ({exc})") from None
+    with h5:
+        if "analysis" in h5 and not args.overwrite:
+            raise OutputError(f"{target}: /analysis already exists; pass --overwrite to replace it")
+        if args.lfdem:
+            for k, v in (("format", "shearnet-analysis"), ("N", frames.n), ("box", frames.box),
+                         ("source", frames.source)):
+                if k not in h5.attrs:
+                    h5.attrs[k] = v
+        res.write(h5, overwrite=args.overwrite)
+        stats.write(h5["analysis"])
+    print_summary(res, stats, target, backend.name, t_read, t_an)
+    return 0
+
+
+def print_summary(res, stats, target, backend: str, t_read: float, t_an: float) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    mean, sem = stats.mean, stats.sem
+    tab = Table(title=f"frictional contact network: {res.T} frames, N = {res.N} ({backend})")
+    tab.add_column("measure")
+    tab.add_column("time average", justify="right")
+    tab.add_column("± s.e.", justify="right")
+    tab.add_column("last frame", justify="right")
+    rows = [("n (fraction with Z_i>0)", "n"), ("Z (mean degree)", "Z"), ("Z_net = Z/n", "Z_net"),
+            ("f (LCC fraction)", "lcc_fraction"), ("f_net", "lcc_fraction_net"),
+            ("Molloy–Reed s (paper)", "molloy_reed"), ("Molloy–Reed (standard)", "molloy_reed_standard"),
+            ("max coreness", "max_coreness")]
+    for label, key in rows:
+        tab.add_row(label, f"{mean[key]:.4g}", f"{sem[key]:.2g}", f"{float(res.series(key)[-1]):.4g}")
+    for k in range(res.kmax + 1):
+        tab.add_row(f"f_{k} (coreness = {k})", f"{mean['f_k'][k]:.4g}", "", f"{res.f_k[-1, k]:.4g}")
+    for k in range(1, res.kmax + 1):
+        tab.add_row(f"{k}-core fraction", f"{mean['core_fraction'][k]:.4g}", "", f"{res.core_fraction[-1, k]:.4g}")
+    perc = mean["percolating"]
+    tab.add_row("percolating x / y / z", " / ".join(f"{p:.2f}" for p in perc), "",
+                " / ".join(str(bool(p)) for p in res.percolating[-1]))
+    if np.isfinite(res.core_stress).any():
+        for k in range(res.kmax + 1):
+            tab.add_row(f"σ̄^{k} (total, xz)", f"{mean['core_stress'][k]:.4g}", "", f"{res.core_stress[-1, k]:.4g}")
+    con = Console()
+    con.print(tab)
+    con.print(f"read {t_read:.2f} s, analysis {t_an:.3f} s; results in {target}:/analysis")

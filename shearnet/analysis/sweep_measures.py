@@ -1,0 +1,208 @@
+"""Measures over a set of runs (a φ × γ̇ sweep): flow curve, stress susceptibility
+χ_σ = ∂σ/∂γ̇, its maximum, the first 3-core, and Z-conditioned averages (paper Figs. 14–16).
+
+Each run enters as a :class:`RunSummary` (φ, γ̇, time-averaged σ and η, and the per-frame
+Z, f_k and γ̇ series), built from arrays or read from a run file with ``/rheology`` and
+``/analysis`` groups.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from ..errors import ConfigError, InputFileError
+from .results import NetworkResult
+
+XZ = 2
+
+
+@dataclass
+class RunSummary:
+    """What the sweep measures need from one run."""
+
+    phi: float
+    rate: float
+    stress: float  # time-averaged shear stress σ_xz (output units)
+    viscosity: float = float("nan")  # time-averaged η_r
+    Z: np.ndarray = field(default_factory=lambda: np.zeros(0))  # per frame
+    f_k: np.ndarray = field(default_factory=lambda: np.zeros((0, 1)))  # per frame × k
+    frame_rate: np.ndarray | None = None  # per-frame shear rate (rate control: constant)
+    stress_sem: float = float("nan")
+    source: str = ""
+
+    @classmethod
+    def from_result(cls, result: NetworkResult, *, phi: float, rate: float, stress: float,
+                    viscosity: float = float("nan"), discard_strain: float = 0.0, **kw) -> "RunSummary":
+        sel = result.strain >= discard_strain - 1e-12
+        fr = result.shear_rate[sel]
+        if not np.all(np.isfinite(fr)):
+            fr = np.full(sel.sum(), rate)
+        return cls(phi=phi, rate=rate, stress=stress, viscosity=viscosity, Z=result.Z[sel],
+                   f_k=result.f_k[sel], frame_rate=fr, **kw)
+
+    @classmethod
+    def from_h5(cls, path: str | Path, discard_strain: float = 0.0) -> "RunSummary":
+        """From a run file: ``/rheology`` (σ, η, γ̇) and ``/analysis`` (Z, f_k)."""
+        import h5py
+
+        from .run import block_sem
+
+        path = Path(path)
+        try:
+            h5 = h5py.File(path, "r")
+        except (OSError, FileNotFoundError) as exc:
+            raise InputFileError(f"{path}: cannot open run file ({exc})") from None
+        with h5:
+            if "rheology" not in h5:
+                raise InputFileError(f"{path}: no /rheology group (needed for the flow curve)")
+            rh = h5["rheology"]
+            strain = rh["strain"][()]
+            sel = strain >= discard_strain - 1e-12
+            if not sel.any():
+                raise ConfigError(f"{path}: discard_strain {discard_strain} removes every sample")
+            sig = rh["stress"][()][sel, XZ]
+            eta = rh["viscosity"][()][sel] if "viscosity" in rh else np.full(sel.sum(), np.nan)
+            rates = rh["shear_rate"][()][sel] if "shear_rate" in rh else None
+            rate = float(h5.attrs.get("rate_in_force_units", np.nan))
+            if not np.isfinite(rate) and rates is not None:
+                rate = float(np.mean(rates))
+            phi = float(h5.attrs.get("phi", np.nan))
+            res = NetworkResult.read(h5)
+        return cls.from_result(res, phi=phi, rate=rate, stress=float(np.mean(sig)),
+                               viscosity=float(np.mean(eta)), discard_strain=discard_strain,
+                               stress_sem=block_sem(sig), source=str(path))
+
+
+def _group(runs: Iterable[RunSummary]) -> dict[float, list[RunSummary]]:
+    out: dict[float, list[RunSummary]] = {}
+    for r in runs:
+        out.setdefault(round(float(r.phi), 10), []).append(r)
+    for v in out.values():
+        v.sort(key=lambda r: r.rate)
+    return dict(sorted(out.items()))
+
+
+def flow_curve(runs: Sequence[RunSummary]) -> dict[float, dict[str, np.ndarray]]:
+    """Per φ: sorted ``rate``, ``stress`` σ(γ̇), ``viscosity`` η(γ̇) and ``stress_sem``."""
+    out = {}
+    for phi, rs in _group(runs).items():
+        out[phi] = {"rate": np.array([r.rate for r in rs]), "stress": np.array([r.stress for r in rs]),
+                    "viscosity": np.array([r.viscosity for r in rs]),
+                    "stress_sem": np.array([r.stress_sem for r in rs])}
+    return out
+
+
+def smooth(y: np.ndarray, window: int) -> np.ndarray:
+    """Centred moving average over ``window`` (odd) points, shrinking at the ends."""
+    y = np.asarray(y, float)
+    if window <= 1:
+        return y.copy()
+    if window % 2 == 0:
+        raise ConfigError(f"smoothing window must be odd, got {window}")
+    h = window // 2
+    out = np.empty_like(y)
+    for i in range(len(y)):
+        a, b = max(0, i - h), min(len(y), i + h + 1)
+        w = min(i - a, b - 1 - i)  # symmetric window keeps linear functions exact
+        out[i] = y[i - w:i + w + 1].mean()
+    return out
+
+
+def stress_susceptibility(rate: np.ndarray, stress: np.ndarray, smoothing: int = 1,
+                          log: bool = False) -> np.ndarray:
+    """χ_σ = ∂σ/∂γ̇ by second-order finite differences on the (non-uniform) rate grid.
+
+    ``smoothing`` (odd number of points) applies a centred moving average to σ first;
+    with ``log`` the derivative is taken on ln γ̇ and divided by γ̇,
+    χ_σ = (1/γ̇) ∂σ/∂ln γ̇ (better conditioned on a geometric rate grid).
+    """
+    rate = np.asarray(rate, float)
+    stress = np.asarray(stress, float)
+    if rate.shape != stress.shape or rate.ndim != 1:
+        raise ConfigError("rate and stress must be 1-D arrays of equal length")
+    if len(rate) < 2:
+        raise ConfigError("χ_σ needs at least two shear rates")
+    order = np.argsort(rate)
+    r, s = rate[order], smooth(stress[order], smoothing)
+    if np.any(np.diff(r) <= 0):
+        raise ConfigError("shear rates must be distinct")
+    if log:
+        chi = np.gradient(s, np.log(r)) / r
+    else:
+        chi = np.gradient(s, r)
+    out = np.empty_like(chi)
+    out[order] = chi
+    return out
+
+
+def rate_of_max(rate: np.ndarray, values: np.ndarray) -> float:
+    """Shear rate at which ``values`` (e.g. χ_σ) is largest."""
+    values = np.asarray(values, float)
+    if not np.isfinite(values).any():
+        return float("nan")
+    return float(np.asarray(rate)[np.nanargmax(values)])
+
+
+def first_core_rate(runs: Sequence[RunSummary], k: int = 3, min_fraction: float = 0.0,
+                    min_time: float = 0.0) -> float:
+    """Lowest shear rate at which a k-core appears.
+
+    A run "has" a k-core when the fraction of frames whose k-core (coreness ≥ k) holds more
+    than ``min_fraction`` of the particles exceeds ``min_time`` (defaults: any frame with
+    any k-core particle). Runs of one φ only.
+    """
+    rs = sorted(runs, key=lambda r: r.rate)
+    if len({round(r.phi, 10) for r in rs}) > 1:
+        raise ConfigError("first_core_rate: give the runs of one volume fraction")
+    for r in rs:
+        fk = np.atleast_2d(r.f_k)
+        core = fk[:, k:].sum(axis=1) if fk.shape[1] > k else np.zeros(len(fk))
+        if len(core) and np.mean(core > min_fraction) > min_time:
+            return float(r.rate)
+    return float("nan")
+
+
+def z_conditioned(runs: Sequence[RunSummary], bins: int | np.ndarray = 40,
+                  z_range: tuple[float, float] | None = None) -> dict[str, np.ndarray]:
+    """Average f_k and γ̇ over the frames of all ``runs`` binned by their instantaneous Z.
+
+    Returns ``Z`` (bin centres), ``edges``, ``count`` (frames per bin), ``f_k`` (bins × k;
+    f_k^Z), ``core_fraction`` (bins × k) and ``rate`` (γ̇^Z), NaN for empty bins (Figs. 14–15).
+    """
+    if not runs:
+        raise ConfigError("z_conditioned: no runs")
+    Z = np.concatenate([np.asarray(r.Z, float) for r in runs])
+    K = max(np.atleast_2d(r.f_k).shape[1] for r in runs)
+    fk = np.concatenate([np.pad(np.atleast_2d(r.f_k), ((0, 0), (0, K - np.atleast_2d(r.f_k).shape[1])))
+                         for r in runs])
+    rate = np.concatenate([np.asarray(r.frame_rate if r.frame_rate is not None else np.full(len(r.Z), r.rate),
+                                      float) for r in runs])
+    edges = np.histogram_bin_edges(Z, bins=bins, range=z_range)
+    idx = np.clip(np.searchsorted(edges, Z, side="right") - 1, 0, len(edges) - 2)
+    inside = (Z >= edges[0]) & (Z <= edges[-1])
+    nb = len(edges) - 1
+    count = np.bincount(idx[inside], minlength=nb)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        f = np.stack([np.bincount(idx[inside], weights=fk[inside, k], minlength=nb) for k in range(K)], axis=1)
+        f = f / count[:, None]
+        g = np.bincount(idx[inside], weights=rate[inside], minlength=nb) / count
+    f[count == 0] = np.nan
+    g[count == 0] = np.nan
+    cf = np.cumsum(f[:, ::-1], axis=1)[:, ::-1]
+    return {"Z": 0.5 * (edges[1:] + edges[:-1]), "edges": edges, "count": count, "f_k": f,
+            "core_fraction": cf, "rate": g}
+
+
+def sweep_table(runs: Sequence[RunSummary], smoothing: int = 1, k: int = 3) -> dict[float, dict[str, object]]:
+    """Per φ: the flow curve, χ_σ, the rate of max χ_σ and of the first k-core."""
+    out = {}
+    curves = flow_curve(runs)
+    groups = _group(runs)
+    for phi, c in curves.items():
+        chi = stress_susceptibility(c["rate"], c["stress"], smoothing) if len(c["rate"]) > 1 else np.full(1, np.nan)
+        out[phi] = {**c, "chi": chi, "rate_max_chi": rate_of_max(c["rate"], chi),
+                    "rate_first_core": first_core_rate(groups[phi], k=k)}
+    return out

@@ -26,9 +26,13 @@ the same recipe natively:
    independent all-pairs scan (a failure there is a bug, raised as an error).
 
 The run is deterministic for a given seed (sequential numba loops, fixed summation order).
-It reaches φ = 0.60 for N = 500 in about a second; above what the relaxation can reach
-(random bidisperse packings jam near φ ≈ 0.64, ≈ 0.62 once inflated) it stops after
-``max_steps`` iterations or when progress stalls and raises :class:`ConfigError`, never hangs.
+It reaches φ = 0.60 for N = 500 in about 0.1 s (plus the one-off numba compilation) and
+φ = 0.62 in under a second; measured over 8 seeds, φ = 0.60 always succeeds (N = 50 … 500),
+φ = 0.62 always for N ≥ 200 but not for N = 50 (small systems jam earlier), φ = 0.63 only
+for some seeds. φ ≥ :data:`PHI_MAX` (0.635) is refused at once (random
+bidisperse packings jam near 0.64, and the radii are inflated); below that, if the relaxation
+stalls (no progress of the minimum gap for 8000 steps) or exceeds ``max_steps`` it raises
+:class:`ConfigError` instead of hanging.
 """
 from __future__ import annotations
 
@@ -44,7 +48,7 @@ from .errors import ConfigError
 __all__ = ["PackingResult", "species_counts", "box_length", "random_packing", "PHI_MAX"]
 
 #: volume fractions at or above this are refused before trying (random close packing)
-PHI_MAX = 0.64
+PHI_MAX = 0.635
 #: φ must lie in (0, PHI_LIMIT) (anything ≥ 0.74 cannot be packed by spheres at all)
 PHI_LIMIT = 0.74
 
@@ -283,7 +287,8 @@ def random_packing(
     if phi >= PHI_MAX:
         raise ConfigError(
             f"phi = {phi:g} is above what the random packer can reach (random bidisperse packings "
-            f"jam near {PHI_MAX:g}; at most about 0.62 with the inflated radii); use phi <= 0.62"
+            f"jam near 0.64, and the radii are inflated by 1 %); phi <= 0.60 always works, up to "
+            "about 0.62 for N >= 200"
         )
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ConfigError(f"seed must be a non-negative integer, not {seed!r}")
@@ -307,14 +312,14 @@ def random_packing(
     nc = int(L // reach)
     if nc < 3:
         nc = 1  # brute force
-    steps, g, status = _relax(pos, rad_inf, L, nc, float(target_gap), int(max_steps), 0.5, 0.1, 20_000)
+    steps, g, status = _relax(pos, rad_inf, L, nc, float(target_gap), int(max_steps), 0.5, 0.1, 8_000)
     seconds = time.perf_counter() - t0
     if status != 0:
         why = "stopped making progress" if status == 2 else f"did not converge in {max_steps} steps"
         raise ConfigError(
             f"cannot pack N = {n} spheres at phi = {phi:g} without overlaps: the relaxation {why} "
             f"(minimum reduced gap {g:.4f} with radii inflated by {inflate:g}, target {target_gap:g}); "
-            "this phi is above what the packer reaches, use a lower phi (<= 0.62)"
+            "this phi is above what the packer reaches; phi <= 0.60 always works, up to about 0.62 for N >= 200"
         )
     from .io.lfdem_config import min_reduced_gap
 

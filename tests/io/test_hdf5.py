@@ -352,9 +352,10 @@ def test_sigkill_during_checkpoint_writes_keeps_a_complete_checkpoint(tmp_path):
         seq = cc.check_checkpoint_file(path, size)  # exact content of the chosen one
         assert seq >= (done[-1] if done else 0)
         assert seq <= (done[-1] if done else 0) + 1  # at most the one in flight, complete
-        with h5py.File(path, "r") as f:  # plain h5py sees it too
-            names = [n for n in ("checkpoint", "checkpoint_new", "checkpoint_old") if n in f]
-            assert names or seq == 0
+        with h5py.File(path, "r") as f:  # plain h5py: the rule is simple to apply
+            slots = [f["checkpoint"][s] for s in ("a", "b")]
+            best = max((int(g.attrs["seq"]) for g in slots if g.attrs["complete"]), default=0)
+            assert best == seq
         seen.append(seq)
     assert max(seen) >= 2  # the kills hit after a few replacements
 
@@ -375,6 +376,8 @@ def test_checkpoint_round_trip_and_replacement(tmp_path):
         w.write_checkpoint(0.06, {"positions": arrays["positions"] + 1}, {"stage": 2})
         with pytest.raises(OutputError, match="invalid checkpoint array name"):
             w.write_checkpoint(0.1, {"a/b": np.zeros(1)}, {})
+        with pytest.raises(OutputError, match="invalid checkpoint array name"):
+            w.write_checkpoint(0.1, {"_manifest": np.zeros(1)}, {})
         with pytest.raises(OutputError, match="plain values"):
             w.write_checkpoint(0.1, {}, {"x": np.zeros(2)})
     with open_run(path) as r:
@@ -384,13 +387,19 @@ def test_checkpoint_round_trip_and_replacement(tmp_path):
         assert cp.n_contacts == sum(cc.n_contacts(j) for j in range(3))
         assert np.array_equal(cp.arrays["positions"], arrays["positions"] + 1)
     with h5py.File(path, "r") as f:
-        assert "checkpoint" in f and "checkpoint_new" not in f and "checkpoint_old" not in f
-        assert f["checkpoint"].attrs["seq"] == 2
+        assert sorted(f["checkpoint"]) == ["a", "b"]
+        assert f["checkpoint/b"].attrs["seq"] == 2 and f["checkpoint/b"].attrs["complete"] == 1
+        assert f["checkpoint/a"].attrs["seq"] == 1  # the previous one, kept as a fallback
 
     with make_writer(path, overwrite=True) as w:
         w.write_checkpoint(0.5, arrays, scalars)
+        w.write_checkpoint(0.6, {"positions": np.zeros((2, 2), np.int16)}, {})  # in b
+        shrunk = {**arrays, "spring": arrays["spring"][:1], "zero_d": np.array(2.5)}
+        w.write_checkpoint(0.7, shrunk, scalars)  # back in a: shrinks, adds a name
     with open_run(path) as r:
         cp = r.checkpoint()
+    assert cp.strain == 0.7 and cp.arrays["zero_d"].shape == () and cp.arrays["zero_d"] == 2.5
+    arrays = shrunk
     for k, v in arrays.items():
         assert cp.arrays[k].dtype == v.dtype and np.array_equal(cp.arrays[k], v)
     back = cp.scalars
@@ -402,27 +411,24 @@ def test_checkpoint_round_trip_and_replacement(tmp_path):
 
 
 def test_reader_prefers_complete_newest_checkpoint(tmp_path):
-    """The states a kill can leave between the steps of the name swap."""
+    """The states a kill can leave between the steps of a checkpoint write."""
     path = tmp_path / "run.h5"
     with make_writer(path) as w:
-        w.write_checkpoint(1.0, {"x": np.ones(3)}, {"s": 1})
-        w.write_checkpoint(2.0, {"x": np.full(3, 2.0)}, {"s": 2})
-    with h5py.File(path, "r+") as f:  # killed after the first move
-        f.move("checkpoint", "checkpoint_old")
-        f.copy("checkpoint_old", "checkpoint_new")
-        f["checkpoint_new"].attrs["seq"] = 3
-        f["checkpoint_new"].attrs["strain"] = 3.0
-    with open_run(path) as r:
-        assert r.checkpoint().strain == 3.0
-    with h5py.File(path, "r+") as f:  # killed while writing the new one
-        f["checkpoint_new"].attrs["complete"] = 0
+        w.write_checkpoint(1.0, {"x": np.ones(3)}, {"s": 1})  # slot a, seq 1
+        w.write_checkpoint(2.0, {"x": np.full(3, 2.0)}, {"s": 2})  # slot b, seq 2
     with open_run(path) as r:
         assert r.checkpoint().strain == 2.0
-    # resume keeps exactly the chosen one, under /checkpoint
-    with make_writer(path, resume=True) as w:
-        assert w.checkpoint.strain == 2.0
-    with h5py.File(path, "r") as f:
-        assert sorted(k for k in f if k.startswith("checkpoint")) == ["checkpoint"]
+    with h5py.File(path, "r+") as f:  # killed while rewriting slot a (marked incomplete)
+        f["checkpoint/a"].attrs.modify("complete", 0)
+        f["checkpoint/a"].attrs.modify("seq", 3)
+    with open_run(path) as r:
+        assert r.checkpoint().strain == 2.0
+    with h5py.File(path, "r+") as f:  # an unreadable slot is skipped, not fatal
+        del f["checkpoint/b"].attrs["seq"]
+    with open_run(path) as r:
+        assert r.checkpoint() is None
+    with pytest.raises(OutputError, match="no complete checkpoint"):
+        make_writer(path, resume=True)
 
 
 def test_resume_truncates_samples_after_the_checkpoint(tmp_path):
@@ -457,8 +463,8 @@ def test_sigkill_then_resume_gives_the_uninterrupted_result(tmp_path):
                 "flushed") and seen[-2].startswith("flushed"):
             break
     kill(p)
-    with h5py.File(path, "r") as f:  # samples beyond the checkpoint exist: truncation matters
-        assert f["rheology"].attrs["n_committed"] > f["checkpoint"].attrs["n_rheology"]
+    with open_run(path) as r:  # samples beyond the checkpoint exist: truncation matters
+        assert r.n_rheology > r.checkpoint().n_rheology > 0
     assert (tmp_path / "run.h5.lock").exists()  # stale lock left behind, taken over below
     args = ["--flush-every", "2", "--checkpoint-every", "8", "--until", "60"]
     q = subprocess.run([sys.executable, CHILD, "samples", str(path), "--resume", *args],

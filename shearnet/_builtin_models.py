@@ -1,11 +1,23 @@
-"""Table of built-in models (kept next to builtin.py so subsystems can add lines)."""
+"""Table of built-in models, registered through the public ``shearnet_register`` hook."""
 from __future__ import annotations
 
 
 def register(registry) -> None:
+    from .boundary.sheared_cube import LeesEdwards
+    from .contact.models import CoulombContact, CriticalLoadContact, FrictionlessContact
+    from .contact.repulsion import Repulsion
+    from .hydro.solver import SOLVERS
+    from .integrate.steppers import Euler, PredictorCorrector
+
+    for cls in (FrictionlessContact, CoulombContact, CriticalLoadContact, Repulsion):
+        registry.add("force_model", cls)
+    for cls in (Euler, PredictorCorrector):
+        registry.add("integrator", cls)
+    for cls in SOLVERS:
+        registry.add("solver", cls)
+    registry.add("boundary", LeesEdwards)
     try:
         from .analysis import register as register_analysis
-    except ImportError:
-        register_analysis = None
-    if register_analysis is not None:
-        register_analysis(registry)
+    except ImportError:  # analysis subpackage incomplete
+        return
+    register_analysis(registry)

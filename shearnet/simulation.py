@@ -152,6 +152,7 @@ class Simulation:
         self._components: dict[str, np.ndarray] | None = None
         self.writers: list[tuple[Trigger, Any]] = []
         self.analyzers: list[tuple[Trigger, Any]] = []
+        self.checkpointers: list[tuple[Trigger, Callable[["Simulation"], None]]] = []
         self.steps = 0
         self.timers: dict[str, float] = {k: 0.0 for k in ("search", "geometry", "contacts", "assembly", "solve", "stress", "output")}
         self._initialized = False
@@ -162,6 +163,10 @@ class Simulation:
     def add_writer(self, writer: Any, period: float, phase: float = 0.0) -> None:
         """Attach an object with ``write_sample(sim, sample)`` / ``write_frame(sim, sample)``."""
         self.writers.append((Trigger(period, phase), writer))
+
+    def add_checkpoint(self, callback: Callable[["Simulation"], None], period: float) -> None:
+        """Call ``callback(sim)`` every ``period`` strain (after the samples of that instant)."""
+        self.checkpointers.append((Trigger(period), callback))
 
     def add_analyzer(self, analyzer: Any, period: float, phase: float = 0.0) -> None:
         """Attach an object with ``on_frame(frame)``; frames are built only if one is attached."""
@@ -341,6 +346,40 @@ class Simulation:
             "dt_mean": self._dt_sum / self._dt_count if self._dt_count else st.dt,
         }
 
+    # ------------------------------------------------------------------ checkpoints ---
+    def checkpoint_state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Everything needed to continue bit-identically (taken between steps)."""
+        st = self.state
+        arrays = {f"pairs_{k}": v for k, v in self.pairs.arrays().items()}
+        arrays["positions"] = st.pos
+        arrays["radius"] = st.radius
+        arrays["box"] = st.box
+        if self._vel_guess is not None:
+            arrays["velocity_guess"] = self._vel_guess
+        if self._vel is not None:
+            arrays["velocity"] = self._vel
+        scalars = {
+            "strain": st.strain, "time": st.time, "offset": st.offset, "rate": st.rate, "dt": st.dt,
+            "boundary_strain": self.boundary.strain, "steps": self.steps, "max_slip": self.max_slip,
+            "dt_sum": self._dt_sum, "dt_count": self._dt_count, "initialized": self._initialized,
+        }
+        return arrays, scalars
+
+    def restore_state(self, arrays: dict[str, np.ndarray], scalars: dict[str, Any]) -> None:
+        """Inverse of :meth:`checkpoint_state`."""
+        st = self.state
+        st.pos = np.array(arrays["positions"], dtype=float)
+        st.strain, st.time, st.offset = scalars["strain"], scalars["time"], scalars["offset"]
+        st.rate, st.dt = scalars["rate"], scalars["dt"]
+        self.boundary.strain, self.boundary.offset = scalars["boundary_strain"], scalars["offset"]
+        self.steps, self.max_slip = int(scalars["steps"]), scalars["max_slip"]
+        self._dt_sum, self._dt_count = scalars["dt_sum"], int(scalars["dt_count"])
+        self.pairs = PairList(**{k[6:]: np.array(v) for k, v in arrays.items() if k.startswith("pairs_")})
+        self._vel_guess = np.array(arrays["velocity_guess"]) if "velocity_guess" in arrays else None
+        self._vel = None
+        self._components = None
+        self._initialized = bool(scalars["initialized"])
+
     # ------------------------------------------------------------------ run loop ------
     def initialize(self) -> None:
         if self._initialized:
@@ -359,7 +398,7 @@ class Simulation:
         st = self.state
         if not self.steps:
             self._fire(st.strain)
-        ops = [t for t, _ in self.writers] + [t for t, _ in self.analyzers]
+        ops = [t for t, _ in self.writers] + [t for t, _ in self.analyzers] + [t for t, _ in self.checkpointers]
         while st.strain < strain - 1e-10:
             nxt = min([strain] + [t.next_after(st.strain) for t in ops])
             cap = (nxt - st.strain) / st.rate
@@ -370,6 +409,9 @@ class Simulation:
                 st.strain = self.boundary.strain = nxt
             self._check_health()
             self._fire(st.strain)
+            for t, cb in self.checkpointers:
+                if t.fires_at(st.strain):
+                    cb(self)
             if progress is not None:
                 progress(self)
 

@@ -1,0 +1,168 @@
+"""Command line: ``shearnet run | lfdem | analyze | plugins``.
+
+Every error a user can cause is printed as one message with exit status 2, no traceback.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from . import __version__
+from .errors import ShearnetError
+
+
+def _add_run(sub) -> None:
+    p = sub.add_parser("run", help="run a simulation from a TOML configuration")
+    p.add_argument("config", nargs="?", help="TOML configuration (omit with --resume)")
+    p.add_argument("--out", help="output HDF5 file (default: <config name>.h5)")
+    p.add_argument("--phi", type=float)
+    p.add_argument("--rate", type=float, help="shear rate in the run's force units")
+    p.add_argument("--strain", type=float, help="end strain")
+    p.add_argument("--n", type=int, help="number of particles")
+    p.add_argument("--seed", type=int)
+    p.add_argument("--overwrite", action="store_true", help="replace an existing output file")
+    p.add_argument("--resume", metavar="RUN.h5", help="continue the run stored in RUN.h5")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _add_lfdem(sub) -> None:
+    p = sub.add_parser("lfdem", help="run an LF_DEM case from LF_DEM's own parameter and configuration files")
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("-r", dest="rate", metavar="RATE", help="imposed shear rate with unit, e.g. 0.1cl")
+    g.add_argument("-s", dest="stress", metavar="STRESS", help="imposed shear stress with unit, e.g. 5r")
+    p.add_argument("configuration", help="LF_DEM configuration file (.dat or .bin)")
+    p.add_argument("parameters", help="LF_DEM parameter file")
+    p.add_argument("--out", required=True, help="output HDF5 file")
+    p.add_argument("--overwrite", action="store_true")
+    p.add_argument("--quiet", action="store_true")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="shearnet", description="LF-DEM shear-thickening suspensions and their contact networks")
+    parser.add_argument("--version", action="version", version=f"shearnet {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+    _add_run(sub)
+    _add_lfdem(sub)
+    sub.add_parser("plugins", help="list registered models and backends")
+    try:
+        from .analysis import cli as analysis_cli
+
+        analysis_cli.add_parser(sub)
+    except ImportError:  # pragma: no cover
+        analysis_cli = None
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "run":
+            return cmd_run(args)
+        if args.command == "lfdem":
+            return cmd_lfdem(args)
+        if args.command == "plugins":
+            return cmd_plugins(args)
+        if args.command == "analyze" and analysis_cli is not None:
+            return analysis_cli.main(args)
+    except ShearnetError as exc:
+        print(f"shearnet: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("shearnet: interrupted", file=sys.stderr)
+        return 130
+    parser.error(f"unknown command {args.command}")
+    return 2
+
+
+def _progress(target: float, quiet: bool):
+    """A rich progress bar over strain (strain, steps/s, ETA); no-op when quiet or not a TTY."""
+    if quiet:
+        return None, None
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    prog = Progress(TextColumn("strain {task.completed:.3f}/{task.total:.3f}"), BarColumn(),
+                    TextColumn("{task.fields[rate]:.0f} steps/s"), TimeRemainingColumn(), transient=False)
+    task = prog.add_task("run", total=target, rate=0.0)
+    state = {"t": time.perf_counter(), "steps": 0}
+
+    def update(sim) -> None:
+        now = time.perf_counter()
+        if now - state["t"] > 0.5:
+            rate = (sim.steps - state["steps"]) / (now - state["t"])
+            state.update(t=now, steps=sim.steps)
+            prog.update(task, completed=sim.state.strain, rate=rate)
+
+    return prog, update
+
+
+def _execute(cfg, out: Path, args, resume: bool = False, end_strain=None) -> int:
+    from .runner import run_config, summarize
+
+    target = float(end_strain if end_strain is not None else cfg["run"]["strain"])
+    prog, update = _progress(target, args.quiet)
+    if prog is not None:
+        prog.start()
+    try:
+        res = run_config(cfg, out, overwrite=getattr(args, "overwrite", False), resume=resume,
+                         progress=update, end_strain=end_strain)
+    finally:
+        if prog is not None:
+            prog.stop()
+    summ = summarize(out)
+    status = "interrupted (checkpoint written; continue with --resume)" if res["interrupted"] else "finished"
+    print(f"run {status}: strain {res['strain']:.4f}, {res['steps']} steps in {res['wall']:.1f} s "
+          f"({res['steps'] / max(res['wall'], 1e-9):.0f} steps/s)")
+    print(f"  relative viscosity <eta_r> = {summ['viscosity']:.4g} ± {summ['viscosity_err']:.2g}  "
+          f"frictional contacts per particle <Z> = {summ['frictional_Z']:.3g} ± {summ['frictional_Z_err']:.2g}  "
+          f"(averaged over strain >= {summ['averaged_from']:.3g}, {summ['samples']} samples)")
+    print(f"  output: {Path(out).resolve()}")
+    return 130 if res["interrupted"] else 0
+
+
+def cmd_run(args) -> int:
+    from .config import apply_overrides, load_toml
+    from .errors import ConfigError
+
+    if args.resume:
+        from .io.hdf5 import open_run
+
+        out = Path(args.resume)
+        with open_run(out) as rd:
+            cfg = rd.config
+        from .config import default_config, merge
+
+        cfg = merge(default_config(), cfg, source=str(out))
+        return _execute(cfg, out, args, resume=True, end_strain=args.strain)
+    if not args.config:
+        raise ConfigError("give a configuration file (shearnet run CONFIG.toml) or --resume RUN.h5")
+    cfg = apply_overrides(load_toml(args.config), phi=args.phi, rate=args.rate, strain=args.strain, n=args.n,
+                          seed=args.seed)
+    out = Path(args.out) if args.out else Path(args.config).with_suffix(".h5")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    return _execute(cfg, out, args)
+
+
+def cmd_lfdem(args) -> int:
+    from .io.lfdem_compat import lfdem_to_config
+
+    cfg = lfdem_to_config(args.parameters, args.configuration, rate=args.rate, stress=args.stress)
+    return _execute(cfg, Path(args.out), args)
+
+
+def cmd_plugins(args) -> int:
+    from rich.console import Console
+    from rich.table import Table
+
+    from .plugins import get_registry
+
+    reg = get_registry()
+    t = Table(title="shearnet plugins")
+    for col in ("kind", "name", "class", "package", "version"):
+        t.add_column(col)
+    for e in reg.entries():
+        t.add_row(e.kind, e.name, f"{getattr(e.obj, '__module__', '')}.{getattr(e.obj, '__qualname__', '')}",
+                  e.source, e.version)
+    Console().print(t)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

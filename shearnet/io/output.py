@@ -1,0 +1,130 @@
+"""The HDF5 output operation: converts engine samples to output units and hands them to
+:class:`~shearnet.io.hdf5.RunWriter` (layout: docs/format.md).
+
+Unit conversions follow LF_DEM (spec §1.4): stresses and stresslets × 6π γ̇_tilde,
+viscosities × 6π (already relative), rate × γ̇_tilde, time ÷ γ̇_tilde, forces × γ̇_tilde.
+"""
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .hdf5 import RunWriter
+from .sample import FrameSample, RheologySample
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..simulation import Sample, Simulation
+
+GROUPS = ("hydro", "contact", "dashpot", "repulsion")
+
+
+def rheology_record(sim: "Simulation", smp: "Sample") -> RheologySample:
+    u = sim.units
+    sf = u.stress_factor
+    d = smp.derived
+    diag = sim.diagnostics()
+    return RheologySample(
+        strain=smp.strain,
+        time=smp.time * u.force_factor,
+        shear_rate=smp.rate / u.force_factor,
+        viscosity=d["viscosity"],
+        stress=smp.stress["total"] * sf,
+        group_stress={g: smp.stress[g] * sf for g in GROUPS if g in smp.stress},
+        N1=d["N1"], N2=d["N2"],
+        pressure=d["pressure"] * sf, pressure_contact=d["pressure_contact"] * sf,
+        min_gap=diag["min_gap"], max_tangential_stretch=diag["max_tangential_stretch"],
+        contacts_per_particle=diag["contacts_per_particle"],
+        frictional_contacts_per_particle=diag["frictional_contacts_per_particle"],
+        n_interactions=int(diag["n_interactions"]), dt_mean=diag["dt_mean"],
+    )
+
+
+def frame_record(sim: "Simulation", smp: "Sample", particle_stress: bool = True) -> FrameSample:
+    u = sim.units
+    pl = sim.pairs
+    c = pl.state > 0
+    ps: dict[str, np.ndarray] = {}
+    if particle_stress and smp.particle_stress is not None:
+        ps = {g: v * u.stress_factor for g, v in smp.particle_stress.items() if g in GROUPS or g == "total"}
+    return FrameSample(
+        strain=smp.strain, time=smp.time * u.force_factor, shear_rate=smp.rate / u.force_factor,
+        le_offset=sim.state.offset, positions=sim.state.pos.copy(), particle_stress=ps,
+        pairs=np.stack([pl.i[c], pl.j[c]], axis=1).astype(np.int32),
+        state=pl.state[c].astype(np.int8), normal_force=pl.fn[c] / u.scale_value(u.scale) if len(pl) else pl.fn[c],
+    )
+
+
+class HDF5Output:
+    """Writes samples (``/rheology``), frames (``/frames``) and checkpoints of one run.
+
+    Attach with :meth:`attach`; it registers one operation per clock on the simulation.
+    """
+
+    def __init__(self, path: str, sim: "Simulation", config: dict[str, Any], *, overwrite: bool = False,
+                 resume: bool = False, frames: bool = True, particle_stress: bool = True,
+                 compression: str | None = None, flush_interval: float | None = 1.0,
+                 must_match: list[str] | None = None) -> None:
+        self.sim = sim
+        self.frames = frames
+        self.particle_stress = particle_stress
+        self.writer = RunWriter(
+            path, config=config, radius=sim.state.radius, box=sim.state.box, phi=sim.state.phi,
+            force_unit=sim.units.scale, rate_in_force_units=sim.units.rate, overwrite=overwrite,
+            resume=resume, stress_groups=GROUPS, compression=compression or None,
+            flush_interval=flush_interval, must_match=must_match,
+        )
+
+    def attach(self, sample_interval: float, frame_interval: float, sample_phase: float = 0.0,
+               frame_phase: float = 0.0) -> None:
+        self.sim.add_writer(_Rheology(self), sample_interval, sample_phase)
+        if self.frames:
+            self.sim.add_writer(_Frames(self), frame_interval, frame_phase)
+
+    def checkpoint(self, sim: "Simulation") -> None:
+        arrays, scalars = sim.checkpoint_state()
+        self.writer.write_checkpoint(sim.state.strain, arrays, scalars)
+
+    def close(self) -> None:
+        self.writer.close()
+
+
+class _Rheology:
+    def __init__(self, out: HDF5Output) -> None:
+        self.out = out
+
+    def write(self, sim, smp) -> None:
+        self.out.writer.append_rheology(rheology_record(sim, smp))
+
+
+class _Frames:
+    def __init__(self, out: HDF5Output) -> None:
+        self.out = out
+
+    def write(self, sim, smp) -> None:
+        self.out.writer.append_frame(frame_record(sim, smp, self.out.particle_stress))
+
+
+class OnlineNetworkAnalysis:
+    """Network analysis on the fly: each frame's network is analysed and dropped; the
+    results go to ``/analysis`` of the run file at the end (docs/analysis.md)."""
+
+    def __init__(self, backend: str = "numba") -> None:
+        from ..analysis.measures import NetworkAnalysisWriter
+
+        self.acc = NetworkAnalysisWriter(backend=backend)
+
+    def on_frame(self, sim: "Simulation", smp: "Sample") -> None:
+        from ..analysis.frames import Frame
+
+        rec = frame_record(sim, smp, particle_stress=True)
+        ps = rec.particle_stress
+        self.acc.on_frame(Frame(positions=rec.positions, radii=sim.state.radius, box=sim.state.box,
+                                pairs=rec.pairs, state=rec.state, le_offset=rec.le_offset, strain=rec.strain,
+                                stress=ps.get("total"), stress_hydro=ps.get("hydro"),
+                                stress_contact=ps.get("contact"), shear_rate=rec.shear_rate, time=rec.time))
+
+    def finalize(self, writer: RunWriter) -> None:
+        if self.acc.n_frames:
+            writer.flush()
+            self.acc.finalize(writer._h5, overwrite=True)  # TODO: public accessor

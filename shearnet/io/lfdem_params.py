@@ -400,6 +400,8 @@ def _strip_comments(text: str, filename: str) -> str:
                 line += 1
             out.append(c)
             i += 1
+    if in_quote:
+        raise InputFileError(f"{_where(filename, line)}: unterminated string (missing '\"')")
     return "".join(out)
 
 
@@ -885,6 +887,11 @@ def convert_units(
             if SCALE_KEYS.get(u) in pending:
                 chain = " -> ".join(f"{kk} = {format_value(pending[kk])}" for kk in pending)
                 raise InputFileError(f"{where(k)}: circular unit definitions: {chain}")
+            if u not in SCALE_KEYS:  # h under stress control, s under rate control
+                try:
+                    units.scale(u)
+                except ConfigError as exc:
+                    raise InputFileError(f"{where(k)}: {k} = {format_value(v)}: {exc}") from None
             raise InputFileError(
                 f"{where(k)}: {k} = {format_value(v)}: force scale {u!r} is not defined"
                 + (f" (set '{SCALE_KEYS[u]}' or use it on the command line)" if u in SCALE_KEYS else "")

@@ -336,22 +336,46 @@ def unwrap_tree(order, parent, pos, box, offset):
 
 
 @njit(cache=True)
+def _egcd(a, b):
+    """(g, x, y) with a x + b y = g = gcd(a, b) >= 0."""
+    x0, y0, x1, y1 = 1, 0, 0, 1
+    while b != 0:
+        q = a // b
+        a, b = b, a - q * b
+        x0, x1 = x1, x0 - q * x1
+        y0, y1 = y1, y0 - q * y1
+    if a < 0:
+        return -a, -x0, -y0
+    return a, x0, y0
+
+
+@njit(cache=True)
 def cluster_geometry(ei, ej, members, u, pos, box, offset):
     """Extent (fraction of box side, x y z) and percolation flags of an unwrapped cluster.
 
-    Every edge inside the cluster is checked: ``u_i + d_min(i, j) - u_j`` must be a lattice
-    vector of the sheared cell, ``(n_x L_x + n_z δ, n_y L_y, n_z L_z)``; a non-zero ``n_a``
-    means the cluster connects to its own periodic image along ``a`` (it percolates).
-    These winding vectors generate every image the cluster touches, so the flags do not
-    depend on the spanning tree used for unwrapping. The extent is ``1`` along a
-    percolating direction and ``min(1, span/L)`` otherwise; for a cluster that winds along
-    z but not x, physical x is defined only up to multiples of δ and the x span is taken
-    in the sheared coordinate ``x - δ z / L_z`` (which is tree independent).
+    Every edge inside the cluster is checked: ``w = u_i + d_min(i, j) - u_j`` must be a
+    lattice vector of the sheared cell, ``(n_x L_x + n_z δ, n_y L_y, n_z L_z)``; these
+    winding vectors generate the group G of images the cluster is connected to, so what
+    follows does not depend on the spanning tree used for unwrapping:
+
+    * z, y: the cluster percolates if some element of G has ``n_z ≠ 0`` (``n_y ≠ 0``);
+    * x: if G holds an image in the *same layer of cells* (``n_z = 0``) with ``n_x ≠ 0``.
+      (For ``n_z ≠ 0`` the x index depends on whether δ is taken in [0, L_x) or shifted by
+      L_x, so it cannot define x percolation.) The layer part of G is found by integer
+      elimination of the z index (extended Euclid), which leaves one z pivot ``P``.
+
+    Extent: 1 along a percolating direction, else ``min(1, span/L)`` of the unwrapped
+    coordinates; for x in a cluster that percolates along z only, the span is taken of
+    ``x - (P_x/P_z) z`` (the frame sheared along the cluster's own winding vector, in which
+    the unwrapped cluster is unique).
     """
     perc = np.zeros(3, dtype=np.bool_)
     extent = np.zeros(3)
     d = np.empty(3)
     cnt = 0
+    have_pivot = False
+    px = 0
+    pz = 0
     for e in range(ei.shape[0]):
         a = ei[e]
         b = ej[e]
@@ -364,17 +388,56 @@ def cluster_geometry(ei, ej, members, u, pos, box, offset):
         dz = u[a, 2] + d[2] - u[b, 2]
         dy = u[a, 1] + d[1] - u[b, 1]
         dx = u[a, 0] + d[0] - u[b, 0]
-        nz = np.round(dz / box[2])
-        ny = np.round(dy / box[1])
-        nx = np.round((dx - nz * offset) / box[0])
-        if nz != 0:
-            perc[2] = True
-        if ny != 0:
+        gz = np.int64(np.round(dz / box[2]))
+        gy = np.int64(np.round(dy / box[1]))
+        gx = np.int64(np.round((dx - gz * offset) / box[0]))
+        if gy != 0:
             perc[1] = True
-        if nx != 0:
+        if gz == 0:
+            if gx != 0:
+                perc[0] = True
+            continue
+        perc[2] = True
+        if not have_pivot:
+            have_pivot = True
+            if gz < 0:
+                gx, gz = -gx, -gz
+            px, pz = gx, gz
+            continue
+        g, ca, cb = _egcd(pz, gz)
+        # kernel element (gz/g) P - (pz/g) w has n_z = 0
+        kx = (gz // g) * px - (pz // g) * gx
+        if kx != 0:
             perc[0] = True
+        px, pz = ca * px + cb * gx, g
     if cnt == 0:
         return extent, perc
+    lo = np.full(4, np.inf)
+    hi = np.full(4, -np.inf)
+    slope = 0.0
+    if have_pivot:
+        slope = (px * box[0] + pz * offset) / (pz * box[2])
+    for v in range(members.shape[0]):
+        if not members[v]:
+            continue
+        for c in range(3):
+            if u[v, c] < lo[c]:
+                lo[c] = u[v, c]
+            if u[v, c] > hi[c]:
+                hi[c] = u[v, c]
+        xs = u[v, 0] - slope * u[v, 2]
+        if xs < lo[3]:
+            lo[3] = xs
+        if xs > hi[3]:
+            hi[3] = xs
+    for c in range(3):
+        if perc[c]:
+            extent[c] = 1.0
+        else:
+            cc = 3 if (c == 0 and perc[2]) else c
+            span = (hi[cc] - lo[cc]) / box[c]
+            extent[c] = span if span < 1.0 else 1.0
+    return extent, perc
     lo = np.full(4, np.inf)
     hi = np.full(4, -np.inf)
     slope = offset / box[2]

@@ -1,0 +1,68 @@
+"""Shared builders for the network-analysis tests."""
+from __future__ import annotations
+
+import glob
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from shearnet.analysis.frames import Frame, Frames
+from shearnet.boundary.lees_edwards import pair_separations, wrap_positions
+
+REF = Path("/work/shared/reference/lfdem-clm-N500")
+CHECK = Path("/work/shared/reference/lfdem-check")
+
+
+def graph_frame(n, edges, states=None, **kw) -> Frame:
+    """A frame with only a graph (no positions): all edges frictional unless ``states``."""
+    edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    if states is None:
+        states = np.full(len(edges), 2)
+    return Frame(positions=kw.pop("positions", None), radii=None, box=kw.pop("box", (10.0, 10.0, 10.0)),
+                 pairs=edges, state=states, n=n, **kw)
+
+
+def contact_pairs(pos, box, offset, cut):
+    """All pairs closer than ``cut`` (Lees–Edwards minimum image), i < j."""
+    n = len(pos)
+    ii, jj = np.triu_indices(n, 1)
+    d, _ = pair_separations(pos, ii.astype(np.int64), jj.astype(np.int64), np.asarray(box, float), float(offset))
+    close = np.einsum("ij,ij->i", d, d) < cut * cut
+    return np.column_stack([ii[close], jj[close]])
+
+
+def random_frames(n=300, T=8, seed=0, L=10.0, cut=1.45, p_fric=0.7, stress=True) -> Frames:
+    """Random sheared frames with geometric contacts; states 1 (frictionless), 2, 3, 0."""
+    rng = np.random.default_rng(seed)
+    box = np.array([L, L, L])
+    frames = []
+    for t in range(T):
+        pos = rng.uniform(0, L, (n, 3))
+        off = float(rng.uniform(0, L))
+        wrap_positions(pos, box, off, np.empty((0, 3)), 0.0)
+        pairs = contact_pairs(pos, box, off, cut)
+        st = rng.choice([0, 1, 2, 3], size=len(pairs), p=[0.05, 0.95 - p_fric, p_fric / 2, p_fric / 2])
+        kw = {}
+        if stress:
+            kw = dict(stress=rng.normal(size=(n, 6)), stress_hydro=rng.normal(size=(n, 6)),
+                      stress_contact=rng.normal(size=(n, 6)))
+        frames.append(Frame(positions=pos, radii=np.ones(n), box=box, pairs=pairs, state=st,
+                            le_offset=off, strain=0.01 * t, **kw))
+    return Frames.from_frames(frames)
+
+
+def er_edges(n, c, seed):
+    """Erdős–Rényi G(n, m = c n / 2) edge list (no self-loops, no duplicates)."""
+    rng = np.random.default_rng(seed)
+    m = int(round(c * n / 2))
+    e = rng.integers(0, n, size=(int(m * 1.02) + 100, 2))
+    e = e[e[:, 0] != e[:, 1]]
+    e = np.sort(e, axis=1)
+    key = e[:, 0] * n + e[:, 1]
+    _, first = np.unique(key, return_index=True)
+    e = e[np.sort(first)][:m]
+    assert len(e) == m
+    return np.ascontiguousarray(e[:, 0]), np.ascontiguousarray(e[:, 1])
+
+

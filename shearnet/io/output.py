@@ -26,8 +26,8 @@ def rheology_record(sim: "Simulation", smp: "Sample") -> RheologySample:
     diag = sim.diagnostics()
     return RheologySample(
         strain=smp.strain,
-        time=smp.time * u.force_factor,
-        shear_rate=smp.rate / u.force_factor,
+        time=smp.time / u.force_factor,
+        shear_rate=smp.rate * u.force_factor,
         viscosity=d["viscosity"],
         stress=smp.stress["total"] * sf,
         group_stress={g: smp.stress[g] * sf for g in GROUPS if g in smp.stress},
@@ -48,10 +48,10 @@ def frame_record(sim: "Simulation", smp: "Sample", particle_stress: bool = True)
     if particle_stress and smp.particle_stress is not None:
         ps = {g: v * u.stress_factor for g, v in smp.particle_stress.items() if g in GROUPS or g == "total"}
     return FrameSample(
-        strain=smp.strain, time=smp.time * u.force_factor, shear_rate=smp.rate / u.force_factor,
+        strain=smp.strain, time=smp.time / u.force_factor, shear_rate=smp.rate * u.force_factor,
         le_offset=sim.state.offset, positions=sim.state.pos.copy(), particle_stress=ps,
         pairs=np.stack([pl.i[c], pl.j[c]], axis=1).astype(np.int32),
-        state=pl.state[c].astype(np.int8), normal_force=pl.fn[c] / u.scale_value(u.scale) if len(pl) else pl.fn[c],
+        state=pl.state[c].astype(np.int8), normal_force=pl.fn[c] * u.force_factor,
     )
 
 

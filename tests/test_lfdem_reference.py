@@ -1,0 +1,174 @@
+"""Agreement with the C++ LF_DEM (shared/reference/README.md gives the tolerances).
+
+Runs go through the same path as ``shearnet lfdem``: LF_DEM's parameter and configuration
+files are translated by :func:`shearnet.io.lfdem_compat.lfdem_to_config`.
+"""
+import math
+
+import h5py
+import numpy as np
+import pytest
+
+from shearnet._reference import reference_dir
+from shearnet.cli import main as cli_main
+from shearnet.config import build_simulation
+from shearnet.io.lfdem_compat import lfdem_to_config
+from shearnet.runner import block_error, run_config
+
+REF = reference_dir()
+CHECK = REF / "lfdem-check"
+CLM = REF / "lfdem-clm-N500"
+CONF200 = CHECK / "D3N200VF0.45Bidi1.4_0.5Cubic_1.dat"
+
+
+def _data(path):
+    return np.loadtxt(path, comments="#")
+
+
+class _Collect:
+    def __init__(self):
+        self.rows = []
+
+    def write(self, sim, smp):
+        self.rows.append(smp)
+
+
+def test_gamma0_bulk_stress_and_stresslets():
+    """γ = 0 stress of the N = 200 check configuration: bulk to 1e-4, stresslets to 1e-3."""
+    cfg = lfdem_to_config(CHECK / "gamma0-hydro" / "hydro_gamma0.txt", CONF200, rate="1h")
+    sim = build_simulation(cfg)
+    sim.initialize()
+    smp = sim.sample()
+    st = _data(next((CHECK / "gamma0-hydro").glob("st_*.dat")))[0]
+    data = _data(next((CHECK / "gamma0-hydro").glob("data_*.dat")))[0]
+    sig = smp.stress["total"] * sim.units.stress_factor
+    np.testing.assert_allclose(sig, st[3:9], rtol=1e-4, atol=1e-4 * np.abs(st[3:9]).max() * 0)
+    d = smp.derived
+    assert d["viscosity"] == pytest.approx(5.2027, rel=1e-4)
+    assert d["N1"] == pytest.approx(-0.0449496, rel=1e-4)
+    assert d["N2"] == pytest.approx(-0.0849477, rel=1e-4)
+    assert d["pressure"] * sim.units.stress_factor == pytest.approx(0.088077, rel=1e-4)
+    assert data[3] == pytest.approx(5.2027)  # the file is what we think it is
+    pst = _data(next((CHECK / "gamma0-hydro").glob("pst_*.dat")))[:200]
+    mine = smp.particle_stress["hydro"] * sim.units.stress_factor
+    rel = np.linalg.norm(mine - pst[:, 6:12]) / np.linalg.norm(pst[:, 6:12])
+    assert rel < 1e-3
+    np.testing.assert_allclose(mine[0], [5.04842, -6.61369, 42.0597, -0.416618, 0.764305, -5.62214], rtol=1e-4)
+    # velocities (max non-affine speeds of the data file, columns 23-24)
+    v = sim.velocities()
+    assert np.linalg.norm(v[:, :3], axis=1).max() == pytest.approx(0.98891, rel=1e-4)
+    assert np.linalg.norm(v[:, 3:], axis=1).max() == pytest.approx(0.32808, rel=1e-4)
+
+
+def test_gamma0_without_stokes_drag():
+    """spec §11.4 column sd_coeff = 1e-8: η_r = 4.62741."""
+    cfg = lfdem_to_config(CHECK / "gamma0-hydro" / "hydro_gamma0.txt", CONF200, rate="1h")
+    cfg["hydro"]["sd_coeff"] = 1e-8
+    sim = build_simulation(cfg)
+    sim.initialize()
+    d = sim.sample(per_particle=False).derived
+    assert d["viscosity"] == pytest.approx(4.62741, rel=1e-4)
+    assert d["N1"] == pytest.approx(-0.10406, rel=1e-3)
+    assert d["N2"] == pytest.approx(-0.063103, rel=1e-3)
+
+
+def test_rate_controlled_repulsive_regression_line_by_line(tmp_path):
+    """LF_DEM -r 0.2r <.bin> repulsive.txt: viscosity within 1e-3 at every output.
+
+    The v2.0 LF_DEM that wrote the file emits its first line after one step (strain 5e-5),
+    so the sample clock is phased by one step.
+    """
+    cfg = lfdem_to_config(CHECK / "repulsive.txt", CHECK / "D3N200VF0.45Bidi1.4_0.5Cubic_1.bin", rate="0.2r")
+    cfg["run"]["sample_phase"] = cfg["integrator"]["dt"]
+    cfg["run"]["strain"] = 0.0101
+    sim = build_simulation(cfg)
+    rec = _Collect()
+    sim.add_writer(rec, cfg["run"]["sample_interval"], cfg["run"]["sample_phase"])
+    sim.run(cfg["run"]["strain"])
+    ref = _data(next(CHECK.glob("data_*_repulsive_rate0.2r.dat")))
+    assert len(rec.rows) == len(ref) == 11
+    for smp, row in zip(rec.rows, ref):
+        assert smp.strain == pytest.approx(row[1], abs=1e-9)
+        assert smp.derived["viscosity"] == pytest.approx(row[3], rel=1e-3)
+        assert smp.derived["viscosity_hydro"] == pytest.approx(row[4], rel=1e-3)
+        assert smp.rate * sim.units.force_factor == pytest.approx(row[2], rel=1e-12)
+    # the interaction count follows LF_DEM's too (new pairs appear at the same outputs)
+    assert len(sim.pairs) == int(ref[-1, 21])
+
+
+def test_lfdem_cli_writes_run_file(tmp_path):
+    out = tmp_path / "rep.h5"
+    rc = cli_main(["lfdem", "-r", "0.2r", str(CHECK / "D3N200VF0.45Bidi1.4_0.5Cubic_1.bin"),
+                   str(CHECK / "repulsive.txt"), "--out", str(out), "--quiet"])
+    assert rc == 0
+    with h5py.File(out, "r") as f:
+        eta = f["rheology/viscosity"][:]
+        strain = f["rheology/strain"][:]
+        assert f.attrs["force_unit"] == "r"
+        np.testing.assert_allclose(strain, np.arange(11) * 1e-3, atol=1e-9)
+        # HEAD-style sampling starts at γ = 0; the stored line at 5e-5 lies between ours
+        ref = _data(next(CHECK.glob("data_*_repulsive_rate0.2r.dat")))
+        assert abs(eta[0] / ref[0, 3] - 1) < 2e-3
+        assert f["frames/positions"].shape == (2, 200, 3)
+
+
+@pytest.fixture(scope="module")
+def clm_short():
+    cfg = lfdem_to_config(CLM / "clm_mu1.txt", CLM / "D3N500VF0.56Bidi1.4_0.5Cubic_1_.dat", rate="0.1cl")
+    sim = build_simulation(cfg)
+    rec = _Collect()
+    sim.add_writer(rec, 0.01)
+    sim.run(0.05)
+    return sim, rec.rows
+
+
+def test_clm_n500_first_005_strain_within_2_percent(clm_short):
+    sim, rows = clm_short
+    ref = _data(next(CLM.glob("data_*.dat")))
+    assert rows[0].derived["viscosity"] == pytest.approx(18.0521, rel=1e-4)
+    assert len(rows) == 6
+    for smp, row in zip(rows, ref):
+        assert smp.strain == pytest.approx(row[1], abs=1e-9)
+        assert smp.derived["viscosity"] == pytest.approx(row[3], rel=0.02)
+
+
+def test_clm_n500_contacts_follow_lfdem(clm_short):
+    sim, rows = clm_short
+    ref = _data(next(CLM.glob("data_*.dat")))
+    # at γ = 0.05: contact number and frictional contact number columns (18, 19)
+    d = sim.diagnostics()
+    assert d["contacts_per_particle"] == pytest.approx(ref[5, 17], abs=0.03)
+    assert d["frictional_contacts_per_particle"] == pytest.approx(ref[5, 18], abs=0.03)
+
+
+@pytest.mark.slow
+def test_clm_n500_statistics_match_lfdem(tmp_path):
+    """Time-averaged η_r and frictional Z over strain 0.5–1.45 within 2 standard errors of the
+    difference (block averages), starting from the same configuration (~15 min)."""
+    cfg = lfdem_to_config(CLM / "clm_mu1.txt", CLM / "D3N500VF0.56Bidi1.4_0.5Cubic_1_.dat", rate="0.1cl")
+    cfg["run"]["strain"] = 1.45
+    cfg["output"]["frames"] = False
+    out = tmp_path / "clm.h5"
+    run_config(cfg, out)
+    ref = _data(next(CLM.glob("data_*.dat")))
+    with h5py.File(out, "r") as f:
+        strain = f["rheology/strain"][:]
+        eta = f["rheology/viscosity"][:]
+        z = f["rheology/frictional_contacts_per_particle"][:]
+    for mine, theirs in ((eta[strain >= 0.5], ref[ref[:, 1] >= 0.5, 3]), (z[strain >= 0.5], ref[ref[:, 1] >= 0.5, 18])):
+        diff = abs(mine.mean() - theirs.mean())
+        err = math.hypot(block_error(mine, 5), block_error(theirs, 5))
+        assert diff < 2 * err + 1e-12, (mine.mean(), theirs.mean(), err)
+
+
+def test_output_units_follow_lfdem(tmp_path):
+    """Rate, time and stress in the force units of the run (spec §1.4), against data_ columns."""
+    out = tmp_path / "rep.h5"
+    cfg = lfdem_to_config(CHECK / "repulsive.txt", CHECK / "D3N200VF0.45Bidi1.4_0.5Cubic_1.bin", rate="0.2r")
+    cfg["run"]["strain"] = 2e-3
+    run_config(cfg, out)
+    with h5py.File(out, "r") as f:
+        np.testing.assert_allclose(f["rheology/shear_rate"][:], 0.2)
+        np.testing.assert_allclose(f["rheology/time"][:], f["rheology/strain"][:] / 0.2, rtol=1e-12)
+        # stress = η_r γ̇_tilde in these units
+        np.testing.assert_allclose(f["rheology/stress"][:, 2], f["rheology/viscosity"][:] * 0.2, rtol=1e-12)

@@ -5,12 +5,20 @@ Every error a user can cause is printed as one message with exit status 2, no tr
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 import time
 from pathlib import Path
 
 from . import __version__
 from .errors import ShearnetError
+
+#: subcommands implemented by their subsystem: module with add_parser(subparsers) and main(args)
+SUBCOMMANDS = (
+    ("analyze", "shearnet.analysis.cli"),
+    ("sweep", "shearnet.sweep.cli"),
+    ("figures", "shearnet.plots.cli"),
+)
 
 
 def _add_run(sub) -> None:
@@ -46,12 +54,14 @@ def main(argv: list[str] | None = None) -> int:
     _add_run(sub)
     _add_lfdem(sub)
     sub.add_parser("plugins", help="list registered models and backends")
-    try:
-        from .analysis import cli as analysis_cli
-
-        analysis_cli.add_parser(sub)
-    except ImportError:  # pragma: no cover
-        analysis_cli = None
+    extra = {}
+    for name, modname in SUBCOMMANDS:
+        try:
+            mod = importlib.import_module(modname)
+        except ImportError:  # subsystem not installed / not built yet
+            continue
+        mod.add_parser(sub)
+        extra[name] = mod
     args = parser.parse_args(argv)
     try:
         if args.command == "run":
@@ -60,8 +70,8 @@ def main(argv: list[str] | None = None) -> int:
             return cmd_lfdem(args)
         if args.command == "plugins":
             return cmd_plugins(args)
-        if args.command == "analyze" and analysis_cli is not None:
-            return analysis_cli.main(args)
+        if args.command in extra:
+            return extra[args.command].main(args)
     except ShearnetError as exc:
         print(f"shearnet: error: {exc}", file=sys.stderr)
         return exc.exit_code

@@ -39,7 +39,7 @@ DEFAULTS: dict[str, dict[str, Any]] = {
     "solver": {"name": "cg"},
     "boundary": {"name": "lees_edwards"},
     "run": {"strain": 20.0, "sample_interval": 0.01, "frame_interval": 0.01, "checkpoint_interval": 0.1,
-            "sample_phase": 0.0, "frame_phase": 0.0},
+            "sample_phase": 0.0, "frame_phase": 0.0, "max_overlap": 0.1},
     "output": {"frames": True, "particle_stress": True, "compression": "", "flush_interval": 1.0},
     "analysis": {"network": False, "backend": "numba"},
 }
@@ -130,7 +130,7 @@ def validate(cfg: dict[str, Any], source: str = "config") -> None:
     _num(cfg, "system", "size_ratio", source, lo=0.0)
     _num(cfg, "system", "seed", source, lo=0, lo_open=False, integer=True)
     _num(cfg, "flow", "rate", source, lo=0.0)
-    for key in ("strain", "sample_interval", "frame_interval", "checkpoint_interval"):
+    for key in ("strain", "sample_interval", "frame_interval", "checkpoint_interval", "max_overlap"):
         _num(cfg, "run", key, source, lo=0.0)
     if cfg["flow"]["control"] != "rate":
         raise ConfigError(f"{source}: [flow] control {cfg['flow']['control']!r} is not supported yet (use 'rate')")
@@ -181,4 +181,5 @@ def build_simulation(cfg: dict[str, Any], registry=None):
     solver = make("solver", cfg["solver"], "name")
     boundary = make("boundary", cfg["boundary"], "name")
     return Simulation(pos, rad, box, contact=contact, forces=forces, integrator=integrator, solver=solver,
-                      boundary=boundary, hydro=hydro, units=units, le_offset=le_offset)
+                      boundary=boundary, hydro=hydro, units=units, le_offset=le_offset,
+                      max_overlap=float(cfg["run"]["max_overlap"]))

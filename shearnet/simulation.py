@@ -119,6 +119,7 @@ class Simulation:
         units: Units | None = None,
         strain: float = 0.0,
         le_offset: float = 0.0,
+        max_overlap: float = 0.1,
     ) -> None:
         pos = np.array(positions, dtype=float, copy=True)
         rad = np.array(radius, dtype=float, copy=True)
@@ -155,6 +156,12 @@ class Simulation:
         self.checkpointers: list[tuple[Trigger, Callable[["Simulation"], None]]] = []
         self.steps = 0
         self.timers: dict[str, float] = {k: 0.0 for k in ("search", "geometry", "contacts", "assembly", "solve", "stress", "output")}
+        if not (max_overlap > 0):
+            raise ConfigError(f"max_overlap must be > 0 (a fraction of the radius), got {max_overlap!r}")
+        #: largest overlap |h| / min(a_i, a_j) tolerated before the run stops (spec §3.4)
+        self.max_overlap = float(max_overlap)
+        #: snapshot (checkpoint_state) of the last sample instant, saved if the run goes unstable
+        self.last_good: tuple[dict[str, np.ndarray], dict[str, Any]] | None = None
         self._initialized = False
         self._dt_sum = 0.0
         self._dt_count = 0
@@ -350,14 +357,15 @@ class Simulation:
     def checkpoint_state(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """Everything needed to continue bit-identically (taken between steps)."""
         st = self.state
-        arrays = {f"pairs_{k}": v for k, v in self.pairs.arrays().items()}
-        arrays["positions"] = st.pos
-        arrays["radius"] = st.radius
-        arrays["box"] = st.box
+        # copies: kernels update several of these arrays in place
+        arrays = {f"pairs_{k}": v.copy() for k, v in self.pairs.arrays().items()}
+        arrays["positions"] = st.pos.copy()
+        arrays["radius"] = st.radius.copy()
+        arrays["box"] = st.box.copy()
         if self._vel_guess is not None:
-            arrays["velocity_guess"] = self._vel_guess
+            arrays["velocity_guess"] = self._vel_guess.copy()
         if self._vel is not None:
-            arrays["velocity"] = self._vel
+            arrays["velocity"] = self._vel.copy()
         scalars = {
             "strain": st.strain, "time": st.time, "offset": st.offset, "rate": st.rate, "dt": st.dt,
             "boundary_strain": self.boundary.strain, "steps": self.steps, "max_slip": self.max_slip,
@@ -415,9 +423,26 @@ class Simulation:
             if progress is not None:
                 progress(self)
 
+    def max_overlap_fraction(self) -> float:
+        """Largest overlap as a fraction of the smaller radius of the pair."""
+        pl = self.pairs
+        if not len(pl):
+            return 0.0
+        rad = self.state.radius
+        h = pl.r - rad[pl.i] - rad[pl.j]
+        return float(max(0.0, np.max(-h / np.minimum(rad[pl.i], rad[pl.j]))))
+
     def _check_health(self) -> None:
-        if not np.isfinite(self.state.pos).all():
-            raise InstabilityError(f"non-finite positions at strain {self.state.strain:.6g}")
+        st = self.state
+        if not np.isfinite(st.pos).all():
+            raise InstabilityError(f"non-finite positions at strain {st.strain:.6g}: the time step is too large "
+                                   "for the contact stiffness; decrease disp_max (or dt with fixed_dt)")
+        ov = self.max_overlap_fraction()
+        if ov > self.max_overlap:
+            raise InstabilityError(
+                f"overlap {100 * ov:.1f} % of a radius exceeds the {100 * self.max_overlap:.0f} % limit at strain "
+                f"{st.strain:.4g}: increase kn or decrease disp_max"
+            )
 
     def _fire(self, strain: float) -> None:
         due_w = [w for t, w in self.writers if t.fires_at(strain)]
@@ -425,6 +450,7 @@ class Simulation:
         if not (due_w or due_a):
             return
         smp = self.sample(per_particle=True)
+        self.last_good = self.checkpoint_state()
         t0 = _time.perf_counter()
         for w in due_w:
             w.write(self, smp)

@@ -66,3 +66,36 @@ def er_edges(n, c, seed):
     return np.ascontiguousarray(e[:, 0]), np.ascontiguousarray(e[:, 1])
 
 
+
+
+def write_run_h5(path, frames: Frames, *, phi=0.56, rate=0.1, rheology=True):
+    """A shearnet run file with the layout of docs/format.md (what the engine writes)."""
+    import h5py
+
+    T = len(frames)
+    with h5py.File(path, "w") as h5:
+        h5.attrs.update(format="shearnet-run", format_version=1, box=frames.box, N=frames.n, phi=phi,
+                        rate_in_force_units=rate, force_unit="cl")
+        h5.create_dataset("particles/radius", data=frames.radii if frames.radii is not None else np.ones(frames.n))
+        g = h5.create_group("frames")
+        g["strain"] = frames.strain
+        g["time"] = frames.strain / rate
+        g["shear_rate"] = np.full(T, rate)
+        g["le_offset"] = frames.le_offset
+        g["positions"] = frames.positions
+        for part, key in (("total", "particle_stress"), ("hydro", "particle_stress_hydro"),
+                          ("contact", "particle_stress_contact")):
+            if part in frames.stress:
+                g[key] = frames.stress[part]
+        g["contacts/pairs"] = frames.pairs.astype(np.int32)
+        g["contacts/state"] = frames.state.astype(np.int8)
+        g["contacts/offsets"] = frames.offsets
+        g["contacts/normal_force"] = np.ones(len(frames.pairs))
+        if rheology:
+            r = h5.create_group("rheology")
+            r["strain"] = frames.strain
+            r["shear_rate"] = np.full(T, rate)
+            st = np.zeros((T, 6))
+            st[:, 2] = rate * (1 + np.arange(T))
+            r["stress"] = st
+            r["viscosity"] = st[:, 2] / rate

@@ -22,11 +22,14 @@ Binary ``.bin`` (little-endian)
 
 Positions
     Returned in the primary cell ``[0, L)³``. A file may hold coordinates in the primary cell
-    or re-centred about the box middle (``[-L/2, L/2)``, LF_DEM's ``origin_zero_flow`` output
-    convention); re-centred files are translated by ``+L/2`` and every coordinate is then
-    folded with the Lees–Edwards offset (:func:`shearnet.boundary.lees_edwards.wrap_positions`),
-    so LE images (x shifted by ``±δ``) map back to the right particle. A coordinate outside
-    both windows by more than ``outside_tol`` is an error.
+    or re-centred about the box middle (LF_DEM's ``origin_zero_flow`` output convention:
+    ``x, y`` shifted by ``-L/2`` and particles of the upper half shown as their LE images
+    below, ``z - Lz`` with ``x - δ``). Every coordinate is folded exactly as LF_DEM does when
+    it reads a configuration: with the Lees–Edwards offset
+    (:func:`shearnet.boundary.lees_edwards.wrap_positions`: crossing ``z`` shifts ``x`` by
+    ``±δ``). A re-centred file therefore comes back as a rigid translation of the original
+    configuration (physically identical; same gaps and contacts). Coordinates outside
+    ``[-L/2, L]`` by more than ``outside_tol`` are an error.
 
 Validation (all :class:`~shearnet.errors.InputFileError`, naming the file and line or
 particle): missing or malformed header, wrong column counts, non-numbers, NaN/inf, particles
@@ -189,23 +192,22 @@ def _check_box(box, name):
 
 def _fold_positions(pos, box, offset, name, where, outside_tol):
     """Bring positions into [0, L)³ (see module docstring); ``where(i)`` names particle i."""
-    lo_ok = np.all(pos >= -outside_tol, axis=1) & np.all(pos <= box + outside_tol, axis=1)
-    if not lo_ok.all():
-        half = 0.5 * box
-        centred_ok = np.all(pos >= -half - outside_tol, axis=1) & np.all(pos <= half + outside_tol, axis=1)
-        if centred_ok.all():
-            pos = pos + half
-        else:
-            # report the first particle outside the primary cell (the usual convention)
-            bad = int(np.flatnonzero(~lo_ok)[0])
-            c = int(np.flatnonzero((pos[bad] < -outside_tol) | (pos[bad] > box + outside_tol))[0])
-            raise InputFileError(
-                f"{name}: {where(bad)} lies outside the box: {'xyz'[c]} = {pos[bad, c]:.6g} not in "
-                f"[0, {box[c]:.6g}] (nor in the re-centred [-{half[c]:.6g}, {half[c]:.6g}]), "
-                f"tolerance {outside_tol:g}"
-            )
+    half = 0.5 * box
+    ok = np.all(pos >= -half - outside_tol, axis=1) & np.all(pos <= box + outside_tol, axis=1)
+    if not ok.all():
+        bad = int(np.flatnonzero(~ok)[0])
+        c = int(np.flatnonzero((pos[bad] < -half - outside_tol) | (pos[bad] > box + outside_tol))[0])
+        raise InputFileError(
+            f"{name}: {where(bad)} lies outside the box: {'xyz'[c]} = {pos[bad, c]:.6g} not in "
+            f"[0, {box[c]:.6g}] (nor in the re-centred range from -{half[c]:.6g}), "
+            f"tolerance {outside_tol:g}"
+        )
     pos = np.ascontiguousarray(pos, dtype=np.float64).copy()
-    wrap_positions(pos, np.ascontiguousarray(box, dtype=np.float64), float(offset), np.empty((0, 3)), 0.0)
+    box = np.ascontiguousarray(box, dtype=np.float64)
+    wrap_positions(pos, box, float(offset), np.empty((0, 3)), 0.0)
+    if np.any(pos >= box):
+        # z = -1e-300 + Lz rounds to Lz exactly: a second fold maps it to z = 0 (x - δ)
+        wrap_positions(pos, box, float(offset), np.empty((0, 3)), 0.0)
     return pos
 
 
@@ -381,6 +383,14 @@ def _check_phi(cfg, meta, name):
         )
 
 
+def _stated_phi(cfg: Configuration) -> float:
+    """The φ to write: the file's own stated value if it came from one, else the computed."""
+    try:
+        return float(cfg.header["vf"])
+    except (KeyError, TypeError, ValueError):
+        return cfg.phi
+
+
 def write_dat(cfg: Configuration, path: str | os.PathLike, *, style: str = "old") -> None:
     """Write ``cfg`` as an LF_DEM text configuration (full precision).
 
@@ -395,13 +405,14 @@ def write_dat(cfg: Configuration, path: str | os.PathLike, *, style: str = "old"
     vf1 = (4.0 / 3.0) * math.pi * float(np.sum(r[small] ** 3)) / vol
     vf2 = (4.0 / 3.0) * math.pi * float(np.sum(r[~small] ** 3)) / vol
     f = repr
+    phi = _stated_phi(cfg)
     L = [f(float(v)) for v in cfg.box]
     if style == "old":
         head = "# np1 np2 vf lx ly lz vf1 vf2 disp\n"
-        vals = f"# {np1} {np2} {f(cfg.phi)} {' '.join(L)} {f(vf1)} {f(vf2)} {f(cfg.le_offset)}\n"
+        vals = f"# {np1} {np2} {f(phi)} {' '.join(L)} {f(vf1)} {f(vf2)} {f(cfg.le_offset)}\n"
     elif style == "new":
         head = "# np1 np2 vf lx ly lz vf1 vf2 dispx dispy\n"
-        vals = f"# {np1} {np2} {f(cfg.phi)} {' '.join(L)} {f(vf1)} {f(vf2)} {f(cfg.le_offset)} {f(cfg.le_offset_y)}\n"
+        vals = f"# {np1} {np2} {f(phi)} {' '.join(L)} {f(vf1)} {f(vf2)} {f(cfg.le_offset)} {f(cfg.le_offset_y)}\n"
     else:
         raise ValueError(f"style must be 'old' or 'new', not {style!r}")
     with open(path, "w", encoding="ascii") as fh:
@@ -568,10 +579,10 @@ def write_bin(cfg: Configuration, path: str | os.PathLike, *, version: int = 2) 
     parts = []
     if version == 2:
         parts.append(struct.pack("<iii", -1, 2, n))
-        parts.append(struct.pack("<6d", cfg.phi, *cfg.box, cfg.le_offset, cfg.le_offset_y))
+        parts.append(struct.pack("<6d", _stated_phi(cfg), *cfg.box, cfg.le_offset, cfg.le_offset_y))
     elif version == 8:
         parts.append(struct.pack("<iiI", -1, 8, n))
-        parts.append(struct.pack("<4d", cfg.phi, *cfg.box))
+        parts.append(struct.pack("<4d", _stated_phi(cfg), *cfg.box))
     else:
         raise ValueError(f"version must be 2 or 8, not {version}")
     arr = np.empty((n, 4), dtype="<f8")

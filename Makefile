@@ -11,11 +11,13 @@ export MKL_NUM_THREADS ?= 1
 
 .PHONY: setup demo test test-slow bench clean
 
+PLUGINS := $(patsubst %/pyproject.toml,%,$(wildcard plugins/*/pyproject.toml))
+
 $(STAMP): pyproject.toml $(wildcard plugins/*/pyproject.toml)
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
 	$(BIN)/pip install -q -e ".[test,sweep,plots]"
-	for p in plugins/*/; do [ -f "$$p/pyproject.toml" ] && $(BIN)/pip install -q -e "$$p" || true; done
+	set -e; for p in $(PLUGINS); do $(BIN)/pip install -q -e "$$p"; done
 	touch $(STAMP)
 
 setup: $(STAMP)

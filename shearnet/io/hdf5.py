@@ -26,6 +26,7 @@ from __future__ import annotations
 import json
 import os
 import socket
+import struct
 import time
 from collections.abc import Iterable, Mapping
 from pathlib import Path
@@ -354,6 +355,7 @@ class RunWriter:
         self._frame_buf: list[FrameSample] = []
         self.checkpoint: Checkpoint | None = None
         self._h5: h5py.File | None = None
+        self._patch_eoa = False
         self._lock = RunLock(self.path)
 
         if not resume and self.path.exists() and not overwrite:
@@ -445,9 +447,11 @@ class RunWriter:
         self._seq = 0
         self._cache_datasets()
         f.flush()
+        self._patch_eoa = self._superblock_eoa_ok()
 
     def _open_resume(self, config, phi, force_unit, rate, must_match) -> None:
         f = self._h5 = self._h5open("r+")
+        self._patch_eoa = self._superblock_eoa_ok()
         try:
             _file_version(f, self.path)
         except InputFileError as exc:
@@ -493,7 +497,7 @@ class RunWriter:
         self._truncate(cp.n_rheology, cp.n_frames, cp.n_contacts)
         _set(f, "closed_cleanly", 0)
         _set(f, "resume_count", int(f.attrs["resume_count"]) + 1)
-        f.flush()
+        self._h5flush(True)
         self.checkpoint = cp
 
     def _cache_datasets(self) -> None:
@@ -598,7 +602,31 @@ class RunWriter:
             self.flush()
 
     # -- committing ----------------------------------------------------------------
+    def _superblock_eoa_ok(self) -> bool:
+        """True if the file starts with a version-0 superblock with 8-byte addresses."""
+        try:
+            head = os.pread(self._h5.id.get_vfd_handle(), 48, 0)
+        except (OSError, TypeError, ValueError):
+            return False
+        return head[:8] == b"\x89HDF\r\n\x1a\n" and head[8] == 0 and head[13] == 8
+
     def _h5flush(self, fsync: bool) -> None:
+        """``H5Fflush``, preceded by publishing the new end-of-allocation address.
+
+        ``H5Fflush`` writes the superblock (which holds the EOA) *after* the object
+        headers and B-tree nodes, so a kill inside a flush could leave on-disk metadata
+        pointing past the stored EOA ("addr overflow" on read; measured in 1 of 200
+        kills). Before flushing we therefore extend the physical file to the in-memory EOA
+        (sparse ``ftruncate``) and write that EOA into the superblock (version 0: the
+        8-byte field at offset 40, no checksum) -- exactly what the library writes there
+        moments later. At every instant on disk, EOF >= EOA >= every referenced address.
+        """
+        if self._patch_eoa:
+            fd = self._h5.id.get_vfd_handle()
+            eoa = int(self._h5.id.get_filesize())  # max(EOA, EOF) of the open file
+            if os.fstat(fd).st_size < eoa:
+                os.ftruncate(fd, eoa)
+            os.pwrite(fd, struct.pack("<Q", eoa), 40)
         self._h5.flush()
         if fsync:
             try:

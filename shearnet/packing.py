@@ -300,10 +300,11 @@ def random_packing(
     radii = np.empty(n)
     radii[:n1] = 1.0
     radii[n1:] = size_ratio
-    if 2 * radii.max() * inflate >= L:
+    if L <= 4 * radii.max() * inflate:
         raise ConfigError(
-            f"N = {n} at phi = {phi:g} gives a box of {L:.4g} a, smaller than two large diameters; "
-            "use more particles"
+            f"N = {n} at phi = {phi:g} gives a box of {L:.4g} a, not larger than two large diameters "
+            f"({4 * radii.max() * inflate:.4g} a): a particle would touch several images of another; "
+            "use more particles or a lower phi"
         )
     rng = np.random.default_rng(int(seed))
     pos = rng.random((n, 3)) * L

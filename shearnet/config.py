@@ -4,7 +4,7 @@
 Sections (every key optional; defaults reproduce LF_DEM, spec §12)::
 
     [system]     N, phi, size_ratio, seed, configuration (LF_DEM .dat/.bin file)
-    [flow]       control ("rate"), rate (in force units), unit ("cl" | "r" | "h")
+    [flow]       control ("rate" | "stress"), rate or stress (in force units), unit ("cl" | "r" | "h")
     [hydro]      lubrication, delta, lub_max_gap, sd_coeff, interaction_range,
                  rotational_stresslet ("YM" LF_DEM | "YH"), einstein_stresslet
     [contact]    model (registry name, default "critical_load") + that model's parameters
@@ -31,7 +31,7 @@ from .errors import ConfigError, InputFileError, suggest
 
 DEFAULTS: dict[str, dict[str, Any]] = {
     "system": {"N": 500, "phi": 0.56, "size_ratio": 1.4, "seed": 1, "configuration": ""},
-    "flow": {"control": "rate", "rate": 0.1, "unit": "cl"},
+    "flow": {"control": "rate", "rate": 0.1, "stress": 1.0, "unit": "cl"},
     "hydro": {"lubrication": "tangential", "delta": 1e-3, "lub_max_gap": 0.5, "sd_coeff": 1.0,
               "interaction_range": -1.0, "rotational_stresslet": "YM", "einstein_stresslet": False},
     "contact": {"model": "critical_load"},
@@ -48,7 +48,7 @@ OPEN_SECTIONS = {"contact": "model", "integrator": "method", "solver": "name", "
 TYPES: dict[tuple[str, str], tuple[type, ...]] = {
     ("system", "N"): (int,), ("system", "seed"): (int,), ("system", "phi"): (int, float),
     ("system", "size_ratio"): (int, float), ("system", "configuration"): (str,),
-    ("flow", "control"): (str,), ("flow", "rate"): (int, float), ("flow", "unit"): (str,),
+    ("flow", "control"): (str,), ("flow", "rate"): (int, float), ("flow", "stress"): (int, float), ("flow", "unit"): (str,),
     ("hydro", "lubrication"): (str,), ("hydro", "rotational_stresslet"): (str,),
     ("hydro", "einstein_stresslet"): (bool,),
     ("output", "frames"): (bool,), ("output", "particle_stress"): (bool,), ("output", "compression"): (str,),
@@ -132,8 +132,9 @@ def validate(cfg: dict[str, Any], source: str = "config") -> None:
     _num(cfg, "flow", "rate", source, lo=0.0)
     for key in ("strain", "sample_interval", "frame_interval", "checkpoint_interval", "max_overlap"):
         _num(cfg, "run", key, source, lo=0.0)
-    if cfg["flow"]["control"] != "rate":
-        raise ConfigError(f"{source}: [flow] control {cfg['flow']['control']!r} is not supported yet (use 'rate')")
+    if cfg["flow"]["control"] not in ("rate", "stress"):
+        raise ConfigError(f"{source}: [flow] control must be 'rate' or 'stress', got {cfg['flow']['control']!r}")
+    _num(cfg, "flow", "stress", source, lo=0.0)
     if cfg["flow"]["unit"] not in ("cl", "r", "h"):
         raise ConfigError(f"{source}: [flow] unit must be 'cl', 'r' or 'h', got {cfg['flow']['unit']!r}")
     for k in ("delta", "lub_max_gap", "sd_coeff"):
@@ -168,7 +169,8 @@ def build_simulation(cfg: dict[str, Any], registry=None):
 
         pk = random_packing(sysc["N"], sysc["phi"], sysc["seed"], size_ratio=sysc["size_ratio"])
         pos, rad, box = pk.positions, pk.radii, pk.box
-    units = Units(cfg["flow"]["unit"], float(cfg["flow"]["rate"]))
+    fl = cfg["flow"]
+    units = Units(fl["unit"], float(fl["rate"]), control=fl["control"], stress=float(fl["stress"]))
     hydro = HydroParams(**cfg["hydro"])
 
     def make(kind: str, section: dict[str, Any], selector: str):

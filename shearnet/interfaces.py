@@ -142,8 +142,9 @@ class Integrator(Configurable, ABC):
     """Advances a :class:`~shearnet.simulation.Simulation` by one time step (spec §7)."""
 
     @abstractmethod
-    def step(self, sim: "Simulation", dt_cap: float) -> float:
-        """Take one step of length at most ``dt_cap``; return the step length taken."""
+    def step(self, sim: "Simulation", strain_cap: float) -> float:
+        """Take one step that advances the strain by at most ``strain_cap`` (landing exactly on
+        it when the step would overshoot); return the time step taken."""
 
 
 class LinearSolver(Configurable, ABC):

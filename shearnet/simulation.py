@@ -5,7 +5,7 @@ Loop order of :meth:`Simulation.run` (HOOMD-blue style: state + operations on tr
     first call:  search pairs; update interactions with dt = 0  (spec §7.1 preliminaries)
                  sample at the start strain if it is on the sample clock
     repeat until the end strain:
-        integrator.step(sim, dt_cap)    # dt_cap lands exactly on the next event
+        integrator.step(sim, strain_cap)  # the step lands exactly on the next event
         if a sample is due:  stress (component solve, stresslets) → writers
         if a frame is due:   network + per-particle stresslets → writers, analysers
         if a checkpoint is due: writers.checkpoint(...)
@@ -40,6 +40,8 @@ from .units import Units
 
 LUB_CODES = {"none": HR.LUB_NONE, "normal": HR.LUB_NORMAL, "tangential": HR.LUB_TANGENTIAL}
 GROUPS = ("contact", "dashpot", "hydro", "repulsion")
+#: velocity components proportional to the shear rate (solved at γ̇ = 1 under stress control)
+RATE_PROPORTIONAL = ("hydro", "dashpot")
 
 
 @dataclass
@@ -148,6 +150,7 @@ class Simulation:
         self.needs = set(self.contact.needs).union(*(m.needs for m in self.forces))
         self.tangential = "tangential" in self.needs and getattr(self.contact, "frictional", True)
         self.max_slip = 0.0
+        self.step_rate = self.state.rate
         self._vel: np.ndarray | None = None  # cached non-affine velocity at the current state
         self._vel_guess: np.ndarray | None = None
         self._components: dict[str, np.ndarray] | None = None
@@ -202,7 +205,7 @@ class Simulation:
         if self.tangential and len(pl):
             if save_old:
                 pl.xt_old[:] = pl.xt
-            self.max_slip = CK.increment_stretch(pl.i, pl.j, pl.n, pl.d, pl.state, st.radius, vel, st.rate, dt,
+            self.max_slip = CK.increment_stretch(pl.i, pl.j, pl.n, pl.d, pl.state, st.radius, vel, self.step_rate, dt,
                                                  pl.xt_old, pl.xt, pl.vslip)
         t1 = _time.perf_counter()
         pl.update_geometry(st)
@@ -217,6 +220,8 @@ class Simulation:
 
     def advance_cell(self, dt: float) -> None:
         st = self.state
+        #: the rate of this step's affine flow (LE offset, positions, slip), fixed by the predictor
+        self.step_rate = st.rate
         self.boundary.advance(st.time, dt, st.rate)
         st.time += dt
         st.strain = self.boundary.strain
@@ -229,7 +234,7 @@ class Simulation:
         """x = x0 + (u + U∞) dt, wrapped (spec §2.3). With ``predictor_vel`` the affine part is
         the average of U∞ at x0 and at the predicted position (Heun on U∞ = γ̇ z e_x)."""
         st = self.state
-        rate = st.rate
+        rate = self.step_rate
         pos = x0 + vel[:, :3] * dt
         zmid = x0[:, 2] if predictor_vel is None else x0[:, 2] + 0.5 * predictor_vel[:, 2] * dt
         pos[:, 0] += rate * zmid * dt
@@ -271,11 +276,20 @@ class Simulation:
         return comps
 
     def velocities(self, components: bool = False):
-        """Non-affine velocities (N, 6) at the current state; with ``components`` a dict by group."""
+        """Non-affine velocities (N, 6) at the current state; with ``components`` a dict by group.
+
+        Rate control: one solve of the summed RHS (components only when asked, at samples).
+        Stress control (spec §7.5): the rate-independent (contact, repulsion, ...) and
+        rate-proportional (hydro, dashpot at γ̇ = 1) parts are solved separately, the shear
+        rate follows from σ_xz = σ0_xz + γ̇ σ1_xz = target, and u = u0 + γ̇ u1.
+        """
         if components and self._components is not None:
             return self._components
         if not components and self._vel is not None:
             return self._vel
+        st = self.state
+        stress_control = self.units.stress_control
+        st.rate = 1.0 if stress_control else self.boundary.shear_rate(st.time)
         t0 = _time.perf_counter()
         kind, diag, offd = self._system()
         rhs = self._rhs(kind)
@@ -283,49 +297,89 @@ class Simulation:
         t1 = _time.perf_counter()
         self.timers["assembly"] += t1 - t0
         pl = self.pairs
-        if components:
+        if components or stress_control:
             names = [k for k in rhs if np.any(rhs[k])]
+            comp = {k: np.zeros_like(v) for k, v in rhs.items()}
             if names:
                 sols = self.solver.solve_blocks(diag, offd, pl.i, pl.j, kind, np.stack([rhs[k] for k in names]))
-            comp = {k: np.zeros_like(v) for k, v in rhs.items()}
-            for k, s in zip(names, sols if names else []):
-                comp[k] = s
+                for k, x in zip(names, sols):
+                    comp[k] = x
+            self.timers["solve"] += _time.perf_counter() - t1
+            if stress_control:
+                st.rate = self._controlled_rate(comp)
+                for g in RATE_PROPORTIONAL:
+                    comp[g] = comp[g] * st.rate
             self._components = comp
             vel = sum(comp.values())
         else:
             total = sum(rhs.values())
             guess = self._vel_guess if self._vel_guess is not None and self._vel_guess.shape == total.shape else None
             vel = self.solver.solve_blocks(diag, offd, pl.i, pl.j, kind, total, guess)
-        self.timers["solve"] += _time.perf_counter() - t1
+            self.timers["solve"] += _time.perf_counter() - t1
         if not np.isfinite(vel).all():
             raise InstabilityError(f"non-finite velocities at strain {self.state.strain:.6g}")
         self._vel = vel
         return self._components if components else vel
 
-    # ------------------------------------------------------------------ stress --------
-    def sample(self, per_particle: bool = True) -> Sample:
-        """Stress by group at the current configuration (spec §8), internal units."""
-        comps = self.velocities(components=True)
+    def _controlled_rate(self, comp: dict[str, np.ndarray]) -> float:
+        """γ̇ = (σ_target − σ0_xz)/σ1_xz from the split velocities (spec §7.5)."""
         t0 = _time.perf_counter()
+        V = self.state.volume
+        c0 = {g: v for g, v in comp.items() if g not in RATE_PROPORTIONAL}
+        c1 = {g: v for g, v in comp.items() if g in RATE_PROPORTIONAL}
+        s0 = self._stresslets(c0, sum(c0.values()), 0.0, conservative=True)
+        s1 = self._stresslets(c1, sum(c1.values()), 1.0, conservative=False)
+        sig0 = sum(v[:, 2].sum() for v in s0.values()) / V
+        sig1 = sum(v[:, 2].sum() for v in s1.values()) / V + solvent(1.0)[2]
+        self.timers["stress"] += _time.perf_counter() - t0
+        target = self.units.stress / (6.0 * math.pi)
+        rate = (target - sig0) / sig1
+        if not (math.isfinite(rate) and rate > 0):
+            raise InstabilityError(
+                f"stress control: no positive shear rate gives the imposed stress at strain {self.state.strain:.4g} "
+                f"(rate-independent part {6 * math.pi * sig0:.4g} ≥ target {self.units.stress:.4g})"
+            )
+        return float(rate)
+
+    # ------------------------------------------------------------------ stress --------
+    def _stresslets(self, comps: dict[str, np.ndarray], vel: np.ndarray, rate: float,
+                    conservative: bool = True) -> dict[str, np.ndarray]:
+        """Per-particle stresslets by group (spec §8.1) for velocity components ``comps``.
+
+        ``conservative`` includes the xF of springs and other force models; the contact
+        dashpot xF always uses the total velocity ``vel`` and the flow at ``rate``.
+        """
         st, pl = self.state, self.pairs
         kind = self._kind
         N = st.n
         S = {g: np.zeros((N, 6)) for g in set(GROUPS) | set(comps)}
         for g, v in comps.items():
             stresslet_gu(pl.i, pl.j, pl.n, pl.xi, kind, st.radius, self._lub, self.hydro.delta, v, self._rot, S[g])
-        stresslet_me(pl.i, pl.j, pl.n, pl.xi, kind, st.radius, self._lub, self.hydro.delta, st.rate, S["hydro"])
-        if self.hydro.einstein_stresslet:
-            S["hydro"][:, 2] += (10.0 / 9.0) * st.radius**3 * 0.5 * st.rate
-        vel = self._vel
+        if rate != 0.0:
+            stresslet_me(pl.i, pl.j, pl.n, pl.xi, kind, st.radius, self._lub, self.hydro.delta, rate, S["hydro"])
+            if self.hydro.einstein_stresslet:
+                S["hydro"][:, 2] += (10.0 / 9.0) * st.radius**3 * 0.5 * rate
         in_contact = pl.state > 0
-        # contact xF: springs + dashpot (total velocities)
-        fd = HR.dashpot_forces(pl.i, pl.j, pl.n, pl.d, kind, st.radius, self.contact.cn, self.contact.ct, st.rate, vel)
+        fd = HR.dashpot_forces(pl.i, pl.j, pl.n, pl.d, kind, st.radius, self.contact.cn, self.contact.ct, rate, vel)
         for m in [self.contact, *self.forces]:
             pf = self._pair_forces[id(m)]
-            f = pf.force + fd if m is self.contact else pf.force
+            if m is self.contact:
+                f = pf.force + fd if conservative else fd
+            elif conservative:
+                f = pf.force
+            else:
+                continue
             w = pf.stress_weight_i if pf.stress_weight_i is not None else np.full(len(pl), 0.5)
             active = in_contact if m is self.contact else np.ones(len(pl), bool)
             stresslet_xf(pl.i, pl.j, pl.d, f, w, active, S[m.group])
+        return S
+
+    def sample(self, per_particle: bool = True) -> Sample:
+        """Stress by group at the current configuration (spec §8), internal units."""
+        comps = self.velocities(components=True)
+        t0 = _time.perf_counter()
+        st = self.state
+        S = self._stresslets(comps, self._vel, st.rate)
         S["total"] = sum(S[g] for g in list(S))
         V = st.volume
         bulk_s = {g: bulk(S[g], V) for g in S}
@@ -409,8 +463,7 @@ class Simulation:
         ops = [t for t, _ in self.writers] + [t for t, _ in self.analyzers] + [t for t, _ in self.checkpointers]
         while st.strain < strain - 1e-10:
             nxt = min([strain] + [t.next_after(st.strain) for t in ops])
-            cap = (nxt - st.strain) / st.rate
-            self.integrator.step(self, cap)
+            self.integrator.step(self, nxt - st.strain)
             self.steps += 1
             if abs(st.strain - nxt) < 1e-8:
                 # snap the strain to the output instant (LF_DEM hits it within 1e-8)

@@ -23,23 +23,47 @@ _NUM = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([a-z]*)\s
 
 @dataclass(frozen=True)
 class Units:
-    """Force scale of a run and its dimensionless rate γ̇_tilde = F_H / F_X."""
+    """Force scale of a run and its dimensionless rate γ̇_tilde = F_H / F_X.
+
+    Rate control (default): internal force unit F_H, ``rate`` = γ̇_tilde. Stress control
+    (``control="stress"``, spec §1.5): internal force unit F_X itself, ``stress`` the imposed
+    shear stress in F_X/(6π a²); hydro units do not exist (the rate is an unknown).
+    """
 
     scale: str = "h"
-    rate: float = 1.0  # γ̇_tilde in units of `scale`
+    rate: float = 1.0  # γ̇_tilde in units of `scale` (rate control)
     #: amplitudes (internal units) of the other force scales present, e.g. {"cl": 10.0}
     others: tuple[tuple[str, float], ...] = ()
+    control: str = "rate"
+    stress: float = 0.0  # imposed σ_xz in F_X/(6π a²) (stress control)
 
     def __post_init__(self) -> None:
         if self.scale not in FORCE_SCALES:
             raise ConfigError(f"unknown force scale {self.scale!r}; use one of {', '.join(FORCE_SCALES)}")
-        if not (math.isfinite(self.rate) and self.rate > 0):
+        if self.control not in ("rate", "stress"):
+            raise ConfigError(f"flow control must be 'rate' or 'stress', got {self.control!r}")
+        if self.control == "stress":
+            if self.scale == "h":
+                raise ConfigError("stress control cannot use hydrodynamic units ('h'); use e.g. 'r' or 'cl'")
+            if not (math.isfinite(self.stress) and self.stress > 0):
+                raise ConfigError(f"imposed stress must be a positive finite number, got {self.stress!r}")
+            object.__setattr__(self, "rate", 1.0)
+        elif not (math.isfinite(self.rate) and self.rate > 0):
             raise ConfigError(f"shear rate must be a positive finite number, got {self.rate!r}")
 
+    @property
+    def stress_control(self) -> bool:
+        return self.control == "stress"
+
     def scale_value(self, suffix: str) -> float:
-        """F_X / F_H for suffix X (the internal value of one unit of force X)."""
+        """F_X / F_(internal) for suffix X (the internal value of one unit of force X)."""
         if suffix in ("", None):
             suffix = self.scale
+        if self.stress_control:
+            if suffix == self.scale:
+                return 1.0
+            if suffix == "h":
+                raise ConfigError("a value in hydrodynamic units ('h') is undefined under stress control")
         if suffix == "h":
             return 1.0
         if suffix == self.scale:

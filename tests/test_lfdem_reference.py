@@ -172,3 +172,28 @@ def test_output_units_follow_lfdem(tmp_path):
         np.testing.assert_allclose(f["rheology/time"][:], f["rheology/strain"][:] / 0.2, rtol=1e-12)
         # stress = η_r γ̇_tilde in these units
         np.testing.assert_allclose(f["rheology/stress"][:, 2], f["rheology/viscosity"][:] * 0.2, rtol=1e-12)
+
+
+def test_stress_controlled_repulsive_regression():
+    """LF_DEM -s 5r <.dat> repulsive_stress.txt: rate and viscosity at every output.
+
+    Agreement is ≤ 5e-6 except around strain 0.006–0.007, where a pair leaves the
+    lubrication range and the rate responds one output earlier than in LF_DEM
+    (1.4e-3 there; see docs/physics.md, open items).
+    """
+    cfg = lfdem_to_config(CHECK / "repulsive_stress.txt", CONF200, stress="5r")
+    sim = build_simulation(cfg)
+    rec = _Collect()
+    sim.add_writer(rec, 1e-3)
+    sim.run(0.01)
+    ref = _data(next(CHECK.glob("data_*_repulsive_stress_stress5r.dat")))
+    assert len(rec.rows) == len(ref) == 11
+    errs = []
+    for smp, row in zip(rec.rows, ref):
+        assert smp.strain == pytest.approx(row[1], abs=1e-9)
+        assert smp.stress["total"][2] * sim.units.stress_factor == pytest.approx(5.0, rel=1e-10)
+        errs.append(max(abs(smp.rate / row[2] - 1), abs(smp.derived["viscosity"] / row[3] - 1)))
+        assert smp.time == pytest.approx(row[0], rel=2e-4)
+    errs = np.array(errs)
+    assert errs.max() < 2e-3
+    assert np.sum(errs > 1e-5) <= 2  # only the two lines around the lubrication cut-off event

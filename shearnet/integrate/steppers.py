@@ -34,8 +34,9 @@ class _Stepper(Integrator):
         self.dt_min = float(dt_min)
         self.dt_max = float(dt_max)
 
-    def choose_dt(self, sim: "Simulation", vel: np.ndarray, dt_cap: float) -> float:
+    def choose_dt(self, sim: "Simulation", vel: np.ndarray, strain_cap: float) -> float:
         rate = abs(sim.state.rate)
+        dt_cap = strain_cap / rate if rate > 0 else strain_cap
         if self.fixed_dt:
             dt = self.dt
         else:
@@ -59,9 +60,9 @@ class _Stepper(Integrator):
 class Euler(_Stepper):
     name = "euler"
 
-    def step(self, sim: "Simulation", dt_cap: float) -> float:
+    def step(self, sim: "Simulation", strain_cap: float) -> float:
         vel = sim.velocities()
-        dt = self.choose_dt(sim, vel, dt_cap)
+        dt = self.choose_dt(sim, vel, strain_cap)
         x0 = sim.state.pos.copy()
         sim.advance_cell(dt)
         sim.displace(x0, vel, dt)
@@ -75,9 +76,9 @@ class PredictorCorrector(_Stepper):
 
     name = "predictor_corrector"
 
-    def step(self, sim: "Simulation", dt_cap: float) -> float:
+    def step(self, sim: "Simulation", strain_cap: float) -> float:
         vel_m = sim.velocities()
-        dt = self.choose_dt(sim, vel_m, dt_cap)
+        dt = self.choose_dt(sim, vel_m, strain_cap)
         x0 = sim.state.pos.copy()
         sim.advance_cell(dt)
         sim.displace(x0, vel_m, dt)

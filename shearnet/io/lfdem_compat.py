@@ -19,8 +19,8 @@ from .lfdem_params import UnitSystem, check_supported, convert_units, read_lfdem
 FRICTION_MODELS = {0: "frictionless", 1: "coulomb", 2: "critical_load", 3: "critical_load"}
 
 
-def _h(x: float) -> str:
-    return f"{x!r}h"
+def _q(x: float, unit: str) -> str:
+    return f"{x!r}{unit}"
 
 
 def lfdem_to_config(param_file: str | Path, configuration: str | Path, *, rate: str | None = None,
@@ -28,13 +28,23 @@ def lfdem_to_config(param_file: str | Path, configuration: str | Path, *, rate: 
     """shearnet config equivalent to ``LF_DEM [-r RATE | -s STRESS] CONFIGURATION PARAMETERS``."""
     if (rate is None) == (stress is None):
         raise ConfigError("give exactly one of -r RATE (e.g. 0.1cl) or -s STRESS (e.g. 5r)")
-    if stress is not None:
-        raise ConfigError("stress control (-s) is not supported yet; use rate control (-r)")
     params = read_lfdem_params(param_file)
     check_supported(params, str(param_file))
-    units = UnitSystem.from_argument("rate", rate)
+    control = "rate" if rate is not None else "stress"
+    units = UnitSystem.from_argument(control, rate if rate is not None else stress)
     res = convert_units(params, units, filename=str(param_file))
     v = res.values
+    # values are in LF_DEM's internal units: hydro under rate control, the imposed
+    # stress's own force scale under stress control (spec §1.5)
+    iu = units.internal_unit
+
+    def _h(x: float) -> str:
+        return _q(x, iu)
+
+    for key in ("time_end", "time_interval_output_data", "time_interval_output_config"):
+        if key not in res.strain_keys:
+            raise InputFileError(f"{param_file}: {key} must be a strain (suffix 'h') under stress control; "
+                                 "shearnet's output clocks run on strain")
     if v.get("auto_determine_knkt"):
         raise InputFileError(f"{param_file}: auto_determine_knkt = true is not supported by shearnet; "
                              "give kn and kt explicitly")
@@ -64,7 +74,8 @@ def lfdem_to_config(param_file: str | Path, configuration: str | Path, *, rate: 
              "dt_min": v["dt_min"], "dt_max": v["dt_max"]}
     raw = {
         "system": {"configuration": str(Path(configuration).resolve())},
-        "flow": {"control": "rate", "rate": units.value, "unit": units.unit},
+        "flow": ({"control": "rate", "rate": units.value, "unit": units.unit} if control == "rate"
+                 else {"control": "stress", "stress": units.value, "unit": units.unit}),
         "hydro": {"lubrication": v["lubrication_model"], "delta": v["lub_reduce_parameter"],
                   "lub_max_gap": v["lub_max_gap"], "sd_coeff": v["sd_coeff"],
                   "interaction_range": v["interaction_range"]},

@@ -21,9 +21,8 @@ def minimum_image(d: np.ndarray, box: np.ndarray, offset: float) -> int:
     """Minimum image of the separation ``d = x_j - x_i`` in place; returns the z image flag.
 
     Spec §2.4: z first (shifting x by ∓offset when crossing), then x and y folded.
-    The flag ``s_z`` is -1 if ``j``'s image used lies below... i.e. the returned value
-    is such that the relative *total* velocity of j's image is
-    ``U_j - U_i + s_z * rate * Lz * e_x``.
+    The returned flag ``s_z`` is such that the relative *total* velocity of the image of
+    j used is ``U_j - U_i + s_z * rate * Lz * e_x``.
     """
     sz = 0
     if d[2] > 0.5 * box[2]:
@@ -59,6 +58,11 @@ def wrap_positions(pos: np.ndarray, box: np.ndarray, offset: float, vel: np.ndar
             pos[i, 0] += offset
             if has_vel:
                 vel[i, 0] += rate * lz
+            if pos[i, 2] >= lz:  # z = -tiny rounds to exactly Lz: fold once more
+                pos[i, 2] -= lz
+                pos[i, 0] -= offset
+                if has_vel:
+                    vel[i, 0] -= rate * lz
         pos[i, 0] -= lx * np.floor(pos[i, 0] / lx)
         pos[i, 1] -= ly * np.floor(pos[i, 1] / ly)
         # floor can return exactly L for tiny negative values

@@ -155,3 +155,12 @@ def test_mu_infinity_never_slides():
         assert not np.any(sim.pairs.state == 3)
         fr += np.count_nonzero(sim.pairs.state == 2)
     assert fr > 0
+
+
+def test_wrap_tiny_negative_z_stays_in_cell():
+    from shearnet.boundary.lees_edwards import wrap_positions
+
+    box = np.array([10.0, 10.0, 10.0])
+    pos = np.array([[1.0, 1.0, -1e-308], [1.0, 1.0, -1e-17], [9.999999999999998, 0.0, 10.0]])
+    wrap_positions(pos, box, 2.5, np.zeros((0, 3)), 0.0)
+    assert np.all(pos >= 0) and np.all(pos < 10.0)

@@ -27,13 +27,14 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from .errors import ConfigError, InputFileError, suggest
+from .errors import ConfigError, InputFileError, ShearnetError, suggest
 
 DEFAULTS: dict[str, dict[str, Any]] = {
     "system": {"N": 500, "phi": 0.56, "size_ratio": 1.4, "seed": 1, "configuration": ""},
     "flow": {"control": "rate", "rate": 0.1, "stress": 1.0, "unit": "cl"},
     "hydro": {"lubrication": "tangential", "delta": 1e-3, "lub_max_gap": 0.5, "sd_coeff": 1.0,
-              "interaction_range": -1.0, "rotational_stresslet": "YM", "einstein_stresslet": False},
+              "interaction_range": -1.0, "rotational_stresslet": "YM", "einstein_stresslet": False,
+              "traceless_stresslet": False, "dashpot_torque": "lever"},
     "contact": {"model": "critical_load"},
     "integrator": {"method": "predictor_corrector"},
     "solver": {"name": "cg"},
@@ -53,6 +54,7 @@ TYPES: dict[tuple[str, str], tuple[type, ...]] = {
     ("hydro", "einstein_stresslet"): (bool,),
     ("output", "frames"): (bool,), ("output", "particle_stress"): (bool,), ("output", "compression"): (str,),
     ("analysis", "network"): (bool,), ("analysis", "backend"): (str,),
+    ("output", "flush_interval"): (int, float, type(None)),
 }
 
 
@@ -125,7 +127,7 @@ def validate(cfg: dict[str, Any], source: str = "config") -> None:
         if v is not None and (not isinstance(v, types) or (bool not in types and isinstance(v, bool))):
             names = " or ".join(t.__name__ for t in types)
             raise ConfigError(f"{source}: [{sec}] {key} must be {names}, got {v!r}")
-    _num(cfg, "system", "N", source, lo=1, integer=True)
+    _num(cfg, "system", "N", source, lo=2, lo_open=False, integer=True)
     _num(cfg, "system", "phi", source, lo=0.0, hi=0.74)
     _num(cfg, "system", "size_ratio", source, lo=0.0)
     _num(cfg, "system", "seed", source, lo=0, lo_open=False, integer=True)
@@ -139,6 +141,31 @@ def validate(cfg: dict[str, Any], source: str = "config") -> None:
         raise ConfigError(f"{source}: [flow] unit must be 'cl', 'r' or 'h', got {cfg['flow']['unit']!r}")
     for k in ("delta", "lub_max_gap", "sd_coeff"):
         _num(cfg, "hydro", k, source, lo=0.0)
+    _num(cfg, "hydro", "interaction_range", source)
+    for key in ("sample_phase", "frame_phase"):
+        _num(cfg, "run", key, source, lo=0.0, lo_open=False)
+    _choice(cfg, "hydro", "lubrication", ("none", "normal", "tangential"), source)
+    _choice(cfg, "hydro", "rotational_stresslet", ("YM", "YH"), source)
+    _choice(cfg, "output", "compression", ("", "gzip", "lzf"), source)
+    fi = cfg["output"]["flush_interval"]
+    if fi is not None:
+        _num(cfg, "output", "flush_interval", source, lo=0.0, lo_open=False)
+    for sec, sel in OPEN_SECTIONS.items():
+        v = cfg[sec].get(sel)
+        if not isinstance(v, str) or not v:
+            raise ConfigError(f"{source}: [{sec}] {sel} must be a model name (a string), got {v!r}")
+    for k, f in enumerate(cfg["forces"]):
+        if not isinstance(f.get("model"), str) or not f["model"]:
+            raise ConfigError(f"{source}: [[forces]] entry {k + 1}: model must be a model name (a string), "
+                              f"got {f.get('model')!r}")
+
+
+def _choice(cfg, sec, key, choices, source):
+    v = cfg[sec][key]
+    if v not in choices:
+        shown = ", ".join(repr(c) for c in choices)
+        hint = suggest(v, [c for c in choices if c]) if isinstance(v, str) else ""
+        raise ConfigError(f"{source}: [{sec}] {key} must be one of {shown}, got {v!r}{hint}")
 
 
 def apply_overrides(cfg: dict[str, Any], *, phi=None, rate=None, strain=None, n=None, seed=None) -> dict[str, Any]:
@@ -150,16 +177,45 @@ def apply_overrides(cfg: dict[str, Any], *, phi=None, rate=None, strain=None, n=
     return merge(cfg, raw, source="command line") if raw else cfg
 
 
-def build_simulation(cfg: dict[str, Any], registry=None):
-    """A ready-to-run :class:`Simulation` (packing generated or configuration file read)."""
+def build_simulation(cfg: dict[str, Any], registry=None, initial=None):
+    """A ready-to-run :class:`Simulation` (packing generated or configuration file read).
+
+    Every model is created (and its parameters checked) before the packing is generated,
+    so a bad parameter is reported at once. ``initial = (positions, radii, box, le_offset)``
+    replaces the initial configuration (a resume takes it from the checkpoint).
+    """
     from .plugins import get_registry
     from .simulation import HydroParams, Simulation
     from .units import Units
 
     reg = registry or get_registry()
     sysc = cfg["system"]
+    fl = cfg["flow"]
+    units = Units(fl["unit"], float(fl["rate"]), control=fl["control"], stress=float(fl["stress"]))
+    hydro = HydroParams(**cfg["hydro"])
+
+    def make(kind: str, section: dict[str, Any], selector: str, where: str):
+        params = {k: v for k, v in section.items() if k != selector}
+        name = section[selector]
+        cls = reg.get(kind, name)
+        check_param_types(cls, params, f"{where} {name!r}")
+        try:
+            return reg.create(kind, name, params)
+        except ShearnetError:
+            raise
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"{where} {name!r}: invalid parameters ({exc})") from None
+
+    contact = make("force_model", cfg["contact"], "model", "[contact] model")
+    forces = [make("force_model", f, "model", f"[[forces]] entry {k + 1}: model")
+              for k, f in enumerate(cfg["forces"])]
+    integrator = make("integrator", cfg["integrator"], "method", "[integrator] method")
+    solver = make("solver", cfg["solver"], "name", "[solver] name")
+    boundary = make("boundary", cfg["boundary"], "name", "[boundary] name")
     le_offset = 0.0
-    if sysc["configuration"]:
+    if initial is not None:
+        pos, rad, box, le_offset = initial
+    elif sysc["configuration"]:
         from .io.lfdem_config import read_configuration
 
         conf = read_configuration(sysc["configuration"])
@@ -169,19 +225,50 @@ def build_simulation(cfg: dict[str, Any], registry=None):
 
         pk = random_packing(sysc["N"], sysc["phi"], sysc["seed"], size_ratio=sysc["size_ratio"])
         pos, rad, box = pk.positions, pk.radii, pk.box
-    fl = cfg["flow"]
-    units = Units(fl["unit"], float(fl["rate"]), control=fl["control"], stress=float(fl["stress"]))
-    hydro = HydroParams(**cfg["hydro"])
-
-    def make(kind: str, section: dict[str, Any], selector: str):
-        params = {k: v for k, v in section.items() if k != selector}
-        return reg.create(kind, section[selector], params)
-
-    contact = make("force_model", cfg["contact"], "model")
-    forces = [make("force_model", f, "model") for f in cfg["forces"]]
-    integrator = make("integrator", cfg["integrator"], "method")
-    solver = make("solver", cfg["solver"], "name")
-    boundary = make("boundary", cfg["boundary"], "name")
     return Simulation(pos, rad, box, contact=contact, forces=forces, integrator=integrator, solver=solver,
                       boundary=boundary, hydro=hydro, units=units, le_offset=le_offset,
                       max_overlap=float(cfg["run"]["max_overlap"]))
+
+
+_ANNOTATION_TYPES = {"float": (int, float), "int": (int,), "bool": (bool,), "str": (str,)}
+_TYPE_WORDS = {"float": "a number", "int": "an integer", "bool": "true or false",
+               "str": "a string (e.g. a number with a unit suffix, '2000cl')"}
+
+
+def check_param_types(cls, params: dict[str, Any], label: str) -> None:
+    """Check plugin parameters against the annotations of the constructor(s) of ``cls``.
+
+    Only plain annotations are checked (``float``, ``int``, ``bool``, ``str`` and unions of
+    them, e.g. ``float | str``); others are left to the plugin. Unknown names are left to
+    ``from_params`` (which suggests the closest one).
+    """
+    import inspect
+
+    ann: dict[str, str] = {}
+    for klass in getattr(cls, "__mro__", (cls,)):
+        init = klass.__dict__.get("__init__")
+        if init is None:
+            continue
+        try:
+            sig = inspect.signature(init)
+        except (TypeError, ValueError):
+            continue
+        for pname, par in sig.parameters.items():
+            a = par.annotation
+            if pname not in ann and a is not inspect.Parameter.empty:
+                ann[pname] = a if isinstance(a, str) else getattr(a, "__name__", str(a))
+    for key, value in params.items():
+        a = ann.get(key)
+        if a is None:
+            continue
+        words = [w.strip() for w in a.split("|")]
+        if not all(w in _ANNOTATION_TYPES for w in words):
+            continue
+        ok = False
+        for w in words:
+            types = _ANNOTATION_TYPES[w]
+            if isinstance(value, types) and (w == "bool" or not isinstance(value, bool)):
+                ok = True
+        if not ok:
+            want = " or ".join(_TYPE_WORDS[w] for w in words)
+            raise ConfigError(f"{label}: parameter {key} must be {want}, got {value!r}")

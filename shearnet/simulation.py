@@ -57,6 +57,11 @@ class HydroParams:
     rotational_stresslet: str = "YM"
     #: add the one-body Einstein stresslet (10/9) a³ Ê (off in LF_DEM)
     einstein_stresslet: bool = False
+    #: remove the trace of the lubrication stresslets (LF_DEM keeps it, spec §4.6 item 2)
+    traceless_stresslet: bool = False
+    #: torques of the dashpot's affine forcing: "lever" (LF_DEM's contact-point rule) or
+    #: "block" (the block product, consistent with the matrix), spec §4.7
+    dashpot_torque: str = "lever"
 
     def __post_init__(self) -> None:
         if self.lubrication not in LUB_CODES:
@@ -71,6 +76,8 @@ class HydroParams:
             raise ConfigError("lub_max_gap must be < 1 with tangential lubrication (the log terms change sign)")
         if self.rotational_stresslet not in ("YM", "YH"):
             raise ConfigError(f"rotational_stresslet must be 'YM' (LF_DEM) or 'YH', got {self.rotational_stresslet!r}")
+        if self.dashpot_torque not in ("lever", "block"):
+            raise ConfigError(f"dashpot_torque must be 'lever' (LF_DEM) or 'block', got {self.dashpot_torque!r}")
 
 
 @dataclass
@@ -208,8 +215,11 @@ class Simulation:
             self.max_slip = CK.increment_stretch(pl.i, pl.j, pl.n, pl.d, pl.state, st.radius, vel, self.step_rate, dt,
                                                  pl.xt_old, pl.xt, pl.vslip)
         t1 = _time.perf_counter()
+        n_old = pl.n
         pl.update_geometry(st)
         pl.active[:] = True
+        if self.tangential and getattr(self.contact, "stretch_transport", "project") == "rotate":
+            CK.rotate_stretch(n_old, pl.n, pl.state, pl.xt)
         t2 = _time.perf_counter()
         self.contact.update(st, pl, dt)
         for m in self.forces:
@@ -265,7 +275,8 @@ class Simulation:
         HR.rhs_strain(pl.i, pl.j, pl.n, pl.xi, kind, st.radius, self._lub, self.hydro.delta, st.rate, h)
         comps["hydro"] = h
         dsh = np.zeros((N, 6))
-        HR.rhs_dashpot(pl.i, pl.j, pl.n, pl.d, kind, st.radius, self.contact.cn, self.contact.ct, st.rate, dsh)
+        HR.rhs_dashpot(pl.i, pl.j, pl.n, pl.d, kind, st.radius, self.contact.cn, self.contact.ct, st.rate, dsh,
+                       self.hydro.dashpot_torque == "lever")
         comps["dashpot"] = dsh
         self._pair_forces = {}
         for m in [self.contact, *self.forces]:
@@ -359,6 +370,12 @@ class Simulation:
             stresslet_me(pl.i, pl.j, pl.n, pl.xi, kind, st.radius, self._lub, self.hydro.delta, rate, S["hydro"])
             if self.hydro.einstein_stresslet:
                 S["hydro"][:, 2] += (10.0 / 9.0) * st.radius**3 * 0.5 * rate
+        if self.hydro.traceless_stresslet:
+            for v in S.values():
+                tr = (v[:, 0] + v[:, 4] + v[:, 5]) / 3.0
+                v[:, 0] -= tr
+                v[:, 4] -= tr
+                v[:, 5] -= tr
         in_contact = pl.state > 0
         fd = HR.dashpot_forces(pl.i, pl.j, pl.n, pl.d, kind, st.radius, self.contact.cn, self.contact.ct, rate, vel)
         for m in [self.contact, *self.forces]:

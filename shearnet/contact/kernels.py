@@ -177,3 +177,31 @@ def scatter(pi, pj, force_i, torque_i, torque_j, out):
             out[j, c] -= force_i[p, c]
             out[i, 3 + c] += torque_i[p, c]
             out[j, 3 + c] += torque_j[p, c]
+
+
+@njit(cache=True)
+def rotate_stretch(n_old, n_new, state, xt):
+    """Rotate ξ_t with the rotation taking n_old to n_new (length preserved).
+
+    The textbook alternative to LF_DEM's projection (spec §5.2, §13); Rodrigues' formula.
+    """
+    for p in range(xt.shape[0]):
+        if state[p] == 0:
+            continue
+        a, b = n_old[p], n_new[p]
+        kx = a[1] * b[2] - a[2] * b[1]
+        ky = a[2] * b[0] - a[0] * b[2]
+        kz = a[0] * b[1] - a[1] * b[0]
+        c = a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+        if 1.0 + c < 1e-12:
+            continue
+        v0, v1, v2 = xt[p, 0], xt[p, 1], xt[p, 2]
+        # v' = v c + (k × v) + k (k·v) / (1 + c)
+        kv = kx * v0 + ky * v1 + kz * v2
+        cx = ky * v2 - kz * v1
+        cy = kz * v0 - kx * v2
+        cz = kx * v1 - ky * v0
+        f = kv / (1.0 + c)
+        xt[p, 0] = v0 * c + cx + kx * f
+        xt[p, 1] = v1 * c + cy + ky * f
+        xt[p, 2] = v2 * c + cz + kz * f

@@ -39,12 +39,17 @@ class ContactModel(ForceModel):
     law: ClassVar[int] = K.LAW_NONE
     needs: ClassVar[frozenset[str]] = frozenset({"contacts", "dashpot"})
     param_names: ClassVar[tuple[str, ...]] = (
-        "kn", "kt", "contact_relaxation_time", "contact_relaxation_time_tan",
+        "kn", "kt", "contact_relaxation_time", "contact_relaxation_time_tan", "stretch_transport",
     )
 
     def __init__(self, kn: float | str = 2000.0, kt: float | str = "0.5kn",
                  contact_relaxation_time: float | str = 1e-3,
-                 contact_relaxation_time_tan: float | str = -1.0) -> None:
+                 contact_relaxation_time_tan: float | str = -1.0,
+                 stretch_transport: str = "project") -> None:
+        if stretch_transport not in ("project", "rotate"):
+            raise ConfigError(f"stretch_transport must be 'project' (LF_DEM) or 'rotate', got {stretch_transport!r}")
+        #: how ξ_t follows the contact normal: LF_DEM projects it, "rotate" keeps its length
+        self.stretch_transport = stretch_transport
         self.kn = kn
         self.kt = kt
         self.contact_relaxation_time = contact_relaxation_time

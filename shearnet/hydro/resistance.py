@@ -185,12 +185,13 @@ def rhs_strain(pi, pj, nvec, xi, kind, radius, lub_model, delta, rate, out):
 
 
 @njit(cache=True)
-def rhs_dashpot(pi, pj, nvec, dvec, kind, radius, cn, ct, rate, out):
+def rhs_dashpot(pi, pj, nvec, dvec, kind, radius, cn, ct, rate, out, lever_rule=True):
     """Add F^{d,∞}: dashpot response to the imposed flow (spec §4.7).
 
     Force from the block product on total affine velocities (U∞_i = 0, U∞_j = rate d_z e_x,
     Ω∞ = (0, rate/2, 0)); torques by LF_DEM's contact-point lever rule
-    T_i = a_i n × F_i, T_j = a_j n × F_i (spec §4.7, reproduced as in LF_DEM).
+    T_i = a_i n × F_i, T_j = a_j n × F_i (``lever_rule``, LF_DEM) or from the same block
+    product (``lever_rule=False``, consistent with the matrix).
     """
     w = 0.5 * rate
     for p in range(pi.shape[0]):
@@ -224,7 +225,16 @@ def rhs_dashpot(pi, pj, nvec, dvec, kind, radius, cn, ct, rate, out):
         for a in range(3):
             out[i, a] += f[a]
             out[j, a] -= f[a]
-        if ct > 0.0:
+        if ct > 0.0 and not lever_rule:
+            # T_α = YB_αj n × u_j − (YC_αi + YC_αj) Q Ω∞
+            cu = np.array([0.0, n[2] * uj0, -n[1] * uj0])  # n × (uj0 e_x)
+            qw = np.array([-n[1] * n[0] * w, w - n[1] * n[1] * w, -n[1] * n[2] * w])
+            ci = t[YC, II] + t[YC, IJ]
+            cj = t[YC, JI] + t[YC, JJ]
+            for a in range(3):
+                out[i, 3 + a] += t[YB, IJ] * cu[a] - ci * qw[a]
+                out[j, 3 + a] += t[YB, JJ] * cu[a] - cj * qw[a]
+        elif ct > 0.0:
             out[i, 3] += ai * tx
             out[i, 4] += ai * ty
             out[i, 5] += ai * tz

@@ -21,7 +21,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ..errors import InputFileError
+from ..errors import ConfigError, InputFileError
 from ..interfaces import Configurable
 from . import kernels as K
 from .frames import FRICTIONAL_STATES, Frame, Frames
@@ -206,9 +206,22 @@ def _meta(backend: GraphBackend, frames: Frames, lcc_only: bool, states) -> dict
 
 
 class NumbaBackend(GraphBackend):
-    """shearnet's own kernels; the whole run in one compiled call (default backend)."""
+    """shearnet's own kernels; a whole run in one compiled call (default backend).
+
+    ``threads``: frames are split into that many contiguous ranges analysed in parallel
+    threads (the kernel releases the GIL); 0 means one per CPU core, 1 runs serially
+    (use 1 next to a running simulation). Results do not depend on it.
+    """
 
     name = "numba"
+    param_names = ("threads",)
+    #: fewest frames per thread worth a thread
+    min_frames_per_thread = 64
+
+    def __init__(self, threads: int = 0) -> None:
+        if int(threads) < 0:
+            raise ConfigError(f"threads must be >= 0 (0 = one per core), got {threads}")
+        self.threads = int(threads)
 
     def build(self, n, ei, ej):
         ei = np.ascontiguousarray(ei, dtype=np.int64)
@@ -233,28 +246,50 @@ class NumbaBackend(GraphBackend):
         n, indptr, nbr, _, _ = g
         return K.bfs_tree(n, indptr, nbr, int(root))
 
+    def _n_threads(self, T: int) -> int:
+        import os
+
+        want = self.threads or (os.cpu_count() or 1)
+        return max(1, min(want, T // self.min_frames_per_thread))
+
     def analyze(self, frames, *, lcc_only=True, states=FRICTIONAL_STATES):
         frames = as_frames(frames)
         use = _use_state(states)
-        n = frames.n
+        n, T = frames.n, len(frames)
         pi = np.ascontiguousarray(frames.pairs[:, 0])
         pj = np.ascontiguousarray(frames.pairs[:, 1])
         kcap = int(K.max_frame_degree(n, pi, pj, frames.state, frames.offsets, use)) + 1
         sxz, have_stress = frames.stress_xz()
         have_pos = frames.positions is not None
-        pos = frames.positions if have_pos else np.zeros((len(frames), n, 3))
-        out = K.analyze_batch(n, pi, pj, frames.state, frames.offsets, use, pos, have_pos, frames.box,
-                              frames.le_offset, sxz, have_stress, lcc_only, kcap)
+        pos = frames.positions if have_pos else np.zeros((T, 1, 3))
+        outs = K._alloc_outputs(T, n, kcap)
+
+        def run(t0, t1):
+            return K.analyze_range(t0, t1, n, pi, pj, frames.state, frames.offsets, use, pos, have_pos,
+                                   frames.box, frames.le_offset, sxz, have_stress, lcc_only, kcap, *outs)
+
+        nt = self._n_threads(T)
+        if nt == 1:
+            tails = [run(0, T)]
+        else:
+            from concurrent.futures import ThreadPoolExecutor
+
+            cuts = np.linspace(0, T, nt + 1).astype(int)
+            with ThreadPoolExecutor(nt) as ex:
+                tails = list(ex.map(run, cuts[:-1], cuts[1:]))
+        for clf, clk, cls, err, err_frame, err_edge in tails:
+            if err != K.ERR_OK:
+                _raise_graph_error(frames, err, err_frame, err_edge)
         (degree, coreness, n_active, zsum, z2sum, n_clusters, lcc_size, extent, perc, kmax, shell,
-         core_stress, ncc, lgc, clf, clk, cls, err, err_frame, err_edge) = out
-        if err != K.ERR_OK:
-            _raise_graph_error(frames, err, err_frame, err_edge)
+         core_stress, ncc, lgc) = outs
         return NetworkResult.assemble(
             N=n, volume=float(np.prod(frames.box)), strain=frames.strain, shear_rate=_rates(frames),
             degree=degree, coreness=coreness, n_active=n_active, zsum=zsum, z2sum=z2sum,
             n_clusters=n_clusters, lcc_size=lcc_size, lcc_extent=extent, percolating=perc,
             max_coreness=kmax, shell_size=shell, core_stress=core_stress, n_core_clusters=ncc,
-            largest_core_cluster=lgc, core_cluster_frame=clf, core_cluster_k=clk, core_cluster_size=cls,
+            largest_core_cluster=lgc, core_cluster_frame=np.concatenate([x[0] for x in tails]),
+            core_cluster_k=np.concatenate([x[1] for x in tails]),
+            core_cluster_size=np.concatenate([x[2] for x in tails]),
             sigma_xz=_sigma(frames, sxz, have_stress), meta=_meta(self, frames, lcc_only, states),
         )
 

@@ -29,23 +29,19 @@ ERR_DUP = 3
 # graph construction
 # ---------------------------------------------------------------------------------------
 @njit(cache=True)
-def build_csr(n, ei, ej):
-    """Compressed adjacency of an undirected graph.
-
-    Returns ``(indptr, nbr, err, bad)``: ``nbr[indptr[v]:indptr[v+1]]`` are the neighbours of
-    ``v`` in the order the edges are listed; ``err`` is one of the ``ERR_*`` codes and ``bad``
-    the index of the first offending edge (-1 if none).
-    """
+def build_csr_e(n, ei, ej):
+    """:func:`build_csr` plus ``slot``: the edge index of every adjacency entry."""
     m = ei.shape[0]
     indptr = np.zeros(n + 1, dtype=np.int64)
     nbr = np.empty(2 * m, dtype=np.int64)
+    slot = np.empty(2 * m, dtype=np.int64)
     for e in range(m):
         a = ei[e]
         b = ej[e]
         if a < 0 or b < 0 or a >= n or b >= n:
-            return indptr, nbr[:0], ERR_RANGE, e
+            return indptr, nbr[:0], slot[:0], ERR_RANGE, e
         if a == b:
-            return indptr, nbr[:0], ERR_SELF, e
+            return indptr, nbr[:0], slot[:0], ERR_SELF, e
         indptr[a + 1] += 1
         indptr[b + 1] += 1
     for v in range(n):
@@ -55,24 +51,39 @@ def build_csr(n, ei, ej):
         a = ei[e]
         b = ej[e]
         nbr[fill[a]] = b
+        slot[fill[a]] = e
         fill[a] += 1
         nbr[fill[b]] = a
+        slot[fill[b]] = e
         fill[b] += 1
     # duplicates: stamp the neighbours of each node
-    stamp = np.full(n, -1, dtype=np.int64)
+    stamp = fill  # reuse: n entries
+    for v in range(n):
+        stamp[v] = -1
     for v in range(n):
         for p in range(indptr[v], indptr[v + 1]):
             u = nbr[p]
             if stamp[u] == v:
-                # the later of the two copies is reported
-                bad = -1
-                for e in range(m - 1, -1, -1):
-                    if (ei[e] == v and ej[e] == u) or (ei[e] == u and ej[e] == v):
-                        bad = e
-                        break
-                return indptr, nbr, ERR_DUP, bad
+                # report the later of the two copies
+                bad = slot[p]
+                for q in range(indptr[v], p):
+                    if nbr[q] == u and slot[q] > bad:
+                        bad = slot[q]
+                return indptr, nbr, slot, ERR_DUP, bad
             stamp[u] = v
-    return indptr, nbr, ERR_OK, -1
+    return indptr, nbr, slot, ERR_OK, -1
+
+
+@njit(cache=True)
+def build_csr(n, ei, ej):
+    """Compressed adjacency of an undirected graph.
+
+    Returns ``(indptr, nbr, err, bad)``: ``nbr[indptr[v]:indptr[v+1]]`` are the neighbours of
+    ``v`` in the order the edges are listed; ``err`` is one of the ``ERR_*`` codes and ``bad``
+    the index of the offending edge (-1 if none; for a duplicate, the later copy).
+    """
+    indptr, nbr, slot, err, bad = build_csr_e(n, ei, ej)
+    return indptr, nbr, err, bad
 
 
 @njit(cache=True)
@@ -336,6 +347,37 @@ def unwrap_tree(order, parent, pos, box, offset):
 
 
 @njit(cache=True)
+def unwrap_bfs(indptr, nbr, slot, ei, sep, pos, root, u, order):
+    """Unwrap the component of ``root`` by BFS: ``u[v] = u[w] ± sep[edge]`` (in place).
+
+    ``order`` (scratch, length n) receives the BFS order; returns the component size.
+    Rows of ``u`` of other nodes must hold NaN on entry (they mark "not visited").
+    """
+    for c in range(3):
+        u[root, c] = pos[root, c]
+    order[0] = root
+    head = 0
+    tail = 1
+    while head < tail:
+        v = order[head]
+        head += 1
+        for p in range(indptr[v], indptr[v + 1]):
+            w = nbr[p]
+            if u[w, 0] == u[w, 0]:  # not NaN: visited
+                continue
+            e = slot[p]
+            if ei[e] == v:
+                for c in range(3):
+                    u[w, c] = u[v, c] + sep[e, c]
+            else:
+                for c in range(3):
+                    u[w, c] = u[v, c] - sep[e, c]
+            order[tail] = w
+            tail += 1
+    return tail
+
+
+@njit(cache=True)
 def _egcd(a, b):
     """(g, x, y) with a x + b y = g = gcd(a, b) >= 0."""
     x0, y0, x1, y1 = 1, 0, 0, 1
@@ -350,10 +392,12 @@ def _egcd(a, b):
 
 
 @njit(cache=True)
-def cluster_geometry(ei, ej, members, u, pos, box, offset):
+def cluster_geometry_sep(ei, ej, sep, members, u, box, offset):
     """Extent (fraction of box side, x y z) and percolation flags of an unwrapped cluster.
 
-    Every edge inside the cluster is checked: ``w = u_i + d_min(i, j) - u_j`` must be a
+    ``sep[e]`` is the minimum-image separation ``x_j - x_i`` of edge ``e`` (rows of edges
+    outside the cluster are not read). Every edge inside the cluster is checked:
+    ``w = u_i + sep - u_j`` must be a
     lattice vector of the sheared cell, ``(n_x L_x + n_z δ, n_y L_y, n_z L_z)``; these
     winding vectors generate the group G of images the cluster is connected to, so what
     follows does not depend on the spanning tree used for unwrapping:
@@ -371,7 +415,9 @@ def cluster_geometry(ei, ej, members, u, pos, box, offset):
     """
     perc = np.zeros(3, dtype=np.bool_)
     extent = np.zeros(3)
-    d = np.empty(3)
+    ilx = 1.0 / box[0]
+    ily = 1.0 / box[1]
+    ilz = 1.0 / box[2]
     cnt = 0
     have_pivot = False
     px = 0
@@ -382,15 +428,12 @@ def cluster_geometry(ei, ej, members, u, pos, box, offset):
         if not (members[a] and members[b]):
             continue
         cnt += 1
-        for c in range(3):
-            d[c] = pos[b, c] - pos[a, c]
-        minimum_image(d, box, offset)
-        dz = u[a, 2] + d[2] - u[b, 2]
-        dy = u[a, 1] + d[1] - u[b, 1]
-        dx = u[a, 0] + d[0] - u[b, 0]
-        gz = np.int64(np.round(dz / box[2]))
-        gy = np.int64(np.round(dy / box[1]))
-        gx = np.int64(np.round((dx - gz * offset) / box[0]))
+        dz = u[a, 2] + sep[e, 2] - u[b, 2]
+        dy = u[a, 1] + sep[e, 1] - u[b, 1]
+        dx = u[a, 0] + sep[e, 0] - u[b, 0]
+        gz = np.int64(np.floor(dz * ilz + 0.5))
+        gy = np.int64(np.floor(dy * ily + 0.5))
+        gx = np.int64(np.floor((dx - gz * offset) * ilx + 0.5))
         if gy != 0:
             perc[1] = True
         if gz == 0:
@@ -438,37 +481,33 @@ def cluster_geometry(ei, ej, members, u, pos, box, offset):
             span = (hi[cc] - lo[cc]) / box[c]
             extent[c] = span if span < 1.0 else 1.0
     return extent, perc
-    lo = np.full(4, np.inf)
-    hi = np.full(4, -np.inf)
-    slope = offset / box[2]
-    for v in range(members.shape[0]):
-        if not members[v]:
+
+
+@njit(cache=True)
+def edge_separations(ei, ej, members, pos, box, offset):
+    """Minimum-image separations ``x_j - x_i`` of the edges with both ends in ``members``."""
+    sep = np.zeros((ei.shape[0], 3))
+    d = np.empty(3)
+    for e in range(ei.shape[0]):
+        a = ei[e]
+        b = ej[e]
+        if not (members[a] and members[b]):
             continue
         for c in range(3):
-            if u[v, c] < lo[c]:
-                lo[c] = u[v, c]
-            if u[v, c] > hi[c]:
-                hi[c] = u[v, c]
-        xs = u[v, 0] - slope * u[v, 2]
-        if xs < lo[3]:
-            lo[3] = xs
-        if xs > hi[3]:
-            hi[3] = xs
-    for c in range(3):
-        if perc[c]:
-            extent[c] = 1.0
-        else:
-            cc = c
-            if c == 0 and perc[2]:
-                cc = 3
-            span = (hi[cc] - lo[cc]) / box[c]
-            extent[c] = span if span < 1.0 else 1.0
-    return extent, perc
+            d[c] = pos[b, c] - pos[a, c]
+        minimum_image(d, box, offset)
+        for c in range(3):
+            sep[e, c] = d[c]
+    return sep
 
 
-# ---------------------------------------------------------------------------------------
-# the whole per-run analysis in one compiled call
-# ---------------------------------------------------------------------------------------
+@njit(cache=True)
+def cluster_geometry(ei, ej, members, u, pos, box, offset):
+    """:func:`cluster_geometry_sep` from positions (extent (3), percolating (3))."""
+    sep = edge_separations(ei, ej, members, pos, box, offset)
+    return cluster_geometry_sep(ei, ej, sep, members, u, box, offset)
+
+
 @njit(cache=True)
 def max_frame_degree(n, pi, pj, state, offsets, use_state):
     """Largest degree over all frames (edges with ``use_state[state]``)."""
@@ -497,39 +536,66 @@ def max_frame_degree(n, pi, pj, state, offsets, use_state):
 
 
 @njit(cache=True)
-def analyze_batch(n, pi, pj, state, offsets, use_state, positions, has_pos, box, le_offset,
-                  stress_xz, has_stress, lcc_only, kcap):
-    """Every per-frame measure of a run in one call.
+def _push_cluster(cl_frame, cl_k, cl_size, ncl, t, k, size):
+    """Append one k-core cluster record, growing the arrays when full."""
+    if ncl == cl_frame.shape[0]:
+        cap = 2 * ncl
+        a1 = np.empty(cap, dtype=np.int64)
+        a2 = np.empty(cap, dtype=np.int64)
+        a3 = np.empty(cap, dtype=np.int64)
+        a1[:ncl] = cl_frame[:ncl]
+        a2[:ncl] = cl_k[:ncl]
+        a3[:ncl] = cl_size[:ncl]
+        cl_frame, cl_k, cl_size = a1, a2, a3
+    cl_frame[ncl] = t
+    cl_k[ncl] = k
+    cl_size[ncl] = size
+    return cl_frame, cl_k, cl_size, ncl + 1
+
+
+def _alloc_outputs(T, n, kcap):
+    """Output arrays of :func:`analyze_range` for T frames (Python helper)."""
+    return (
+        np.zeros((T, n), dtype=np.int32),            # degree
+        np.zeros((T, n), dtype=np.int32),            # coreness
+        np.zeros(T, dtype=np.int64),                 # n_active
+        np.zeros(T, dtype=np.int64),                 # zsum
+        np.zeros(T, dtype=np.int64),                 # z2sum
+        np.zeros(T, dtype=np.int64),                 # n_clusters
+        np.zeros(T, dtype=np.int64),                 # lcc_size
+        np.full((T, 3), np.nan),                     # extent
+        np.zeros((T, 3), dtype=np.bool_),            # percolating
+        np.zeros(T, dtype=np.int64),                 # kmax
+        np.zeros((T, kcap), dtype=np.int64),         # shell
+        np.full((3, T, kcap), np.nan),               # core_stress
+        np.zeros((T, kcap), dtype=np.int64),         # n_core_clusters
+        np.zeros((T, kcap), dtype=np.int64),         # largest_core_cluster
+    )
+
+
+@njit(cache=True, nogil=True)
+def analyze_range(t0, t1, n, pi, pj, state, offsets, use_state, positions, has_pos, box, le_offset,
+                  stress_xz, has_stress, lcc_only, kcap, degree, coreness, n_active, zsum, z2sum,
+                  n_clusters, lcc_size, extent, perc, kmax, shell, core_stress, n_core_clusters,
+                  largest_core_cluster):
+    """Every per-frame measure of frames ``t0 <= t < t1``, written into the output arrays.
 
     ``positions`` is (T, N, 3) (ignored unless ``has_pos``); ``stress_xz`` is (3, T, N)
     (total, hydro, contact xz stresslets; ignored unless ``has_stress``); ``kcap`` bounds
     the coreness (max degree + 1). With ``lcc_only`` coreness is computed within the
-    largest connected component (paper §IV), otherwise within the whole network.
+    largest connected component (paper §IV), otherwise within the whole network. Releases
+    the GIL, so disjoint frame ranges can run in parallel threads.
 
-    Returns a tuple, see :func:`shearnet.analysis.backends.NumbaBackend.analyze`.
+    Returns ``(cl_frame, cl_k, cl_size, err, err_frame, err_edge)``: the k-core clusters of
+    the range (frame, k, size) and the first invalid contact list found (``ERR_*`` code).
     """
-    T = offsets.shape[0] - 1
-    degree = np.zeros((T, n), dtype=np.int32)
-    coreness = np.zeros((T, n), dtype=np.int32)
-    n_active = np.zeros(T, dtype=np.int64)
-    zsum = np.zeros(T, dtype=np.int64)
-    z2sum = np.zeros(T, dtype=np.int64)
-    n_clusters = np.zeros(T, dtype=np.int64)
-    lcc_size = np.zeros(T, dtype=np.int64)
-    extent = np.full((T, 3), np.nan)
-    perc = np.zeros((T, 3), dtype=np.bool_)
-    kmax = np.zeros(T, dtype=np.int64)
-    shell = np.zeros((T, kcap), dtype=np.int64)
-    core_stress = np.full((3, T, kcap), np.nan)
-    n_core_clusters = np.zeros((T, kcap), dtype=np.int64)
-    largest_core_cluster = np.zeros((T, kcap), dtype=np.int64)
-    cap = 16
-    cl_frame = np.empty(cap, dtype=np.int64)
-    cl_k = np.empty(cap, dtype=np.int64)
-    cl_size = np.empty(cap, dtype=np.int64)
+    cl_frame = np.empty(64, dtype=np.int64)
+    cl_k = np.empty(64, dtype=np.int64)
+    cl_size = np.empty(64, dtype=np.int64)
     ncl = 0
     # scratch
     labels = np.empty(n, dtype=np.int64)
+    klabels = np.empty(n, dtype=np.int64)
     queue = np.empty(n, dtype=np.int64)
     allowed = np.empty(n, dtype=np.bool_)
     deg = np.empty(n, dtype=np.int64)
@@ -537,28 +603,29 @@ def analyze_batch(n, pi, pj, state, offsets, use_state, positions, has_pos, box,
     posi = np.empty(n, dtype=np.int64)
     binstart = np.empty(kcap + 2, dtype=np.int64)
     csize = np.empty(n + 1, dtype=np.int64)
+    u = np.empty((n, 3))
     err = ERR_OK
     err_frame = -1
     err_edge = -1
-    for t in range(T):
+    for t in range(t0, t1):
         # frictional edges of the frame
         m = 0
         for e in range(offsets[t], offsets[t + 1]):
-            s = state[e]
-            if s >= 0 and s < use_state.shape[0] and use_state[s]:
+            st = state[e]
+            if st >= 0 and st < use_state.shape[0] and use_state[st]:
                 m += 1
         ei = np.empty(m, dtype=np.int64)
         ej = np.empty(m, dtype=np.int64)
         eid = np.empty(m, dtype=np.int64)
         m = 0
         for e in range(offsets[t], offsets[t + 1]):
-            s = state[e]
-            if s >= 0 and s < use_state.shape[0] and use_state[s]:
+            st = state[e]
+            if st >= 0 and st < use_state.shape[0] and use_state[st]:
                 ei[m] = pi[e]
                 ej[m] = pj[e]
                 eid[m] = e
                 m += 1
-        indptr, nbr, code, bad = build_csr(n, ei, ej)
+        indptr, nbr, slot, code, bad = build_csr_e(n, ei, ej)
         if code != ERR_OK:
             err = code
             err_frame = t
@@ -595,12 +662,12 @@ def analyze_batch(n, pi, pj, state, offsets, use_state, positions, has_pos, box,
                 bsize = csize[c]
                 best = c
         lcc_size[t] = bsize
-        # coreness
-        _core_numbers_csr(n, indptr, nbr, deg, vert, posi, binstart)
+        # coreness (deg is overwritten with it), restricted to the scope
+        if m > 0:
+            _core_numbers_csr(n, indptr, nbr, deg, vert, posi, binstart)
         km = 0
         for v in range(n):
-            inside = (labels[v] == best) if lcc_only else True
-            if best < 0 or not inside:
+            if lcc_only and labels[v] != best:
                 deg[v] = 0
             coreness[t, v] = deg[v]
             if deg[v] > km:
@@ -618,59 +685,75 @@ def analyze_batch(n, pi, pj, state, offsets, use_state, positions, has_pos, box,
                         core_stress[g, t, k] *= n / shell[t, k]
                     else:
                         core_stress[g, t, k] = np.nan
-        # k-core clusters (components of the k-core of the LCC, or of the network)
-        for k in range(km + 1):
+        # k-core clusters: k = 0, 1 are the scope's components themselves
+        kk = 1 if km >= 1 else 0
+        for k in range(kk + 1):
+            if lcc_only:
+                if best >= 0:
+                    n_core_clusters[t, k] = 1
+                    largest_core_cluster[t, k] = bsize
+                    cl_frame, cl_k, cl_size, ncl = _push_cluster(cl_frame, cl_k, cl_size, ncl, t, k, bsize)
+            else:
+                n_core_clusters[t, k] = nc
+                largest_core_cluster[t, k] = bsize
+                for c in range(nc):
+                    cl_frame, cl_k, cl_size, ncl = _push_cluster(cl_frame, cl_k, cl_size, ncl, t, k, csize[c])
+        for k in range(2, km + 1):
             for v in range(n):
-                if lcc_only:
-                    allowed[v] = labels[v] == best and best >= 0 and deg[v] >= k
-                else:
-                    allowed[v] = labels[v] >= 0 and deg[v] >= k
-            nk = _components_csr(n, indptr, nbr, allowed, queue, vert)
-            # queue holds labels now; count sizes
+                allowed[v] = deg[v] >= k
+            nk = _components_csr(n, indptr, nbr, allowed, klabels, queue)
             for c in range(nk):
                 csize[c] = 0
             for v in range(n):
-                if queue[v] >= 0:
-                    csize[queue[v]] += 1
+                if klabels[v] >= 0:
+                    csize[klabels[v]] += 1
             n_core_clusters[t, k] = nk
             lg = 0
             for c in range(nk):
                 if csize[c] > lg:
                     lg = csize[c]
-                if ncl == cap:
-                    cap *= 2
-                    a1 = np.empty(cap, dtype=np.int64)
-                    a2 = np.empty(cap, dtype=np.int64)
-                    a3 = np.empty(cap, dtype=np.int64)
-                    a1[:ncl] = cl_frame[:ncl]
-                    a2[:ncl] = cl_k[:ncl]
-                    a3[:ncl] = cl_size[:ncl]
-                    cl_frame = a1
-                    cl_k = a2
-                    cl_size = a3
-                cl_frame[ncl] = t
-                cl_k[ncl] = k
-                cl_size[ncl] = csize[c]
-                ncl += 1
+                cl_frame, cl_k, cl_size, ncl = _push_cluster(cl_frame, cl_k, cl_size, ncl, t, k, csize[c])
             largest_core_cluster[t, k] = lg
         # geometry of the LCC
         if has_pos and best >= 0:
+            off = le_offset[t]
+            pos = positions[t]
+            sep = np.empty((m, 3))
+            d = np.empty(3)
+            for e in range(m):
+                a = ei[e]
+                if labels[a] != best:
+                    continue
+                b = ej[e]
+                for c in range(3):
+                    d[c] = pos[b, c] - pos[a, c]
+                minimum_image(d, box, off)
+                for c in range(3):
+                    sep[e, c] = d[c]
             root = -1
             for v in range(n):
-                if labels[v] == best:
-                    root = v
-                    break
-            order, parent = bfs_tree(n, indptr, nbr, root)
-            u = unwrap_tree(order, parent, positions[t], box, le_offset[t])
-            for v in range(n):
                 allowed[v] = labels[v] == best
-            ext, pc = cluster_geometry(ei, ej, allowed, u, positions[t], box, le_offset[t])
+                if root < 0 and allowed[v]:
+                    root = v
+                for c in range(3):
+                    u[v, c] = np.nan
+            unwrap_bfs(indptr, nbr, slot, ei, sep, pos, root, u, queue)
+            ext, pc = cluster_geometry_sep(ei, ej, sep, allowed, u, box, off)
             for c in range(3):
                 extent[t, c] = ext[c]
                 perc[t, c] = pc[c]
         elif has_pos:
             for c in range(3):
                 extent[t, c] = 0.0
-    return (degree, coreness, n_active, zsum, z2sum, n_clusters, lcc_size, extent, perc,
-            kmax, shell, core_stress, n_core_clusters, largest_core_cluster,
-            cl_frame[:ncl], cl_k[:ncl], cl_size[:ncl], err, err_frame, err_edge)
+    return cl_frame[:ncl], cl_k[:ncl], cl_size[:ncl], err, err_frame, err_edge
+
+
+def analyze_batch(n, pi, pj, state, offsets, use_state, positions, has_pos, box, le_offset,
+                  stress_xz, has_stress, lcc_only, kcap):
+    """All frames serially in one compiled call; returns the outputs followed by
+    ``(cl_frame, cl_k, cl_size, err, err_frame, err_edge)``."""
+    T = offsets.shape[0] - 1
+    outs = _alloc_outputs(T, n, kcap)
+    tail = analyze_range(0, T, n, pi, pj, state, offsets, use_state, positions, has_pos, box, le_offset,
+                         stress_xz, has_stress, lcc_only, kcap, *outs)
+    return outs + tail

@@ -363,7 +363,7 @@ class Simulation:
         st, pl = self.state, self.pairs
         kind = self._kind
         N = st.n
-        S = {g: np.zeros((N, 6)) for g in set(GROUPS) | set(comps)}
+        S = {g: np.zeros((N, 6)) for g in sorted(set(GROUPS) | set(comps))}  # fixed order: bit-identical sums
         for g, v in comps.items():
             stresslet_gu(pl.i, pl.j, pl.n, pl.xi, kind, st.radius, self._lub, self.hydro.delta, v, self._rot, S[g])
         if rate != 0.0:
@@ -455,7 +455,7 @@ class Simulation:
         self._dt_sum, self._dt_count = scalars["dt_sum"], int(scalars["dt_count"])
         self.pairs = PairList(**{k[6:]: np.array(v) for k, v in arrays.items() if k.startswith("pairs_")})
         self._vel_guess = np.array(arrays["velocity_guess"]) if "velocity_guess" in arrays else None
-        self._vel = None
+        self._vel = np.array(arrays["velocity"]) if "velocity" in arrays else None
         self._components = None
         self._initialized = bool(scalars["initialized"])
 

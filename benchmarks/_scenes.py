@@ -1,0 +1,171 @@
+"""Scenes and measurement helpers shared by the benchmark files (not an engine API).
+
+Everything here drives the public engine (``lfdem_to_config``, ``build_simulation``,
+``Simulation.run``, ``sim.timers``, ``checkpoint_state``/``restore_state``); nothing is patched.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+
+from shearnet._reference import reference_dir
+from shearnet.config import build_simulation, merge
+from shearnet.errors import ShearnetError  # noqa: F401 - re-exported for the benchmarks
+from shearnet.hydro.solver import CGSolver
+from shearnet.io.lfdem_compat import lfdem_to_config
+
+HERE = Path(__file__).resolve().parent
+DATA = HERE / "data"
+CLM = reference_dir() / "lfdem-clm-N500"
+CONF500 = CLM / "D3N500VF0.56Bidi1.4_0.5Cubic_1_.dat"
+PARAMS500 = CLM / "clm_mu1.txt"
+#: quick subset: fewer sizes / settings, shorter windows (SHEARNET_BENCH_QUICK=1)
+QUICK = os.environ.get("SHEARNET_BENCH_QUICK", "") not in ("", "0")
+#: C++ LF_DEM on this machine kind (issue 2): seconds of wall time per unit strain
+LFDEM_S_PER_STRAIN = {0.01: 340.0, 0.1: 900.0}
+TIMER_KEYS = ("search", "geometry", "contacts", "assembly", "solve", "stress", "output")
+
+
+def paper_config(rate: str = "0.1cl", **sections) -> dict:
+    """The paper's scene from LF_DEM's own files (N = 500, φ = 0.56, CLM μ = 1, δ = 1e-3)."""
+    cfg = lfdem_to_config(PARAMS500, CONF500, rate=rate)
+    return merge(cfg, sections, source="benchmark") if sections else cfg
+
+
+def packing_config(n: int, phi: float = 0.56, rate: float = 0.1, seed: int = 1, **sections) -> dict:
+    """Same model as the paper's scene on a seeded random packing of ``n`` particles."""
+    cfg = paper_config(f"{rate}cl")
+    raw = {"system": {"configuration": "", "N": n, "phi": phi, "seed": seed}}
+    for k, v in sections.items():
+        raw.setdefault(k, {}).update(v)
+    return merge(cfg, raw, source="benchmark")
+
+
+# ----------------------------------------------------------------------------- checkpoints
+def save_checkpoint(sim, path: Path, **meta) -> None:
+    arrays, scalars = sim.checkpoint_state()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(path, **arrays, __scalars__=json.dumps(scalars), __meta__=json.dumps(meta))
+
+
+def load_checkpoint(sim, path: Path) -> dict:
+    with np.load(path, allow_pickle=False) as z:
+        arrays = {k: z[k] for k in z.files if not k.startswith("__")}
+        scalars = json.loads(str(z["__scalars__"]))
+        meta = json.loads(str(z["__meta__"]))
+    sim.restore_state(arrays, scalars)
+    return meta
+
+
+class _Rec:
+    def __init__(self):
+        self.rows = []
+
+    def write(self, sim, smp):
+        self.rows.append((smp.strain, smp.derived["viscosity"]))
+
+
+THICK_STRAIN = 0.6
+
+
+def thickened_path() -> Path:
+    return DATA / "thickened_N500_rate0.1cl.npz"
+
+
+def make_thickened(path: Path | None = None, strain: float = THICK_STRAIN) -> Path:
+    """Shear the LF_DEM N = 500 configuration at 0.1 cl to ``strain`` (LF_DEM: η_r ≈ 950 at 0.53)."""
+    path = path or thickened_path()
+    sim = build_simulation(paper_config("0.1cl"))
+    rec = _Rec()
+    sim.add_writer(rec, 0.05)
+    t0 = time.perf_counter()
+    sim.run(strain)
+    save_checkpoint(sim, path, strain=strain, rate="0.1cl", wall=time.perf_counter() - t0, steps=sim.steps,
+                    viscosity=rec.rows, source=str(CONF500.name))
+    return path
+
+
+def thickened_sim(rate: str = "0.1cl", **sections):
+    """The paper's scene restored from the thickened checkpoint (created once if missing)."""
+    path = thickened_path()
+    if not path.exists():
+        make_thickened(path)
+    sim = build_simulation(paper_config(rate, **sections))
+    meta = load_checkpoint(sim, path)
+    return sim, meta
+
+
+# ----------------------------------------------------------------------------- measurement
+class CountingCG(CGSolver):
+    """The default CG solver, counting iterations and the worst residual per call."""
+
+    def __init__(self, *a, **kw):
+        super().__init__(*a, **kw)
+        self.calls = 0
+        self.iterations = 0
+        self.max_residual = 0.0
+        self.max_iterations = 0
+
+    def solve_blocks(self, diag, offd, pi, pj, kind, rhs, x0=None):
+        x = super().solve_blocks(diag, offd, pi, pj, kind, rhs, x0)
+        self.calls += 1
+        self.iterations += self.last_iterations
+        self.max_iterations = max(self.max_iterations, self.last_iterations)
+        self.max_residual = max(self.max_residual, self.last_residual)
+        return x
+
+
+def use_counting_solver(sim) -> CountingCG:
+    s = sim.solver
+    c = CountingCG(rtol=s.rtol, maxiter=s.maxiter, fallback=s.fallback)
+    sim.solver = c
+    return c
+
+
+def reset_timers(sim) -> None:
+    for k in sim.timers:
+        sim.timers[k] = 0.0
+
+
+def measure_window(sim, strain: float, *, steps: int | None = None) -> dict:
+    """Run ``strain`` more strain (or exactly ``steps`` steps) and return wall time, steps and timers."""
+    reset_timers(sim)
+    s0, g0 = sim.steps, sim.state.strain
+    t0, c0 = time.perf_counter(), time.process_time()
+    if steps is None:
+        sim.run(g0 + strain)
+    else:
+        sim.initialize()
+        for _ in range(steps):
+            sim.integrator.step(sim, math.inf)
+            sim.steps += 1
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    n = sim.steps - s0
+    dg = sim.state.strain - g0
+    timers = {k: float(sim.timers.get(k, 0.0)) for k in sim.timers}
+    other = wall - sum(timers.values())
+    return {"wall": wall, "cpu": cpu, "steps": n, "per_step_cpu_ms": 1e3 * cpu / max(n, 1),
+            "cpu_per_strain": cpu / dg if dg > 0 else math.nan, "strain_window": [g0, sim.state.strain], "strain": dg,
+            "per_step_ms": 1e3 * wall / max(n, 1), "steps_per_strain": n / dg if dg > 0 else math.nan,
+            "s_per_strain": wall / dg if dg > 0 else math.nan, "timers": timers, "other": other,
+            "pairs": len(sim.pairs), **{f"diag_{k}": v for k, v in sim.diagnostics().items()}}
+
+
+def provenance() -> dict:
+    """Commit and whether the engine files differ from it (numbers are for this tree)."""
+    root = HERE.parent
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", "shearnet"], cwd=root, capture_output=True,
+                               text=True).stdout.split("\n")
+        dirty = [d.strip() for d in dirty if d.strip()]
+    except OSError:  # pragma: no cover
+        head, dirty = "", []
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
+    return {"commit": head, "engine_modified": dirty, "loadavg_1min": load, "cpus": os.cpu_count()}

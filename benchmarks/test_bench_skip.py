@@ -1,0 +1,102 @@
+"""Skip what a scene doesn't need, measured (issue 6; issue 4 item 4).
+
+All variants start from the same thickened N = 500 checkpoint (γ = 0.6 at 0.1 cl; frictional
+contact network present, so friction and contacts matter) and take the same number of
+predictor–corrector steps without outputs; only the named part of the model changes.
+Per-step CPU and wall time, CG iterations and the per-component timers are stored.
+
+The per-sample operations (component solves + stresslets, HDF5 rheology row, frame with
+contacts, per-particle stresslets, on-the-fly network analysis) are timed one by one on the
+same state, so their cost per unit strain at the default clock (0.01) can be set against the
+step cost per unit strain.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+import _scenes as S
+from shearnet.io.output import HDF5Output, OnlineNetworkAnalysis, _Frames, _Rheology
+
+STEPS = 4 if S.QUICK else 12
+CONTACT = {"kn": "50000h", "kt": "25000h", "contact_relaxation_time": "-1h", "contact_relaxation_time_tan": "-1h"}
+VARIANTS = {
+    "full": {},
+    "frictionless": {"contact": {"model": "frictionless", **CONTACT}},
+    "lubrication_normal": {"hydro": {"lubrication": "normal"}},
+    "lubrication_none": {"hydro": {"lubrication": "none"},
+                         "contact": {"model": "critical_load", "mu": 1.0, "critical_load": "1cl", "kn": "50000h",
+                                     "kt": "25000h", "contact_relaxation_time": "1e-3h",
+                                     "contact_relaxation_time_tan": "1e-3h"}},
+    "with_repulsion": {"forces": [{"model": "repulsion", "amplitude": "1cl", "length": 0.05}]},
+}
+
+
+@pytest.mark.parametrize("variant", list(VARIANTS))
+def test_step_cost_by_variant(benchmark, variant):
+    sim, _ = S.thickened_sim("0.1cl", **VARIANTS[variant])
+    counter = S.use_counting_solver(sim)
+    S.measure_window(sim, 0.0, steps=2)  # warm-up (and first update of the variant's contact law)
+    it0, c0 = counter.iterations, counter.calls
+    res: dict = {}
+    benchmark.pedantic(lambda: res.update(S.measure_window(sim, 0.0, steps=STEPS)), rounds=1, iterations=1)
+    res.update(variant=variant, n=sim.state.n, tangential=bool(sim.tangential),
+               cg_iterations_per_solve=(counter.iterations - it0) / max(counter.calls - c0, 1),
+               loadavg=S.provenance()["loadavg_1min"])
+    benchmark.extra_info.update(res)
+    assert res["steps"] == STEPS
+
+
+def _time(fn, repeat: int) -> tuple[float, float]:
+    w, c = [], []
+    for _ in range(repeat):
+        t0, c0 = time.perf_counter(), time.process_time()
+        fn()
+        w.append(time.perf_counter() - t0)
+        c.append(time.process_time() - c0)
+    return float(np.median(w)), float(np.median(c))
+
+
+def test_sample_operations_vs_step(benchmark, tmp_path):
+    """Cost of each per-sample operation against the cost of one step (thickened N = 500)."""
+    sim, _ = S.thickened_sim("0.1cl")
+    cfg = S.paper_config("0.1cl")
+    step = S.measure_window(sim, 0.0, steps=STEPS)
+    rep = 3 if S.QUICK else 6
+
+    def sample():
+        sim._invalidate()  # force the component solves, as at a real sample instant
+        return sim.sample(per_particle=True)
+
+    out = {}
+    out["sample_solve_and_stresslets"] = _time(sample, rep)
+    smp = sim.sample(per_particle=True)
+    h5 = HDF5Output(str(tmp_path / "ops.h5"), sim, cfg, overwrite=True, frames=True, particle_stress=True)
+    h5_nops = HDF5Output(str(tmp_path / "ops_nops.h5"), sim, cfg, overwrite=True, frames=True, particle_stress=False)
+    try:
+        out["rheology_row"] = _time(lambda: _Rheology(h5).write(sim, smp), rep)
+        out["frame_without_particle_stress"] = _time(lambda: _Frames(h5_nops).write(sim, smp), rep)
+        out["frame_with_particle_stress"] = _time(lambda: _Frames(h5).write(sim, smp), rep)
+        h5.writer.flush()
+        h5_nops.writer.flush()
+    finally:
+        h5.close()
+        h5_nops.close()
+    ana = OnlineNetworkAnalysis()
+    nfr = 16 if S.QUICK else 64
+
+    def analyse():
+        for _ in range(nfr):
+            ana.on_frame(sim, smp)
+        ana.acc.flush()
+
+    w, c = _time(analyse, 1)
+    out["network_analysis_per_frame"] = (w / nfr, c / nfr)
+    benchmark.pedantic(sample, rounds=1, iterations=1)
+    benchmark.extra_info.update(
+        step_wall_ms=step["per_step_ms"], step_cpu_ms=step["per_step_cpu_ms"],
+        steps_per_strain=step["steps_per_strain"], sample_interval=cfg["run"]["sample_interval"],
+        ops_wall_ms={k: 1e3 * v[0] for k, v in out.items()}, ops_cpu_ms={k: 1e3 * v[1] for k, v in out.items()},
+        n=sim.state.n, loadavg=S.provenance()["loadavg_1min"])

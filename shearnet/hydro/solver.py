@@ -55,34 +55,112 @@ def _dot(a, b):
 
 
 @njit(cache=True)
+def _matvec_into(diag, offd, act_i, act_j, act_p, x, y):
+    """y = R x over the active pairs only (indices precomputed), no allocation."""
+    n_part = diag.shape[0]
+    for k in range(n_part):
+        d = diag[k]
+        for a in range(6):
+            s = 0.0
+            for b in range(6):
+                s += d[a, b] * x[k, b]
+            y[k, a] = s
+    for q in range(act_p.shape[0]):
+        i = act_i[q]
+        j = act_j[q]
+        o = offd[act_p[q]]
+        for a in range(6):
+            sj = 0.0
+            si = 0.0
+            for b in range(6):
+                sj += o[a, b] * x[i, b]
+                si += o[b, a] * x[j, b]
+            y[j, a] += sj
+            y[i, a] += si
+
+
+@njit(cache=True)
 def pcg(diag, offd, pi, pj, kind, dinv, b, x0, rtol, maxiter):
     """Block-Jacobi PCG; returns (x, iterations, relative residual ‖b − R x‖/‖b‖)."""
+    n = b.shape[0]
     bnorm = np.sqrt(_dot(b, b))
     if bnorm == 0.0:
         return np.zeros_like(b), 0, 0.0
+    m = 0
+    for p_ in range(pi.shape[0]):
+        if kind[p_] != KIND_NONE:
+            m += 1
+    act_i = np.empty(m, np.int64)
+    act_j = np.empty(m, np.int64)
+    act_p = np.empty(m, np.int64)
+    m = 0
+    for p_ in range(pi.shape[0]):
+        if kind[p_] != KIND_NONE:
+            act_i[m] = pi[p_]
+            act_j[m] = pj[p_]
+            act_p[m] = p_
+            m += 1
     x = x0.copy()
-    r = b - matvec(diag, offd, pi, pj, kind, x)
-    z = _precond(dinv, r)
-    p = z.copy()
-    rz = _dot(r, z)
+    r = np.empty((n, 6))
+    q = np.empty((n, 6))
+    z = np.empty((n, 6))
+    p = np.empty((n, 6))
+    _matvec_into(diag, offd, act_i, act_j, act_p, x, q)
+    rr = 0.0
+    for k in range(n):
+        for c in range(6):
+            r[k, c] = b[k, c] - q[k, c]
+            rr += r[k, c] * r[k, c]
+    rz = 0.0
+    for k in range(n):
+        d = dinv[k]
+        for a in range(6):
+            s = 0.0
+            for c in range(6):
+                s += d[a, c] * r[k, c]
+            z[k, a] = s
+            p[k, a] = s
+            rz += s * r[k, a]
     it = 0
-    res = np.sqrt(_dot(r, r)) / bnorm
-    while res > rtol and it < maxiter:
-        q = matvec(diag, offd, pi, pj, kind, p)
-        alpha = rz / _dot(p, q)
-        x += alpha * p
-        r -= alpha * q
-        res = np.sqrt(_dot(r, r)) / bnorm
+    tol2 = (rtol * bnorm) ** 2
+    while rr > tol2 and it < maxiter:
+        _matvec_into(diag, offd, act_i, act_j, act_p, p, q)
+        pq = 0.0
+        for k in range(n):
+            for c in range(6):
+                pq += p[k, c] * q[k, c]
+        alpha = rz / pq
+        rr = 0.0
+        for k in range(n):
+            for c in range(6):
+                x[k, c] += alpha * p[k, c]
+                r[k, c] -= alpha * q[k, c]
+                rr += r[k, c] * r[k, c]
         it += 1
-        if res <= rtol:
+        if rr <= tol2:
             break
-        z = _precond(dinv, r)
-        rz_new = _dot(r, z)
-        p = z + (rz_new / rz) * p
+        rz_new = 0.0
+        for k in range(n):
+            d = dinv[k]
+            for a in range(6):
+                s = 0.0
+                for c in range(6):
+                    s += d[a, c] * r[k, c]
+                z[k, a] = s
+                rz_new += s * r[k, a]
+        beta = rz_new / rz
         rz = rz_new
+        for k in range(n):
+            for c in range(6):
+                p[k, c] = z[k, c] + beta * p[k, c]
     # true residual (guards against drift of the recurrence)
-    rt = b - matvec(diag, offd, pi, pj, kind, x)
-    return x, it, np.sqrt(_dot(rt, rt)) / bnorm
+    _matvec_into(diag, offd, act_i, act_j, act_p, x, q)
+    rt = 0.0
+    for k in range(n):
+        for c in range(6):
+            e = b[k, c] - q[k, c]
+            rt += e * e
+    return x, it, np.sqrt(rt) / bnorm
 
 
 def to_csr(diag: np.ndarray, offd: np.ndarray, pi: np.ndarray, pj: np.ndarray, kind: np.ndarray) -> sp.csr_matrix:
@@ -178,7 +256,7 @@ class CGSolver(_Base):
     name = "cg"
     param_names = ("rtol", "maxiter", "fallback")
 
-    def __init__(self, rtol: float = 1e-10, maxiter: int = 2000, fallback: str = "splu") -> None:
+    def __init__(self, rtol: float = 1e-8, maxiter: int = 2000, fallback: str = "splu") -> None:
         super().__init__(rtol)
         self.maxiter = int(maxiter)
         self.fallback = fallback

@@ -1,0 +1,61 @@
+"""``shearnet sweep SWEEP.toml [--out DIR] [--workers N | --scheduler ADDRESS]``."""
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+from pathlib import Path
+
+from ..errors import ConfigError, ShearnetError
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "sweep", help="run a grid of points (phi x rate x seed) on Dask, resumable",
+        description="Expand SWEEP.toml into points, run each (simulation + network analysis) on a Dask "
+                    "cluster, one HDF5 per point in OUT/points/, index in OUT/index.csv and OUT/index.json. "
+                    "A rerun skips finished points and resumes interrupted ones from their checkpoint.")
+    p.add_argument("sweep", help="sweep file (TOML, see docs/study.md)")
+    p.add_argument("--out", help="output folder (default: [sweep] out, else runs/<sweep name>)")
+    p.add_argument("--workers", type=int, help="local cluster: number of single-threaded worker processes "
+                                               "(default: the number of cores)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="use an existing Dask scheduler (tcp://host:8786)")
+    p.add_argument("--threads", action="store_true", help="local cluster of threads instead of processes "
+                                                          "(points still run in their own processes)")
+    p.add_argument("--dry-run", action="store_true", help="print the plan (skip / resume / run) and exit")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+    return p
+
+
+def main(args) -> int:
+    try:
+        return _main(args)
+    except ShearnetError as exc:
+        print(f"shearnet sweep: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+
+
+def _main(args) -> int:
+    from .driver import Index, plan, run_sweep
+    from .spec import load_sweep
+
+    spec = load_sweep(args.sweep)
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f"--workers must be >= 1, got {args.workers}")
+    if args.scheduler and args.workers:
+        raise ConfigError("--workers is for the local cluster; with --scheduler the cluster decides")
+    out = Path(args.out) if args.out else (spec.out or Path("runs") / spec.name)
+    if args.dry_run:
+        idx = Index(out.resolve(), spec)
+        for pt, action, strain in plan(spec, out.resolve(), idx):
+            print(f"{pt.id}: {action}" + (f" (strain {strain:.3g})" if action == "resume" else "")
+                  + (f" - {pt.error}" if pt.error else ""))
+        return 0
+
+    def _term(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, _term)
+    summ = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers, processes=not args.threads,
+                     progress=not args.quiet)
+    return 0 if summ["failed"] == 0 and summ["interrupted"] == 0 else 1

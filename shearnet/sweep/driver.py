@@ -1,0 +1,280 @@
+"""Running a sweep on Dask: plan (skip / resume / run), submit, follow, index.
+
+The client process is the only writer of the index (``OUT/index.json`` and
+``OUT/index.csv``); it rewrites both after every point that finishes, so an index is
+always current even if the sweep is killed. Points run in child processes of the Dask
+workers (``shearnet.sweep.point``), so any Dask cluster whose workers see ``OUT`` on a
+shared file system can run them.
+"""
+from __future__ import annotations
+
+import csv
+import math
+import os
+import threading
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+from rich.markup import escape
+
+from ..errors import ConfigError
+from .point import THREAD_VARS, execute_point, inspect_point, paths, read_json, write_json
+from .spec import SweepSpec
+
+#: index columns before the per-point averages
+INDEX_COLUMNS = ["id", "phi", "rate", "seed", "N", "strain_target", "model", "status", "file", "error",
+                 "strain_reached", "wall", "wall_per_strain", "steps", "runs"]
+#: averages copied into the CSV (a fixed set, so the header is stable)
+AVERAGE_COLUMNS = ["averaged_from", "frames", "viscosity", "viscosity_err", "stress", "stress_err", "n", "n_err",
+                   "Z", "Z_err", "Z_net", "lcc_fraction", "lcc_fraction_net", "molloy_reed", "f0", "f1", "f2", "f3",
+                   "core2", "core3", "presence3", "lcc_extent_x", "lcc_extent_y", "lcc_extent_z",
+                   "max_degree", "max_coreness_seen"]
+
+
+class Index:
+    """The sweep's table of points (held by the client, written atomically)."""
+
+    def __init__(self, out: Path, spec: SweepSpec):
+        self.out = out
+        self.spec = spec
+        self.rows: dict[str, dict[str, Any]] = {}
+        for pt in spec.points:
+            self.rows[pt.id] = {"id": pt.id, "phi": pt.phi, "rate": pt.rate, "seed": pt.seed, "N": pt.N,
+                                "strain_target": pt.strain, "model": pt.model, "status": "pending",
+                                "file": f"points/{pt.id}.h5", "error": pt.error}
+
+    def update(self, pid: str, rec: dict[str, Any]) -> dict[str, Any]:
+        row = self.rows[pid]
+        for k in ("status", "error", "strain_reached", "wall", "wall_per_strain", "steps", "runs", "action"):
+            if k in rec:
+                row[k] = rec[k]
+        if rec.get("averages"):
+            row["averages"] = rec["averages"]
+        return row
+
+    def write(self) -> None:
+        self.out.mkdir(parents=True, exist_ok=True)
+        write_json(self.out / "index.json", {"sweep": self.spec.to_json(), "updated": time.time(),
+                                             "points": list(self.rows.values())})
+        tmp = self.out / f"index.csv.tmp{os.getpid()}"
+        with tmp.open("w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(INDEX_COLUMNS + AVERAGE_COLUMNS)
+            for row in self.rows.values():
+                av = row.get("averages") or {}
+                w.writerow([_fmt(row.get(c, "")) for c in INDEX_COLUMNS] + [_fmt(av.get(c, "")) for c in AVERAGE_COLUMNS])
+        os.replace(tmp, self.out / "index.csv")
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return "" if math.isnan(v) else f"{v:.6g}"
+    return str(v).replace("\n", " ")
+
+
+def read_index(out: str | Path) -> dict[str, Any]:
+    """The ``index.json`` of a sweep folder."""
+    data = read_json(Path(out) / "index.json")
+    if data is None:
+        raise ConfigError(f"{out}: no readable index.json (is this a sweep output folder?)")
+    return data
+
+
+def plan(spec: SweepSpec, out: Path, index: Index) -> list[tuple[Any, str, float]]:
+    """``(point, action, strain)`` for every point; failed-at-expansion points are marked."""
+    out_plan = []
+    for pt in spec.points:
+        if pt.error:
+            index.update(pt.id, {"status": "failed", "error": pt.error})
+            out_plan.append((pt, "invalid", 0.0))
+            continue
+        p = paths(out, pt.id)
+        prev = read_json(p["result"])
+        action, strain = inspect_point(p["h5"], prev, pt.strain)
+        if action == "done":
+            index.update(pt.id, {**prev, "status": "done"})
+        elif prev:
+            index.update(pt.id, {k: v for k, v in prev.items() if k in ("wall", "steps", "runs", "error")})
+        out_plan.append((pt, action, strain))
+    return out_plan
+
+
+def make_client(scheduler: str | None = None, workers: int | None = None, processes: bool = True):
+    """A Dask client: an existing scheduler, or a local cluster of single-threaded workers."""
+    from distributed import Client, LocalCluster
+
+    for v in THREAD_VARS:  # inherited by local worker processes and their point processes
+        os.environ[v] = "1"
+    if scheduler:
+        return Client(scheduler), None
+    n = int(workers or os.cpu_count() or 1)
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=processes, dashboard_address=":0",
+                           silence_logs=40)
+    return Client(cluster), cluster
+
+
+class Reporter:
+    """One line per point plus an overall bar (rich on a terminal, periodic lines in a log)."""
+
+    def __init__(self, total_strain: float, n_points: int, enabled: bool = True, log_every: float = 60.0):
+        from rich.console import Console
+
+        self.console = Console(highlight=False)
+        self.enabled = enabled
+        self.total = max(total_strain, 1e-12)
+        self.n = n_points
+        self.done = 0
+        self.failed = 0
+        self.strain = 0.0
+        self.t0 = time.time()
+        self.tty = self.console.is_terminal
+        self.log_every = log_every
+        self._last_log = time.time()
+        self.progress = None
+        if enabled and self.tty:
+            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+            self.progress = Progress(TextColumn("sweep"), BarColumn(),
+                                     TextColumn("{task.fields[points]} points, strain {task.completed:.2f}/{task.total:.2f}"),
+                                     TimeElapsedColumn(), TimeRemainingColumn(), console=self.console)
+            self.task = self.progress.add_task("sweep", total=self.total, points=self._points())
+            self.progress.start()
+
+    def _points(self) -> str:
+        s = f"{self.done}/{self.n} done"
+        return s + (f", {self.failed} failed" if self.failed else "")
+
+    def line(self, text: str) -> None:
+        if self.enabled:
+            self.console.print(text, soft_wrap=True)
+
+    def set_strain(self, strain: float) -> None:
+        self.strain = strain
+        if self.progress is not None:
+            self.progress.update(self.task, completed=min(strain, self.total), points=self._points())
+        elif self.enabled and time.time() - self._last_log >= self.log_every:
+            self._last_log = time.time()
+            el = time.time() - self.t0
+            frac = strain / self.total
+            eta = el * (1 - frac) / frac if frac > 0 else math.nan
+            self.line(f"progress: {self._points()}, strain {strain:.2f}/{self.total:.2f} ({100 * frac:.1f} %), "
+                      f"elapsed {el / 3600:.2f} h" + (f", ETA {eta / 3600:.1f} h" if math.isfinite(eta) else ""))
+
+    def stop(self) -> None:
+        if self.progress is not None:
+            self.progress.update(self.task, completed=min(self.strain, self.total), points=self._points())
+            self.progress.stop()
+
+
+def _describe(pt, rec: dict[str, Any]) -> str:
+    head = f"phi={pt.phi:g} rate={pt.rate:g} seed={pt.seed}"
+    st = rec.get("status")
+    rec = {**rec, "error": escape(str(rec.get("error", "")))}
+    if st == "done":
+        av = rec.get("averages") or {}
+        wps = rec.get("wall_per_strain")
+        cost = f" ({wps:.0f} s/strain)" if wps else ""
+        return (f"[green]done[/]    {head}: strain {rec.get('strain_reached', math.nan):.3g}, "
+                f"wall {rec.get('wall', 0.0):.0f} s{cost}; eta_r={av.get('viscosity', math.nan):.4g} "
+                f"Z={av.get('Z', math.nan):.3g} n={av.get('n', math.nan):.3g} f3={av.get('f3', math.nan):.3g}")
+    if st == "interrupted":
+        return f"[yellow]stopped[/] {head}: {rec.get('error', '')}"
+    return f"[red]FAILED[/]  {head}: {rec.get('error', 'unknown error')}"
+
+
+def run_sweep(spec: SweepSpec, out: str | Path, *, scheduler: str | None = None, workers: int | None = None,
+              processes: bool = True, progress: bool = True, client=None,
+              on_result: Callable[[dict], None] | None = None, poll: float = 2.0) -> dict[str, Any]:
+    """Run every point of ``spec`` that is not finished; return a summary (and write the index)."""
+    out = Path(out).resolve()
+    (out / "points").mkdir(parents=True, exist_ok=True)
+    index = Index(out, spec)
+    todo = []
+    steps = plan(spec, out, index)
+    index.write()
+    total = sum(pt.strain for pt, a, _ in steps if a not in ("invalid", "done"))
+    rep = Reporter(total, len(spec.points), enabled=progress)
+    rep.line(f"sweep {spec.name}: {len(spec.points)} points -> {out}")
+    for pt, action, strain in steps:
+        if action == "invalid":
+            rep.failed += 1
+            rep.line(_describe(pt, {"status": "failed", "error": pt.error}))
+        elif action == "done":
+            rep.done += 1
+            rep.line(f"[dim]skip[/]    phi={pt.phi:g} rate={pt.rate:g} seed={pt.seed}: finished earlier")
+        else:
+            how = {"new": "start", "resume": f"resume from strain {strain:.3g}", "analyse": "analyse only"}[action]
+            rep.line(f"[cyan]queue[/]   phi={pt.phi:g} rate={pt.rate:g} seed={pt.seed}: {how}")
+            todo.append((pt, action, strain))
+    summary = {"out": str(out), "points": len(spec.points), "skipped": rep.done, "done": 0, "failed": rep.failed,
+               "interrupted": 0}
+    if not todo:
+        rep.stop()
+        rep.line("nothing to run")
+        return summary
+    own = client is None
+    cluster = None
+    if own:
+        client, cluster = make_client(scheduler, workers, processes)
+    base_strain = {pt.id: s for pt, _, s in todo}
+    live_strain = dict(base_strain)
+    finished_strain = 0.0
+    stop = threading.Event()
+
+    def poll_progress() -> None:
+        while not stop.wait(poll):
+            for pt, _, _ in todo:
+                pr = read_json(paths(out, pt.id)["progress"])
+                if pr and pr.get("time", 0) > rep.t0:
+                    live_strain[pt.id] = max(live_strain[pt.id], float(pr["strain"]))
+            rep.set_strain(finished_strain + sum(live_strain[p.id] - base_strain[p.id] for p, _, _ in todo
+                                                 if index.rows[p.id]["status"] in ("pending", "running")))
+
+    from distributed import as_completed
+
+    futures = {}
+    try:
+        for i, (pt, action, strain) in enumerate(todo):
+            p = paths(out, pt.id)
+            task = {"id": pt.id, "config": pt.config, "strain": pt.strain, "discard_strain": spec.discard_strain,
+                    "paths": {k: str(v) for k, v in p.items()}, "params": pt.params}
+            fut = client.submit(execute_point, task, key=f"shearnet-point-{spec.name}-{pt.id}-{time.time_ns()}",
+                                pure=False, priority=len(todo) - i)
+            futures[fut] = pt
+        thr = threading.Thread(target=poll_progress, daemon=True)
+        thr.start()
+        for fut in as_completed(list(futures)):
+            pt = futures[fut]
+            try:
+                rec = fut.result()
+            except Exception as exc:  # worker died, cancelled, ...
+                rec = {"id": pt.id, "status": "failed", "error": f"{type(exc).__name__}: {exc}"}
+            index.update(pt.id, rec)
+            index.write()
+            st = rec.get("status")
+            if st == "done":
+                rep.done += 1
+                summary["done"] += 1
+                finished_strain += pt.strain - base_strain[pt.id]
+            elif st == "interrupted":
+                summary["interrupted"] += 1
+            else:
+                rep.failed += 1
+                summary["failed"] += 1
+            rep.line(_describe(pt, rec))
+            if on_result is not None:
+                on_result(rec)
+    finally:
+        stop.set()
+        rep.stop()
+        index.write()
+        if own:
+            try:
+                client.close()
+            finally:
+                if cluster is not None:
+                    cluster.close()
+    rep.line(f"sweep {spec.name}: {summary['done']} finished, {summary['skipped']} skipped, "
+             f"{summary['failed']} failed, {summary['interrupted']} interrupted; index {out / 'index.csv'}")
+    return summary

@@ -1,0 +1,232 @@
+"""One sweep point: simulation (fresh, resumed from its checkpoint, or skipped when done),
+then the network analysis of its run file, then its per-point averages.
+
+The Dask task (:func:`execute_point`) runs the point in a child Python process
+(``python -m shearnet.sweep._child TASK.json``): the run's SIGINT/SIGTERM handlers need a
+main thread (a Dask worker runs tasks in threads), a crash of the point cannot take the
+worker down, and the child gets SIGTERM when its worker dies (Linux ``PR_SET_PDEATHSIG``),
+so it writes a checkpoint and releases its file before exiting.
+
+Files of a point ``ID`` in ``OUT/points/``: ``ID.h5`` (run file with ``/analysis``),
+``ID.task.json`` (configuration and target), ``ID.result.json`` (status, error, wall
+time, averages), ``ID.progress.json`` (strain reached, updated every few seconds while it
+runs) and ``ID.log`` (the child's output).
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+import traceback
+from pathlib import Path
+from typing import Any
+
+#: thread-count variables pinned to 1 in every worker and point process
+THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMEXPR_NUM_THREADS",
+               "VECLIB_MAXIMUM_THREADS", "NUMBA_NUM_THREADS")
+STRAIN_TOL = 1e-6
+
+
+def single_thread_env(env: dict[str, str] | None = None) -> dict[str, str]:
+    env = dict(os.environ if env is None else env)
+    for v in THREAD_VARS:
+        env[v] = "1"
+    return env
+
+
+def paths(out_dir: str | Path, pid: str) -> dict[str, Path]:
+    d = Path(out_dir) / "points"
+    return {k: d / f"{pid}{ext}" for k, ext in (("h5", ".h5"), ("task", ".task.json"), ("result", ".result.json"),
+                                                ("progress", ".progress.json"), ("log", ".log"))}
+
+
+def write_json(path: Path, obj: Any) -> None:
+    """Atomic JSON write (temporary file + rename)."""
+    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
+    tmp.write_text(json.dumps(obj, indent=1, default=_jsonable))
+    os.replace(tmp, path)
+
+
+def read_json(path: Path) -> Any | None:
+    try:
+        return json.loads(Path(path).read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def _jsonable(x):
+    import numpy as np
+
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    return str(x)
+
+
+# --------------------------------------------------------------------------- state of a point
+def inspect_point(h5: Path, result: dict | None, target: float) -> tuple[str, float]:
+    """What a (re)run must do with a point: ``("done" | "analyse" | "resume" | "new", strain)``.
+
+    ``done``: its result says done, the run file reached the target and has ``/analysis``;
+    ``analyse``: the simulation reached the target but the analysis is missing;
+    ``resume``: a checkpoint below the target exists; ``new``: no usable file.
+    """
+    if not h5.exists():
+        return "new", 0.0
+    from ..errors import ShearnetError
+    from ..io.hdf5 import open_run
+
+    try:
+        with open_run(h5, live=True) as rd:
+            ck = rd.checkpoint()
+            has_analysis = "analysis" in rd.file and "stats" in rd.file["analysis"]
+            strain = ck.strain if ck is not None else 0.0
+    except (ShearnetError, OSError, KeyError, ValueError):
+        return "new", 0.0
+    if ck is None:
+        return "new", 0.0
+    if strain >= target - STRAIN_TOL:
+        if has_analysis and result is not None and result.get("status") == "done":
+            return "done", strain
+        return "analyse", strain
+    return "resume", strain
+
+
+# --------------------------------------------------------------------------- in the child process
+def run_task(task_path: str | Path) -> dict[str, Any]:
+    """Run the point described by ``TASK.json`` (in this process); return its result record."""
+    task = json.loads(Path(task_path).read_text())
+    p = {k: Path(v) for k, v in task["paths"].items()}
+    cfg, target, discard = task["config"], float(task["strain"]), float(task["discard_strain"])
+    t0 = time.time()
+    prev = read_json(p["result"]) or {}
+    rec: dict[str, Any] = {"id": task["id"], "status": "failed", "error": "", "file": p["h5"].name,
+                           "wall": float(prev.get("wall", 0.0)), "steps": int(prev.get("steps", 0)),
+                           "runs": int(prev.get("runs", 0))}
+    try:
+        action, strain0 = inspect_point(p["h5"], prev, target)
+        rec["action"] = action
+        rec["strain_start"] = strain0
+        if action in ("new", "resume"):
+            from ..runner import run_config
+
+            last = {"t": 0.0}
+
+            def progress(sim) -> None:
+                now = time.time()
+                if now - last["t"] > 2.0:
+                    last["t"] = now
+                    write_json(p["progress"], {"strain": sim.state.strain, "target": target, "steps": sim.steps,
+                                               "wall": now - t0, "time": now})
+
+            res = run_config(cfg, p["h5"], overwrite=action == "new", resume=action == "resume",
+                             progress=progress, end_strain=target)
+            rec["wall"] += res["wall"]
+            rec["steps"] += res["steps"]
+            rec["runs"] += 1
+            rec["sim_wall_last"] = res["wall"]
+            rec["sim_strain_last"] = res["strain"] - strain0
+            rec["strain_reached"] = res["strain"]
+            if res["interrupted"]:
+                rec["status"] = "interrupted"
+                rec["error"] = f"interrupted at strain {res['strain']:.4f} (checkpoint written; rerun to resume)"
+                return rec
+        if action != "done":
+            analyse_file(p["h5"], discard, backend=cfg.get("analysis", {}).get("backend", "numba"))
+        from .averages import point_averages
+
+        rec["averages"] = point_averages(p["h5"], discard)
+        rec["strain_reached"] = rec["averages"]["strain_end"]
+        rec["status"] = "done"
+    except BaseException as exc:  # noqa: BLE001 - every failure becomes the point's error
+        if isinstance(exc, KeyboardInterrupt):
+            rec["status"] = "interrupted"
+        rec["error"] = f"{type(exc).__name__}: {exc}"
+        rec["traceback"] = traceback.format_exc(limit=8)
+    finally:
+        rec["elapsed_last"] = time.time() - t0
+        rec["finished_at"] = time.time()
+        if rec.get("wall") and rec.get("strain_reached"):
+            rec["wall_per_strain"] = rec["wall"] / max(rec["strain_reached"], 1e-12)
+        write_json(p["result"], rec)
+    return rec
+
+
+def analyse_file(h5: Path, discard: float, backend: str = "numba") -> None:
+    """Network analysis of a finished run file into its ``/analysis`` group (replacing any)."""
+    import h5py
+
+    from ..analysis.backends import get_backend
+    from ..analysis.frames import Frames
+    from ..analysis.run import RunStatistics
+
+    frames = Frames.from_h5(h5)
+    res = get_backend(backend).analyze(frames, lcc_only=True)
+    stats = RunStatistics(discard_strain=min(discard, float(res.strain[-1]))).compute(res)
+    with h5py.File(h5, "a") as f:
+        res.write(f, overwrite=True)
+        stats.write(f["analysis"])
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if len(argv) != 1:
+        print("usage: python -m shearnet.sweep._child TASK.json", file=sys.stderr)
+        return 2
+    rec = run_task(argv[0])
+    return {"done": 0, "interrupted": 3}.get(rec["status"], 1)
+
+
+# --------------------------------------------------------------------------- in the Dask worker
+def _pdeathsig() -> None:  # pragma: no cover - runs in the child between fork and exec
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except Exception:
+        pass
+
+
+def execute_point(task: dict[str, Any]) -> dict[str, Any]:
+    """The Dask task: write ``TASK.json``, run the point in a child process, return its result."""
+    p = {k: Path(v) for k, v in task["paths"].items()}
+    p["task"].parent.mkdir(parents=True, exist_ok=True)
+    write_json(p["task"], task)
+    for v in THREAD_VARS:  # this worker too (a user-started cluster may not have set them)
+        os.environ[v] = "1"
+    t0 = time.time()
+    with open(p["log"], "ab") as log:
+        log.write(f"\n=== {time.strftime('%Y-%m-%d %H:%M:%S')} pid {os.getpid()} point {task['id']}\n".encode())
+        log.flush()
+        proc = subprocess.Popen([sys.executable, "-m", "shearnet.sweep._child", str(p["task"])],
+                                stdout=log, stderr=subprocess.STDOUT, env=single_thread_env(),
+                                preexec_fn=_pdeathsig if sys.platform.startswith("linux") else None)
+        try:
+            rc = proc.wait()
+        except BaseException:
+            proc.terminate()
+            try:
+                proc.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+            raise
+    rec = read_json(p["result"])
+    if rec is None or rec.get("finished_at", 0) < t0 - 1:
+        tail = _tail(p["log"])
+        rec = {"id": task["id"], "status": "failed", "file": p["h5"].name,
+               "error": f"point process exited with status {rc} without a result; log tail: {tail}"}
+    return rec
+
+
+def _tail(path: Path, n: int = 600) -> str:
+    try:
+        b = path.read_bytes()[-n:]
+    except OSError:
+        return ""
+    return b.decode(errors="replace").strip().replace("\n", " | ")
+

@@ -1,0 +1,206 @@
+"""Sweep files: a grid of volume fractions × shear rates × seeds expanded into points.
+
+A sweep file is TOML::
+
+    [sweep]
+    name = "reduced"                  # label (default: the file name)
+    base = "../examples/paper.toml"   # base run configuration (relative to this file); optional
+    phi = [0.54, 0.56]                # volume fractions
+    rate = [0.005, 0.01, 0.02]        # shear rates in the base's force unit ([flow] unit)
+    seed = [1]                        # packing seeds (default [base seed])
+    strain = 3                        # end strain of every point (default: the base's)
+    N = 500                           # particles (default: the base's)
+    model = "critical_load"           # contact model (default: the base's)
+    discard_strain = 1.0              # transient left out of the per-point averages
+    out = "../runs/reduced"           # default output folder (relative to this file)
+    order = "spread"                  # run order: "grid" (phi, then rate, then seed) or
+                                      # "spread" (rates by bisection: the middle one first, then
+                                      # the midpoints of the gaps) - a partial sweep then covers
+                                      # the whole rate range coarsely
+
+    [config]                          # any run-config overrides applied to every point
+    run = { sample_interval = 0.01, checkpoint_interval = 0.1 }
+
+Every point is the base configuration with the overrides, then its ``phi``, ``rate``,
+``seed``, ``strain``, ``N`` and ``model``. A point whose configuration is invalid does not
+stop the expansion: it carries its error and is reported as failed.
+"""
+from __future__ import annotations
+
+import copy
+import itertools
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..config import default_config, load_toml, merge
+from ..errors import ConfigError, InputFileError, ShearnetError
+
+SWEEP_KEYS = {"name", "base", "phi", "rate", "seed", "strain", "N", "model", "discard_strain", "out", "order"}
+
+
+@dataclass
+class Point:
+    """One point of a sweep: its parameters, its full run configuration (or its error)."""
+
+    phi: float
+    rate: float
+    seed: int
+    N: int
+    strain: float
+    model: str
+    config: dict[str, Any] | None = None
+    error: str = ""
+
+    @property
+    def id(self) -> str:
+        return point_id(self.phi, self.rate, self.seed)
+
+    @property
+    def params(self) -> dict[str, Any]:
+        return {"id": self.id, "phi": self.phi, "rate": self.rate, "seed": self.seed, "N": self.N,
+                "strain": self.strain, "model": self.model}
+
+
+def point_id(phi: float, rate: float, seed: int) -> str:
+    """A file-name-safe identifier: ``phi0.5400_rate0.005_s1``."""
+    return f"phi{phi:.4f}_rate{rate:.6g}_s{int(seed)}"
+
+
+@dataclass
+class SweepSpec:
+    name: str
+    points: list[Point]
+    discard_strain: float = 1.0
+    out: Path | None = None
+    source: str = ""
+    raw: dict[str, Any] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"name": self.name, "source": self.source, "discard_strain": self.discard_strain,
+                "sweep": self.raw}
+
+
+def _list(v, key: str, source: str, kind=float) -> list:
+    vals = v if isinstance(v, list) else [v]
+    out = []
+    for x in vals:
+        if isinstance(x, bool) or not isinstance(x, (int, float)) or (kind is int and not isinstance(x, int)):
+            raise ConfigError(f"{source}: [sweep] {key} must be {'integers' if kind is int else 'numbers'}, got {x!r}")
+        out.append(kind(x))
+    if not out:
+        raise ConfigError(f"{source}: [sweep] {key} is empty")
+    return out
+
+
+def load_sweep(path: str | Path) -> SweepSpec:
+    """Read a sweep file and expand it (see the module docstring)."""
+    p = Path(path)
+    if not p.is_file():
+        raise InputFileError(f"sweep file {p} does not exist")
+    try:
+        with p.open("rb") as fh:
+            raw = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputFileError(f"{p}: not valid TOML: {exc}") from None
+    return expand(raw, base_dir=p.parent, source=str(p), default_name=p.stem)
+
+
+def expand(raw: dict[str, Any], base_dir: str | Path = ".", source: str = "sweep",
+           default_name: str = "sweep") -> SweepSpec:
+    """Expand a parsed sweep table into points (errors per point, not per sweep)."""
+    base_dir = Path(base_dir)
+    extra = set(raw) - {"sweep", "config"}
+    if extra:
+        raise ConfigError(f"{source}: unknown top-level table(s) {sorted(extra)} (expected [sweep] and [config])")
+    sw = raw.get("sweep")
+    if not isinstance(sw, dict):
+        raise ConfigError(f"{source}: a sweep file needs a [sweep] table")
+    unknown = set(sw) - SWEEP_KEYS
+    if unknown:
+        from ..errors import suggest
+
+        k = sorted(unknown)[0]
+        raise ConfigError(f"{source}: unknown key '{k}' in [sweep]{suggest(k, sorted(SWEEP_KEYS))}")
+    if "base" in sw:
+        base_path = Path(sw["base"])
+        if not base_path.is_absolute():
+            base_path = (base_dir / base_path).resolve()
+        base = load_toml(base_path)
+    else:
+        base = default_config()
+    overrides = raw.get("config", {})
+    if not isinstance(overrides, dict):
+        raise ConfigError(f"{source}: [config] must be a table of run-config sections")
+    base = merge(base, overrides, source=f"{source} [config]")
+    for key in ("phi", "rate"):
+        if key not in sw:
+            raise ConfigError(f"{source}: [sweep] needs '{key}' (a list of values)")
+    phis = _list(sw["phi"], "phi", source)
+    rates = _list(sw["rate"], "rate", source)
+    seeds = _list(sw.get("seed", base["system"]["seed"]), "seed", source, int)
+    strain = float(sw.get("strain", base["run"]["strain"]))
+    N = sw.get("N", base["system"]["N"])
+    model = str(sw.get("model", base["contact"]["model"]))
+    discard = float(sw.get("discard_strain", 1.0))
+    if not (math.isfinite(discard) and discard >= 0):
+        raise ConfigError(f"{source}: [sweep] discard_strain must be >= 0, got {discard!r}")
+    order = str(sw.get("order", "grid"))
+    if order not in ("grid", "spread"):
+        raise ConfigError(f"{source}: [sweep] order must be 'grid' or 'spread', got {order!r}")
+    points = []
+    seen = set()
+    if order == "spread":
+        grid = [(phi, rates[i], seed) for i in spread_order(len(rates)) for phi in phis for seed in seeds]
+    else:
+        grid = list(itertools.product(phis, rates, seeds))
+    for phi, rate, seed in grid:
+        pt = Point(phi=phi, rate=rate, seed=seed, N=N, strain=strain, model=model)
+        if pt.id in seen:
+            raise ConfigError(f"{source}: point {pt.id} appears twice in the grid")
+        seen.add(pt.id)
+        try:
+            pt.config = point_config(base, pt)
+        except ShearnetError as exc:
+            pt.error = f"{type(exc).__name__}: {exc}"
+        points.append(pt)
+    out = None
+    if "out" in sw:
+        out = Path(sw["out"])
+        if not out.is_absolute():
+            out = (base_dir / out).resolve()
+    return SweepSpec(name=str(sw.get("name", default_name)), points=points, discard_strain=discard,
+                     out=out, source=source, raw=copy.deepcopy(raw))
+
+
+def spread_order(n: int) -> list[int]:
+    """Indices 0..n-1 by bisection: middle first, then the midpoints of the remaining gaps."""
+    from collections import deque
+
+    out, q = [], deque([(0, n - 1)])
+    while q:
+        lo, hi = q.popleft()
+        if lo > hi:
+            continue
+        mid = (lo + hi) // 2
+        out.append(mid)
+        q.append((lo, mid - 1))
+        q.append((mid + 1, hi))
+    return out
+
+
+def point_config(base: dict[str, Any], pt: Point) -> dict[str, Any]:
+    """The run configuration of one point (network analysis is done after the run)."""
+    over: dict[str, dict[str, Any]] = {
+        "system": {"phi": pt.phi, "N": pt.N, "seed": pt.seed},
+        "flow": {"rate": pt.rate},
+        "run": {"strain": pt.strain},
+        # the on-the-fly analyser only sees the frames since the last (re)start: a resumed
+        # point would lose the earlier ones, so the sweep analyses the file afterwards
+        "analysis": {"network": False},
+    }
+    if pt.model != base["contact"]["model"]:
+        over["contact"] = {"model": pt.model}
+    return merge(base, over, source=f"point {pt.id}")

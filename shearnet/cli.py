@@ -112,10 +112,14 @@ def _execute(cfg, out: Path, args, resume: bool = False, end_strain=None) -> int
         prog.start()
     try:
         res = run_config(cfg, out, overwrite=getattr(args, "overwrite", False), resume=resume,
-                         progress=update, end_strain=end_strain)
+                         progress=update, end_strain=end_strain, make_dirs=True)
     finally:
         if prog is not None:
             prog.stop()
+    if res["complete"]:
+        print(f"run already complete at strain {res['strain']:.4g}: nothing to do "
+              f"(give --strain S beyond it to continue)\n  output: {Path(out).resolve()}")
+        return 0
     summ = summarize(out)
     status = "interrupted (checkpoint written; continue with --resume)" if res["interrupted"] else "finished"
     print(f"run {status}: strain {res['strain']:.4f}, {res['steps']} steps in {res['wall']:.1f} s "
@@ -128,33 +132,47 @@ def _execute(cfg, out: Path, args, resume: bool = False, end_strain=None) -> int
 
 
 def cmd_run(args) -> int:
-    from .config import apply_overrides, load_toml
+    from .config import apply_overrides, default_config, load_toml, merge
     from .errors import ConfigError
 
+    overrides = dict(phi=args.phi, rate=args.rate, n=args.n, seed=args.seed)
     if args.resume:
+        # continue in RUN.h5; a config file or options other than --strain must agree with
+        # the stored configuration (checked by the runner before anything is written)
         from .io.hdf5 import open_run
 
+        if args.out:
+            raise ConfigError("--out cannot be used with --resume: the run continues in the file it resumes")
+        if args.overwrite:
+            raise ConfigError("--overwrite and --resume exclude each other")
         out = Path(args.resume)
-        with open_run(out) as rd:
-            cfg = rd.config
-        from .config import default_config, merge
+        if args.config:
+            cfg = load_toml(args.config)
+        else:
+            from .runner import check_output_path
 
-        cfg = merge(default_config(), cfg, source=str(out))
+            check_output_path(out, overwrite=False, resume=True)
+            with open_run(out) as rd:
+                stored = rd.config
+            cfg = merge(default_config(), stored, source=str(out))
+        cfg = apply_overrides(cfg, **overrides)
         return _execute(cfg, out, args, resume=True, end_strain=args.strain)
     if not args.config:
         raise ConfigError("give a configuration file (shearnet run CONFIG.toml) or --resume RUN.h5")
-    cfg = apply_overrides(load_toml(args.config), phi=args.phi, rate=args.rate, strain=args.strain, n=args.n,
-                          seed=args.seed)
+    cfg = apply_overrides(load_toml(args.config), strain=args.strain, **overrides)
     out = Path(args.out) if args.out else Path(args.config).with_suffix(".h5")
-    out.parent.mkdir(parents=True, exist_ok=True)
     return _execute(cfg, out, args)
 
 
 def cmd_lfdem(args) -> int:
     from .io.lfdem_compat import lfdem_to_config
+    from .runner import check_output_path
 
+    out = Path(args.out)
+    # the cheap output check first: a typo in the output name costs no file parsing
+    check_output_path(out, overwrite=args.overwrite, resume=False, make_dirs=True)
     cfg = lfdem_to_config(args.parameters, args.configuration, rate=args.rate, stress=args.stress)
-    return _execute(cfg, Path(args.out), args)
+    return _execute(cfg, out, args)
 
 
 def cmd_plugins(args) -> int:

@@ -1,5 +1,20 @@
 """Run orchestration shared by the CLI and the sweep: config → simulation → HDF5, with
-checkpoints, clean stop on SIGINT/SIGTERM and resume."""
+checkpoints, clean stop on SIGINT/SIGTERM and resume (see ``docs/reliability.md``).
+
+Order of :func:`run_config` — nothing is written until everything has been checked:
+
+1. the output path (exists without ``overwrite``, missing directory, resume file absent);
+2. for a resume: the run file (format version, a complete checkpoint, the configuration
+   against the stored one, the end strain);
+3. the simulation is built (every model is created and its parameters checked, the packing
+   generated or the configuration file read) and, for a resume, the checkpoint restored;
+4. the analysis backend is looked up;
+5. only then the :class:`~shearnet.io.hdf5.RunWriter` opens (or creates) the file.
+
+SIGINT and SIGTERM only set a flag while the simulation runs; the loop stops *between*
+steps (never inside one), a checkpoint of that state is written and the file closed
+cleanly; :func:`run_config` then reports ``interrupted`` (the CLI exits with 130).
+"""
 from __future__ import annotations
 
 import json
@@ -12,78 +27,268 @@ from typing import Any, Callable
 import numpy as np
 
 from .config import build_simulation
-from .errors import OutputError
+from .errors import ConfigError, OutputError
 
-#: config keys a resumed run must share with the stored one (the end strain may change)
+#: config keys a resumed run must share with the stored one (the end strain may change).
+#: ``run.checkpoint_interval`` is included because the checkpoint instants cap the time
+#: steps: another interval gives another (equally valid) trajectory, not the same run.
 RESUME_MUST_MATCH = ["system", "flow", "hydro", "contact", "forces", "integrator", "solver", "boundary",
-                     "run.sample_interval", "run.frame_interval", "run.sample_phase", "run.frame_phase"]
+                     "run.sample_interval", "run.frame_interval", "run.sample_phase", "run.frame_phase",
+                     "run.checkpoint_interval", "run.max_overlap", "output.frames", "output.particle_stress"]
+
+#: the signals that stop a run cleanly (checkpoint, close, exit status 130)
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 class _Stop(Exception):
     pass
 
 
-def run_config(cfg: dict[str, Any], out: str | Path, *, overwrite: bool = False, resume: bool = False,
-               progress: Callable | None = None, end_strain: float | None = None) -> dict[str, Any]:
-    """Run (or continue) the simulation described by ``cfg`` into ``out``; return a summary."""
+def _lookup(cfg: Any, dotted: str) -> Any:
+    cur = cfg
+    for part in dotted.split("."):
+        if not isinstance(cur, dict) or part not in cur:
+            return "<absent>"
+        cur = cur[part]
+    return cur
+
+
+def _first_difference(a: Any, b: Any, prefix: str) -> str | None:
+    if isinstance(a, dict) and isinstance(b, dict):
+        for k in sorted(set(a) | set(b)):
+            if k not in a or k not in b:
+                return f"{prefix}.{k}"
+            d = _first_difference(a[k], b[k], f"{prefix}.{k}")
+            if d is not None:
+                return d
+        return None
+    return None if a == b else prefix
+
+
+def check_resume_config(stored: dict[str, Any], cfg: dict[str, Any], path: Path) -> None:
+    """Raise :class:`OutputError` naming the first key of ``RESUME_MUST_MATCH`` that differs."""
+    # compare through JSON, as the file stores it (tuples become lists, etc.)
+    new = json.loads(json.dumps(cfg, default=str))
+    for key in RESUME_MUST_MATCH:
+        old_v, new_v = _lookup(stored, key), _lookup(new, key)
+        if old_v != new_v:
+            where = _first_difference(old_v, new_v, key) or key
+            raise OutputError(
+                f"cannot resume {path}: its configuration differs in {where!r} (file: "
+                f"{_lookup(stored, where)!r}, now: {_lookup(new, where)!r}); resume with the same "
+                "configuration (omit the config file and options other than --strain) or start a new run"
+            )
+
+
+def check_output_path(out: Path, *, overwrite: bool, resume: bool, make_dirs: bool = False) -> None:
+    """The checks on the output path that need no simulation (done first).
+
+    A file that another process is writing is refused here already (lock file, see
+    :class:`~shearnet.io.hdf5.RunLock`), before anything is built."""
+    if overwrite and resume:
+        raise OutputError("--overwrite and --resume exclude each other")
+    if resume:
+        if not out.exists():
+            raise OutputError(f"cannot resume: {out} does not exist")
+        if out.is_dir():
+            raise OutputError(f"cannot resume: {out} is a directory, not a run file")
+        _check_not_locked(out)
+        return
+    if out.exists() and out.is_dir():
+        raise OutputError(f"output path {out} is a directory; give a file name (e.g. {out / 'run.h5'})")
+    if out.exists() and not overwrite:
+        raise OutputError(f"output file {out} already exists; pass --overwrite to replace it "
+                          "(or --resume to continue the run in it)")
+    if out.exists():
+        _check_not_locked(out)
+    parent = out.parent
+    while not parent.exists() and make_dirs and parent != parent.parent:
+        parent = parent.parent
+    if not parent.exists():
+        raise OutputError(f"output directory {out.parent} does not exist")
+    if not parent.is_dir():
+        raise OutputError(f"cannot create the output directory {out.parent}: {parent} is not a directory")
+
+
+def _check_not_locked(out: Path) -> None:
+    """Refuse a run file held by a live writer (the lock is taken and released at once;
+    a stale lock of a dead process is removed, as the writer would)."""
+    from .io.hdf5 import RunLock
+
+    lock = RunLock(out)
+    lock.acquire(out)
+    lock.release()
+
+
+def _target_strain(cfg: dict[str, Any], end_strain: float | None) -> float:
+    t = cfg["run"]["strain"] if end_strain is None else end_strain
+    if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t) or t <= 0:
+        raise ConfigError(f"the end strain must be a positive finite number, got {t!r}")
+    return float(t)
+
+
+class PreparedRun:
+    """A checked, built simulation with its writer open (see :func:`prepare_run`)."""
+
+    def __init__(self, cfg, out, sim, output, target, resume, analysis_frames):
+        self.cfg, self.out, self.sim, self.output = cfg, out, sim, output
+        self.target, self.resume, self.analysis_frames = target, resume, analysis_frames
+
+
+def prepare_run(cfg: dict[str, Any], out: str | Path, *, overwrite: bool = False, resume: bool = False,
+                end_strain: float | None = None, registry=None, before_writer: Callable | None = None,
+                make_dirs: bool = False):
+    """Steps 1–5 of the module docstring; returns a :class:`PreparedRun` or, for a resume of
+    a run that is already complete at the requested strain, ``None`` (nothing to do)."""
     from .io.hdf5 import open_run
     from .io.output import HDF5Output
 
     out = Path(out)
-    sim = build_simulation(cfg)
+    check_output_path(out, overwrite=overwrite, resume=resume, make_dirs=make_dirs)
+    target = _target_strain(cfg, end_strain)
     checkpoint = None
+    initial = None
     if resume:
         with open_run(out) as rd:
-            checkpoint = rd.checkpoint
+            check_resume_config(rd.config, cfg, out)
+            checkpoint = rd.checkpoint()
+            closed = not rd.interrupted
         if checkpoint is None:
-            raise OutputError(f"{out} has no checkpoint to resume from")
-    runc = cfg["run"]
+            raise OutputError(f"cannot resume {out}: it holds no complete checkpoint (the run was stopped "
+                              "before its first checkpoint); start it again with --overwrite")
+        a = checkpoint.arrays
+        for name in ("positions", "radius", "box"):
+            if name not in a:
+                raise OutputError(f"cannot resume {out}: its checkpoint has no {name!r} array "
+                                  "(not written by this version of shearnet)")
+        if target <= checkpoint.strain + 1e-10 and closed:
+            return None
+        initial = (a["positions"], a["radius"], a["box"], float(checkpoint.scalars.get("offset", 0.0)))
+    sim = build_simulation(cfg, registry=registry, initial=initial)
+    if checkpoint is not None:
+        sim.restore_state(checkpoint.arrays, checkpoint.scalars)
+    if cfg["analysis"]["network"]:
+        from .analysis.backends import get_backend
+
+        get_backend(cfg["analysis"]["backend"])
+    analysis_frames = checkpoint.n_frames if checkpoint is not None else 0
+    if before_writer is not None:
+        before_writer()
+    if make_dirs and not out.parent.exists():
+        try:
+            out.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise OutputError(f"cannot create the output directory {out.parent}: {exc.strerror}") from None
     output = HDF5Output(str(out), sim, cfg, overwrite=overwrite, resume=resume,
                         frames=cfg["output"]["frames"], particle_stress=cfg["output"]["particle_stress"],
                         compression=cfg["output"]["compression"] or None,
                         flush_interval=cfg["output"]["flush_interval"],
                         must_match=RESUME_MUST_MATCH if resume else None)
-    try:
-        if checkpoint is not None:
-            sim.restore_state(checkpoint.arrays, checkpoint.scalars)
-        output.attach(runc["sample_interval"], runc["frame_interval"], runc["sample_phase"], runc["frame_phase"])
-        sim.add_checkpoint(output.checkpoint, runc["checkpoint_interval"])
-        analysis = _attach_analysis(sim, cfg)
-        target = float(end_strain if end_strain is not None else runc["strain"])
-        stop = {"sig": None}
+    return PreparedRun(cfg, out, sim, output, target, resume, analysis_frames)
 
-        def handler(signum, frame):
-            stop["sig"] = signum
+
+def run_config(cfg: dict[str, Any], out: str | Path, *, overwrite: bool = False, resume: bool = False,
+               progress: Callable | None = None, end_strain: float | None = None,
+               registry=None, make_dirs: bool = False) -> dict[str, Any]:
+    """Run (or continue) the simulation described by ``cfg`` into ``out``; return a summary.
+
+    The summary has ``interrupted`` (stopped by SIGINT/SIGTERM after a checkpoint) and
+    ``complete`` (a resume found the run already at the requested strain: nothing done).
+    """
+    stop: dict[str, Any] = {"sig": None}
+    building = {"on": True}
+
+    def handler(signum, frame):
+        stop["sig"] = signum
+        if building["on"]:  # nothing written yet: leave at once
+            raise KeyboardInterrupt
+
+    old = {s: signal.signal(s, handler) for s in STOP_SIGNALS}
+    try:
+        prep = prepare_run(cfg, out, overwrite=overwrite, resume=resume, end_strain=end_strain,
+                           registry=registry, before_writer=lambda: building.update(on=False),
+                           make_dirs=make_dirs)
+        if prep is None:
+            return {"path": str(out), "strain": _target_strain(cfg, end_strain), "steps": 0, "wall": 0.0,
+                    "interrupted": False, "complete": True, "timers": {}}
+        return _execute(prep, stop, progress)
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+def _execute(prep: PreparedRun, stop: dict[str, Any], progress: Callable | None) -> dict[str, Any]:
+    sim, output, cfg = prep.sim, prep.output, prep.cfg
+    runc = cfg["run"]
+    last_cp = {"steps": -1}
+
+    def checkpoint(s) -> None:
+        output.checkpoint(s)
+        last_cp["steps"] = s.steps
+
+    def step_done(s) -> None:
+        if progress is not None:
+            progress(s)
+        if stop["sig"] is not None:
             raise _Stop
 
-        old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
-        t0 = time.perf_counter()
-        steps0 = sim.steps
+    steps0 = sim.steps
+    t0 = time.perf_counter()
+    try:
+        output.attach(runc["sample_interval"], runc["frame_interval"], runc["sample_phase"], runc["frame_phase"])
+        sim.add_checkpoint(checkpoint, runc["checkpoint_interval"])
+        analysis = _attach_analysis(sim, cfg, output.writer._h5 if prep.resume else None, prep.analysis_frames)
         try:
-            sim.run(target, progress=progress)
+            sim.run(prep.target, progress=step_done)
         except _Stop:
             pass
-        finally:
-            for s, h in old.items():
-                signal.signal(s, h)
         wall = time.perf_counter() - t0
+        if last_cp["steps"] != sim.steps:
+            checkpoint(sim)
         if stop["sig"] is None and analysis is not None:
             analysis.finalize(output.writer)
-        output.checkpoint(sim)
     finally:
         output.close()
-    return {"path": str(out), "strain": sim.state.strain, "steps": sim.steps - steps0, "wall": wall,
-            "interrupted": stop["sig"] is not None, "timers": dict(sim.timers)}
+    return {"path": str(prep.out), "strain": sim.state.strain, "steps": sim.steps - steps0, "wall": wall,
+            "interrupted": stop["sig"] is not None, "complete": False, "timers": dict(sim.timers)}
 
 
-def _attach_analysis(sim, cfg):
+def _attach_analysis(sim, cfg, h5=None, n_frames: int = 0):
+    """On-the-fly network analysis. A resumed run first re-reads the ``n_frames`` frames
+    stored before its checkpoint from ``h5`` (the writer's open file), so ``/analysis``,
+    written once at the end, covers every frame of the run."""
     if not cfg["analysis"]["network"]:
         return None
     from .io.output import OnlineNetworkAnalysis
 
     a = OnlineNetworkAnalysis(backend=cfg["analysis"]["backend"])
+    if h5 is not None and n_frames:
+        _replay_frames(a, sim, h5, n_frames)
     sim.add_analyzer(a, cfg["run"]["frame_interval"], cfg["run"]["frame_phase"])
     return a
+
+
+def _replay_frames(a, sim, h5, n_frames: int) -> None:
+    """Feed stored frames to the analyser exactly as :meth:`OnlineNetworkAnalysis.on_frame`
+    builds them during a run (same arrays, same dtypes: the result is bit-identical)."""
+    from .analysis.frames import Frame
+
+    fr = h5["frames"]
+    off = fr["contacts/offsets"][: n_frames + 1]
+    pairs, state = fr["contacts/pairs"], fr["contacts/state"]
+    radius, box = sim.state.radius, sim.state.box
+
+    def ps(name, t):
+        return fr[name][t] if name in fr else None
+
+    for t in range(n_frames):
+        lo, hi = int(off[t]), int(off[t + 1])
+        a.acc.on_frame(Frame(positions=fr["positions"][t], radii=radius, box=box, pairs=pairs[lo:hi],
+                             state=state[lo:hi], le_offset=float(fr["le_offset"][t]),
+                             strain=float(fr["strain"][t]), stress=ps("particle_stress", t),
+                             stress_hydro=ps("particle_stress_hydro", t),
+                             stress_contact=ps("particle_stress_contact", t),
+                             shear_rate=float(fr["shear_rate"][t]), time=float(fr["time"][t])))
 
 
 def summarize(path: str | Path, transient: float = 1.0) -> dict[str, float]:

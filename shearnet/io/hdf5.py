@@ -311,6 +311,9 @@ class RunWriter:
     ``fsync``
         also ``fsync`` the file at every flush (protects against power loss, not only
         process death; checkpoints are always fsynced).
+    ``particle_stress``
+        ``False``: no ``/frames/particle_stress*`` datasets (frames then must not carry
+        particle stresses). On resume the file decides.
     ``must_match``
         with ``resume=True``: dotted config keys that must be equal in the stored and the
         passed config (``None``: the whole config must be equal).
@@ -333,6 +336,7 @@ class RunWriter:
         compression: str | None = None,
         fsync: bool = False,
         must_match: Iterable[str] | None = None,
+        particle_stress: bool = True,
     ):
         self.path = Path(path)
         self.radius = np.ascontiguousarray(radius, dtype=np.float64)
@@ -340,6 +344,7 @@ class RunWriter:
         self.box = np.asarray(tuple(box), dtype=np.float64)
         self.groups = tuple(stress_groups)
         self.flush_interval = flush_interval
+        self.with_particle_stress = bool(particle_stress)
         self.fsync = fsync
         if compression not in (None, "gzip", "lzf"):
             raise OutputError(f"unknown compression {compression!r} (use None, 'gzip' or 'lzf')")
@@ -426,7 +431,7 @@ class RunWriter:
         N = self.N
         fr.create_dataset("positions", (0, N, 3), dtype="f8", maxshape=(None, N, 3),
                           chunks=(1, N, 3), **self._comp)
-        for name in ["particle_stress"] + [f"particle_stress_{g}" for g in self.groups]:
+        for name in self._ps_names():
             fr.create_dataset(name, (0, N, 6), dtype="f8", maxshape=(None, N, 6),
                               chunks=(1, N, 6), **self._comp)
         fr.attrs[COMMITTED] = 0
@@ -489,6 +494,7 @@ class RunWriter:
             )
         cp = _load_checkpoint(g)
         self._seq = int(g.attrs["seq"])
+        self.with_particle_stress = "particle_stress" in f["frames"]
         committed = (int(f["rheology"].attrs[COMMITTED]), int(f["frames"].attrs[COMMITTED]),
                      int(f["frames/contacts"].attrs[COMMITTED]))
         if any(c < n for c, n in zip(committed, (cp.n_rheology, cp.n_frames, cp.n_contacts))):
@@ -499,6 +505,11 @@ class RunWriter:
         _set(f, "resume_count", int(f.attrs["resume_count"]) + 1)
         self._h5flush(True)
         self.checkpoint = cp
+
+    def _ps_names(self) -> list[str]:
+        if not self.with_particle_stress:
+            return []
+        return ["particle_stress"] + [f"particle_stress_{g}" for g in self.groups]
 
     def _cache_datasets(self) -> None:
         """Dataset handles by path (an h5py group lookup costs ~0.1 ms)."""
@@ -544,6 +555,16 @@ class RunWriter:
     def n_frames(self) -> int:
         return self._n_frames + len(self._frame_buf)
 
+    @property
+    def file(self) -> h5py.File:
+        """The open :class:`h5py.File`, for writers of other groups (``/analysis``).
+
+        Call :meth:`flush` first; create such groups at the end of a run (link creation is
+        not covered by the crash-safety protocol, see docs/reliability.md).
+        """
+        self._check_open()
+        return self._h5
+
     def _check_open(self) -> None:
         if self._h5 is None:
             raise OutputError(f"the run file {self.path} is closed")
@@ -570,6 +591,9 @@ class RunWriter:
         self._check_open()
         groups = [g for g in frame.particle_stress if g != "total"]
         self._check_groups(groups, "particle stress")
+        if frame.particle_stress and not self.with_particle_stress:
+            raise OutputError("this run file was created with particle_stress=False; "
+                              "frames must not carry particle stresses")
         N = self.N
         pos = np.array(frame.positions, dtype=np.float64)
         if pos.shape != (N, 3):
@@ -658,10 +682,9 @@ class RunWriter:
                 _grow(ds[f"frames/{name}"], n_frames, np.array([getattr(r, name) for r in rows]))
             _grow(ds["frames/positions"], n_frames, np.stack([r.positions for r in rows]))
             zero = np.zeros((self.N, 6))
-            _grow(ds["frames/particle_stress"], n_frames,
-                  np.stack([r.particle_stress.get("total", zero) for r in rows]))
-            for g in self.groups:
-                _grow(ds[f"frames/particle_stress_{g}"], n_frames,
+            for name in self._ps_names():
+                g = name[len("particle_stress_"):] if name != "particle_stress" else "total"
+                _grow(ds[f"frames/{name}"], n_frames,
                       np.stack([r.particle_stress.get(g, zero) for r in rows]))
             counts = np.array([r.pairs.shape[0] for r in rows], dtype=np.int64)
             _grow(ds["frames/contacts/pairs"], n_contacts, np.concatenate([r.pairs for r in rows]))
@@ -865,7 +888,7 @@ class RunReader:
     def frame(self, index: int) -> FrameSample:
         i = self._index(index)
         fr = self._f["frames"]
-        ps = {"total": fr["particle_stress"][i]}
+        ps = {"total": fr["particle_stress"][i]} if "particle_stress" in fr else {}
         for k in fr:
             if k.startswith("particle_stress_"):
                 ps[k[len("particle_stress_"):]] = fr[k][i]

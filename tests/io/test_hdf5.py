@@ -167,6 +167,25 @@ def test_group_rules_and_shape_checks(tmp_path):
         assert not fr.particle_stress["contact"].any()
 
 
+def test_without_particle_stress(tmp_path):
+    path = tmp_path / "a.h5"
+    with make_writer(path, particle_stress=False) as w:
+        f = cc.frame_row(1)
+        with pytest.raises(OutputError, match="particle_stress=False"):
+            w.append_frame(f)
+        f.particle_stress = {}
+        w.append_frame(f)
+        w.write_checkpoint(0.0, {}, {})
+        assert w.file["frames/positions"].shape == (1, cc.N, 3)  # public handle
+    with h5py.File(path, "r") as h:
+        assert not any(k.startswith("particle_stress") for k in h["frames"])
+    with make_writer(path, resume=True) as w:  # the file decides
+        w.append_frame(f)
+    with open_run(path) as r:
+        assert r.n_frames == 2 and r.frame(1).particle_stress == {}
+        assert np.array_equal(r.frame(1).pairs, cc.frame_row(1).pairs)
+
+
 def test_writer_copies_the_callers_arrays(tmp_path):
     with make_writer(tmp_path / "a.h5") as w:
         f = cc.frame_row(2)

@@ -14,11 +14,17 @@ Usage (pytest style)::
     def shearnet_register(registry):
         registry.add("force_model", HertzContact)
 
-Entry points are loaded lazily on the first lookup (``get_registry()``); tests build a
-private :class:`Registry` with ``load_entry_points=False`` unless they ask for them.
+Entry points are loaded lazily on the first lookup (``get_registry()``). Like pytest's
+``PYTEST_DISABLE_PLUGIN_AUTOLOAD``, setting ``SHEARNET_DISABLE_PLUGIN_AUTOLOAD=1`` makes the
+process-wide registry hold the built-ins only. The test suite never loads them implicitly:
+``tests/conftest.py`` swaps in a built-ins-only registry around every test (``use_registry``)
+unless the test is marked ``@pytest.mark.entry_points``.
 """
 from __future__ import annotations
 
+import contextlib
+import os
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -81,9 +87,14 @@ class Registry:
     def _load_entry_points(self) -> None:
         from importlib.metadata import entry_points
 
+        seen: set[tuple[str, str]] = set()
         for ep in entry_points(group=PROJECT):
             if ep.value == "shearnet.builtin":
                 continue
+            key = (ep.dist.name if ep.dist is not None else "", ep.value)
+            if key in seen:  # one distribution visible twice on sys.path
+                continue
+            seen.add(key)
             try:
                 mod = ep.load()
             except Exception as exc:  # a broken plugin must name itself
@@ -118,11 +129,19 @@ class Registry:
         except KeyError:
             avail = ", ".join(sorted(table)) or "none"
             raise PluginError(
-                f"unknown {kind.replace('_', ' ')} {name!r}{suggest(name, table)}; available: {avail}"
+                f"unknown {kind.replace('_', ' ')} {name!r}{suggest(name, table)}; available: {avail} "
+                "(`shearnet plugins` lists every registered model and the package providing it)"
             ) from None
 
     def names(self, kind: str) -> list[str]:
+        if kind not in self._entries:
+            raise PluginError(f"unknown plugin kind {kind!r}; kinds are {', '.join(KINDS)}")
         return sorted(self._entries[kind])
+
+    def entry(self, kind: str, name: str) -> Entry:
+        """The :class:`Entry` (class, source package, version) registered as ``kind``/``name``."""
+        self.get(kind, name)
+        return self._entries[kind][name]
 
     def entries(self, kind: str | None = None) -> list[Entry]:
         kinds = [kind] if kind else list(KINDS)
@@ -149,9 +168,31 @@ def _own_version() -> str:
 _REGISTRY: Registry | None = None
 
 
+def autoload_enabled() -> bool:
+    """False when ``SHEARNET_DISABLE_PLUGIN_AUTOLOAD`` is set to a non-empty value other than 0."""
+    return os.environ.get("SHEARNET_DISABLE_PLUGIN_AUTOLOAD", "").strip() in ("", "0")
+
+
 def get_registry() -> Registry:
     """The process-wide registry (built-ins + installed entry points), built on first use."""
     global _REGISTRY
     if _REGISTRY is None:
-        _REGISTRY = Registry()
+        _REGISTRY = Registry(load_entry_points=autoload_enabled())
     return _REGISTRY
+
+
+def set_registry(registry: Registry | None) -> Registry | None:
+    """Replace the process-wide registry (``None``: rebuild on next use); returns the old one."""
+    global _REGISTRY
+    old, _REGISTRY = _REGISTRY, registry
+    return old
+
+
+@contextlib.contextmanager
+def use_registry(registry: Registry) -> Iterator[Registry]:
+    """Make ``registry`` the one :func:`get_registry` returns inside the ``with`` block."""
+    old = set_registry(registry)
+    try:
+        yield registry
+    finally:
+        set_registry(old)

@@ -30,6 +30,10 @@ def _backend(name):
 
     if name == "igraph":
         pytest.importorskip("shearnet_igraph", reason="shearnet-igraph plugin not installed")
+        from shearnet.plugins import Registry
+
+        # explicit opt-in: the suite's own registry does not load entry points (tests/conftest.py)
+        return get_backend(name, registry=Registry(load_entry_points=True))
     return get_backend(name)
 
 

@@ -102,6 +102,7 @@ def test_on_the_fly_writer_equals_batch(tmp_path):
         NetworkAnalysisWriter().result
 
 
+@pytest.mark.entry_points
 def test_export_networkx_and_igraph():
     f = graph_frame(5, [(0, 1), (1, 2), (2, 0), (2, 3), (3, 4)], states=[2, 3, 2, 2, 1],
                     positions=np.arange(15, dtype=float).reshape(5, 3))

@@ -62,6 +62,7 @@ def test_printed_molloy_reed_is_twice_the_standard_on_er(c):
     assert r.molloy_reed_standard[0] == pytest.approx(1 / (1 - c), rel=0.05)
 
 
+@pytest.mark.entry_points
 def test_igraph_and_networkx_agree_at_1e5():
     pytest.importorskip("shearnet_igraph")
     ref = er(3.40, 11)

@@ -156,6 +156,7 @@ class Simulation:
             m.bind(self)
         self.needs = set(self.contact.needs).union(*(m.needs for m in self.forces))
         self.tangential = "tangential" in self.needs and getattr(self.contact, "frictional", True)
+        self.rolling = "rolling" in self.needs
         self.max_slip = 0.0
         self.step_rate = self.state.rate
         self._vel: np.ndarray | None = None  # cached non-affine velocity at the current state
@@ -214,6 +215,10 @@ class Simulation:
                 pl.xt_old[:] = pl.xt
             self.max_slip = CK.increment_stretch(pl.i, pl.j, pl.n, pl.d, pl.state, st.radius, vel, self.step_rate, dt,
                                                  pl.xt_old, pl.xt, pl.vslip)
+            if self.rolling:
+                if save_old:
+                    pl.xr_old[:] = pl.xr
+                CK.increment_rolling(pl.i, pl.j, pl.n, pl.state, st.radius, vel, dt, pl.xr_old, pl.xr)
         t1 = _time.perf_counter()
         n_old = pl.n
         pl.update_geometry(st)

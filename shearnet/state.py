@@ -7,7 +7,7 @@ import numpy as np
 
 from .boundary.lees_edwards import pair_separations
 
-PAIR_ARRAYS = ("i", "j", "d", "sz", "r", "n", "xi", "state", "xt", "xt_old", "fn", "vslip", "active")
+PAIR_ARRAYS = ("i", "j", "d", "sz", "r", "n", "xi", "state", "xt", "xt_old", "xr", "xr_old", "fn", "vslip", "active")
 
 
 @dataclass
@@ -57,6 +57,8 @@ class PairList:
     state: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int8))
     xt: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     xt_old: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    xr: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # rolling stretch (spec §5.5)
+    xr_old: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     fn: np.ndarray = field(default_factory=lambda: np.zeros(0))
     vslip: np.ndarray = field(default_factory=lambda: np.zeros(0))
     #: False for pairs found by the last search and not yet updated: LF_DEM creates an

@@ -205,3 +205,68 @@ def rotate_stretch(n_old, n_new, state, xt):
         xt[p, 0] = v0 * c + cx + kx * f
         xt[p, 1] = v1 * c + cy + ky * f
         xt[p, 2] = v2 * c + cz + kz * f
+
+
+@njit(cache=True)
+def increment_rolling(pi, pj, nvec, state, radius, vel, dt, xr_old, xr):
+    """ξ_r = ξ_r^old + 2 a* (Ω_j − Ω_i) × n dt for frictional contacts (spec §5.5).
+
+    Ω∞ cancels in the difference, so non-affine angular velocities suffice.
+    """
+    for p in range(pi.shape[0]):
+        if state[p] < 2:
+            continue
+        i, j = pi[p], pj[p]
+        ai, aj = radius[i], radius[j]
+        astar = ai * aj / (ai + aj)
+        n = nvec[p]
+        wx = vel[j, 3] - vel[i, 3]
+        wy = vel[j, 4] - vel[i, 4]
+        wz = vel[j, 5] - vel[i, 5]
+        xr[p, 0] = xr_old[p, 0] + 2.0 * astar * (wy * n[2] - wz * n[1]) * dt
+        xr[p, 1] = xr_old[p, 1] + 2.0 * astar * (wz * n[0] - wx * n[2]) * dt
+        xr[p, 2] = xr_old[p, 2] + 2.0 * astar * (wx * n[1] - wy * n[0]) * dt
+
+
+@njit(cache=True)
+def rolling_law(pi, pj, state, radius, xr, fn, kr, mu_r):
+    """Cap |F_r| = kr ā |ξ_r| at μ_r f_n by rescaling ξ_r; zero outside frictional contacts.
+    Returns the number of rolling-sliding contacts."""
+    n_slip = 0
+    for p in range(pi.shape[0]):
+        if state[p] < 2:
+            xr[p, 0] = 0.0
+            xr[p, 1] = 0.0
+            xr[p, 2] = 0.0
+            continue
+        abar = 0.5 * (radius[pi[p]] + radius[pj[p]])
+        f = kr * abar * np.sqrt(xr[p, 0] ** 2 + xr[p, 1] ** 2 + xr[p, 2] ** 2)
+        lim = mu_r * fn[p]
+        if f > lim:
+            n_slip += 1
+            sc = lim / f
+            xr[p, 0] *= sc
+            xr[p, 1] *= sc
+            xr[p, 2] *= sc
+    return n_slip
+
+
+@njit(cache=True)
+def add_rolling_torques(pi, pj, nvec, state, radius, xr, kr, ti, tj):
+    """T_i += a_i n × F_r, T_j −= a_j n × F_r with F_r = kr ā ξ_r (no net force)."""
+    for p in range(pi.shape[0]):
+        if state[p] < 2:
+            continue
+        ai, aj = radius[pi[p]], radius[pj[p]]
+        abar = 0.5 * (ai + aj)
+        n = nvec[p]
+        fx, fy, fz = kr * abar * xr[p, 0], kr * abar * xr[p, 1], kr * abar * xr[p, 2]
+        cx = n[1] * fz - n[2] * fy
+        cy = n[2] * fx - n[0] * fz
+        cz = n[0] * fy - n[1] * fx
+        ti[p, 0] += ai * cx
+        ti[p, 1] += ai * cy
+        ti[p, 2] += ai * cz
+        tj[p, 0] -= aj * cx
+        tj[p, 1] -= aj * cy
+        tj[p, 2] -= aj * cz

@@ -64,11 +64,13 @@ class ContactModel(ForceModel):
 
     @property
     def frictional(self) -> bool:
-        return self.law != K.LAW_NONE
+        """False when the law can never produce a tangential force (μ = 0): the engine then
+        skips slip velocities, stretch history and tangential springs altogether."""
+        return self.law_code != K.LAW_NONE
 
     @property
     def law_code(self) -> int:
-        return self.law
+        return K.LAW_NONE if getattr(self, "mu", 1.0) == 0 else self.law
 
     def bind(self, sim: "Simulation") -> None:
         u = sim.units
@@ -127,19 +129,50 @@ class FrictionlessContact(ContactModel):
 
 
 class CoulombContact(ContactModel):
-    """Coulomb friction |F_t| ≤ μ f_n with static/dynamic μ (LF_DEM friction_model 1)."""
+    """Coulomb friction |F_t| ≤ μ f_n with static/dynamic μ (LF_DEM friction_model 1),
+    optionally with rolling resistance |F_r| ≤ μ_r f_n (spec §5.5; ``mu_rolling > 0``,
+    ``kr > 0``). μ = 0 is a frictionless contact; use ``"frictionless"`` to skip the
+    tangential machinery entirely."""
 
     name = "coulomb"
     law = K.LAW_COULOMB
     needs = frozenset({"contacts", "dashpot", "tangential"})
-    param_names = ContactModel.param_names + ("mu", "mu_dynamic")
+    param_names = ContactModel.param_names + ("mu", "mu_dynamic", "mu_rolling", "kr")
 
-    def __init__(self, mu: float = 1.0, mu_dynamic: float = -1.0, **kw) -> None:
+    def __init__(self, mu: float = 1.0, mu_dynamic: float = -1.0, mu_rolling: float = 0.0,
+                 kr: float | str = "0.5kn", **kw) -> None:
         super().__init__(**kw)
-        if not (mu >= 0):
-            raise ConfigError(f"friction coefficient mu must be >= 0 (or inf), got {mu!r}")
+        for k, v in (("mu", mu), ("mu_rolling", mu_rolling)):
+            if not (isinstance(v, (int, float)) and v >= 0):
+                raise ConfigError(f"friction coefficient {k} must be >= 0 (or inf), got {v!r}")
+        if mu_dynamic >= 0 and mu_dynamic > mu:
+            raise ConfigError(f"mu_dynamic ({mu_dynamic}) must not exceed mu ({mu})")
         self.mu = float(mu)
         self.mu_dynamic = float(mu_dynamic)
+        self.mu_rolling = float(mu_rolling)
+        self.kr = kr
+        parse_quantity(kr, "kr")
+        self.kr_i = 0.0
+        if self.mu_rolling > 0:
+            self.needs = self.needs | {"rolling"}
+
+    def bind(self, sim) -> None:
+        super().bind(sim)
+        if self.mu_rolling > 0:
+            v, s = parse_quantity(self.kr, "kr")
+            self.kr_i = _positive("kr", v * self.kn_i if s == "kn" else sim.units.force(v, s))
+
+    def update(self, state, pairs, dt: float = 0.0, subset=None) -> None:
+        super().update(state, pairs, dt, subset)
+        if self.mu_rolling > 0 and subset is None:
+            K.rolling_law(pairs.i, pairs.j, pairs.state, state.radius, pairs.xr, pairs.fn, self.kr_i, self.mu_rolling)
+
+    def forces(self, state, pairs) -> PairForces:
+        pf = super().forces(state, pairs)
+        if self.mu_rolling > 0:
+            K.add_rolling_torques(pairs.i, pairs.j, pairs.n, pairs.state, state.radius, pairs.xr, self.kr_i,
+                                  pf.torque_i, pf.torque_j)
+        return pf
 
     def _law_args(self):
         mud = self.mu if self.mu_dynamic < 0 else self.mu_dynamic
@@ -176,6 +209,8 @@ class CriticalLoadContact(ContactModel):
 
     @property
     def law_code(self) -> int:
+        if self.mu == 0:
+            return K.LAW_NONE
         return K.LAW_CRITICAL_LOAD_INF if math.isinf(self.mu) else K.LAW_CRITICAL_LOAD
 
     def _law_args(self):

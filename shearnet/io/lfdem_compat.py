@@ -48,8 +48,8 @@ def lfdem_to_config(param_file: str | Path, configuration: str | Path, *, rate: 
     if v.get("auto_determine_knkt"):
         raise InputFileError(f"{param_file}: auto_determine_knkt = true is not supported by shearnet; "
                              "give kn and kt explicitly")
-    if v.get("mu_rolling", 0) > 0:
-        raise InputFileError(f"{param_file}: rolling friction (mu_rolling > 0) is not supported yet")
+    if v.get("mu_rolling", 0) > 0 and int(v["friction_model"]) != 1:
+        raise InputFileError(f"{param_file}: rolling friction (mu_rolling > 0) needs friction_model = 1 (LF_DEM rule)")
     fm = int(v["friction_model"])
     if fm not in FRICTION_MODELS:
         raise InputFileError(f"{param_file}: friction_model = {fm} is not supported (0, 1, 2 or 3)")
@@ -60,6 +60,8 @@ def lfdem_to_config(param_file: str | Path, configuration: str | Path, *, rate: 
     }
     if fm == 1:
         contact.update(mu=v["mu_static"], mu_dynamic=v["mu_dynamic"])
+        if v.get("mu_rolling", 0) > 0:
+            contact.update(mu_rolling=v["mu_rolling"], kr=_h(v["kr"]))
     elif fm in (2, 3):
         if not v.get("critical_load", 0) > 0:
             raise InputFileError(f"{param_file}: friction_model = {fm} (critical load) needs a critical load: "

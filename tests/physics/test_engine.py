@@ -164,3 +164,45 @@ def test_wrap_tiny_negative_z_stays_in_cell():
     pos = np.array([[1.0, 1.0, -1e-308], [1.0, 1.0, -1e-17], [9.999999999999998, 0.0, 10.0]])
     wrap_positions(pos, box, 2.5, np.zeros((0, 3)), 0.0)
     assert np.all(pos >= 0) and np.all(pos < 10.0)
+
+
+def test_mu_zero_is_frictionless_and_skips_tangential_work():
+    pk = random_packing(60, 0.58, seed=2)
+    for contact in (CoulombContact(mu=0.0, kn="2000cl"), CriticalLoadContact(mu=0.0, kn="2000cl")):
+        sim = Simulation(pk.positions, pk.radii, pk.box, contact=contact, units=Units("cl", 0.5))
+        assert not sim.tangential
+        seen = []
+
+        def check(s):
+            seen.append(np.count_nonzero(s.pairs.state))
+            assert np.all(s.pairs.state <= 1) and np.all(s.pairs.vslip == 0) and np.all(s.pairs.xt == 0)
+
+        sim.run(0.05, progress=check)
+        assert max(seen) > 0
+
+
+def _rolling_run(mu_r):
+    pk = random_packing(60, 0.58, seed=2)
+    sim = Simulation(pk.positions, pk.radii, pk.box, units=Units("cl", 0.5),
+                     contact=CoulombContact(mu=1.0, kn="2000cl", kt="1000cl", kr="1000cl", mu_rolling=mu_r))
+    sim.initialize()
+    spin = []
+    for _ in range(200):
+        sim.integrator.step(sim, 1.0)
+        pl = sim.pairs
+        fr = pl.state >= 2
+        if mu_r > 0:
+            abar = 0.5 * (sim.state.radius[pl.i] + sim.state.radius[pl.j])
+            fr_mag = sim.contact.kr_i * abar * np.linalg.norm(pl.xr, axis=1)
+            assert np.all(fr_mag[fr] <= mu_r * pl.fn[fr] * (1 + 1e-12) + 1e-12)  # rolling bound
+            assert np.all(pl.xr[~fr] == 0)
+        w = sim.velocities()[:, 3:]
+        rel = np.cross(w[pl.j[fr]] - w[pl.i[fr]], pl.n[fr])
+        spin.append(np.linalg.norm(rel, axis=1).mean() if fr.any() else 0.0)
+    return np.mean(spin[50:])
+
+
+def test_rolling_friction_reduces_relative_rolling():
+    free = _rolling_run(0.0)
+    held = _rolling_run(0.5)
+    assert held < 0.7 * free, (free, held)

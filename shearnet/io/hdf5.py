@@ -362,6 +362,7 @@ class RunWriter:
         self._h5: h5py.File | None = None
         self._patch_eoa = False
         self._lock = RunLock(self.path)
+        self._config_json = _config_json(config)  # before anything is touched
 
         if not resume and self.path.exists() and not overwrite:
             raise OutputError(
@@ -406,7 +407,7 @@ class RunWriter:
         a["format"] = FORMAT
         a["format_version"] = FORMAT_VERSION
         a["shearnet_version"] = __version__
-        a["config"] = _config_json(config)
+        a["config"] = self._config_json
         a["force_unit"] = str(force_unit)
         a["rate_in_force_units"] = float(rate)
         a["box"] = self.box
@@ -462,7 +463,7 @@ class RunWriter:
         except InputFileError as exc:
             raise OutputError(f"cannot resume: {exc}") from None
         stored = json.loads(f.attrs["config"])
-        new = json.loads(_config_json(config))
+        new = json.loads(self._config_json)
         if must_match is None:
             key = _first_difference(stored, new)
             if key is not None:

@@ -280,6 +280,10 @@ def test_existing_file_is_refused_unless_overwrite(tmp_path):
         w.append_rheology(cc.rheology_row(0))
     with open_run(path) as r:
         assert r.n_rheology == 1
+    with pytest.raises(OutputError, match="JSON"):  # refused before the old file is touched
+        make_writer(path, overwrite=True, config={"x": object()})
+    with open_run(path) as r:
+        assert r.n_rheology == 1
     with pytest.raises(OutputError, match="exclude"):
         make_writer(path, overwrite=True, resume=True)
     with pytest.raises(OutputError, match="does not exist"):

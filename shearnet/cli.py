@@ -188,7 +188,7 @@ def cmd_plugins(args) -> int:
     for e in reg.entries():
         t.add_row(e.kind, e.name, f"{getattr(e.obj, '__module__', '')}.{getattr(e.obj, '__qualname__', '')}",
                   e.source, e.version)
-    Console().print(t)
+    Console(width=None if sys.stdout.isatty() else 200).print(t)  # no truncated names in pipes
     return 0
 
 

@@ -28,6 +28,7 @@ import os
 import socket
 import struct
 import time
+import zlib
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
@@ -231,6 +232,28 @@ def _grow(ds: h5py.Dataset, start: int, block: np.ndarray) -> None:
     dsid.write(mspace, fspace, block)
 
 
+def _early() -> h5py.h5p.PropDCID:
+    """Dataset creation list with file space allocated at ``H5Dset_extent`` (not when the
+    chunk cache is flushed inside ``H5Fflush``) and no fill-value writes: every allocation
+    then happens before :meth:`RunWriter._h5flush` publishes the EOA."""
+    dcpl = h5py.h5p.create(h5py.h5p.DATASET_CREATE)
+    dcpl.set_alloc_time(h5py.h5d.ALLOC_TIME_EARLY)
+    dcpl.set_fill_time(h5py.h5d.FILL_TIME_NEVER)
+    return dcpl
+
+
+def _grow_gzip(ds: h5py.Dataset, start: int, block: np.ndarray) -> None:
+    """Like :func:`_grow` for a gzip dataset with one row per chunk: each row is compressed
+    here and written with ``H5Dwrite_chunk``, which allocates and writes the chunk at once
+    (a cached compressed chunk would be allocated only inside ``H5Fflush``)."""
+    block = np.ascontiguousarray(block, dtype=ds.dtype)
+    dsid = ds.id
+    dsid.set_extent((start + block.shape[0], *block.shape[1:]))
+    zero = (0,) * (block.ndim - 1)
+    for k in range(block.shape[0]):
+        dsid.write_direct_chunk((start + k, *zero), zlib.compress(block[k].tobytes(), 1))
+
+
 def _file_version(f: h5py.File, path: Path) -> int:
     if f.attrs.get("format") != FORMAT:
         raise InputFileError(
@@ -346,10 +369,9 @@ class RunWriter:
         self.flush_interval = flush_interval
         self.with_particle_stress = bool(particle_stress)
         self.fsync = fsync
-        if compression not in (None, "gzip", "lzf"):
-            raise OutputError(f"unknown compression {compression!r} (use None, 'gzip' or 'lzf')")
-        self._comp = {"gzip": dict(compression="gzip", compression_opts=1),
-                      "lzf": dict(compression="lzf"), None: {}}[compression]
+        if compression not in (None, "gzip"):
+            raise OutputError(f"unknown compression {compression!r} (use None or 'gzip')")
+        self._gzip = compression == "gzip"
         if self.radius.ndim != 1 or self.N < 1:
             raise OutputError("radius must be a non-empty 1-D array")
         if self.box.shape != (3,):
@@ -420,35 +442,43 @@ class RunWriter:
 
         rh = f.create_group("rheology")
         for name, dt in RHEOLOGY_SCALARS:
-            rh.create_dataset(name, (0,), dtype=dt, maxshape=(None,), chunks=(RHEOLOGY_CHUNK,))
+            rh.create_dataset(name, (0,), dtype=dt, maxshape=(None,), chunks=(RHEOLOGY_CHUNK,),
+                              dcpl=_early())
         for name in ["stress"] + [f"stress_{g}" for g in self.groups]:
             rh.create_dataset(name, (0, 6), dtype="f8", maxshape=(None, 6),
-                              chunks=(RHEOLOGY_CHUNK // 4, 6))
+                              chunks=(RHEOLOGY_CHUNK // 4, 6), dcpl=_early())
         rh.attrs[COMMITTED] = 0
 
         fr = f.create_group("frames")
         for name in FRAME_SCALARS:
-            fr.create_dataset(name, (0,), dtype="f8", maxshape=(None,), chunks=(RHEOLOGY_CHUNK,))
+            fr.create_dataset(name, (0,), dtype="f8", maxshape=(None,), chunks=(RHEOLOGY_CHUNK,),
+                              dcpl=_early())
         N = self.N
+        per_frame = (dict(compression="gzip", compression_opts=1) if self._gzip
+                     else dict(dcpl=_early()))
         fr.create_dataset("positions", (0, N, 3), dtype="f8", maxshape=(None, N, 3),
-                          chunks=(1, N, 3), **self._comp)
+                          chunks=(1, N, 3), **per_frame)
         for name in self._ps_names():
+            per_frame = (dict(compression="gzip", compression_opts=1) if self._gzip
+                         else dict(dcpl=_early()))
             fr.create_dataset(name, (0, N, 6), dtype="f8", maxshape=(None, N, 6),
-                              chunks=(1, N, 6), **self._comp)
+                              chunks=(1, N, 6), **per_frame)
         fr.attrs[COMMITTED] = 0
         ct = fr.create_group("contacts")
         for name, dt, tail in CONTACT_FIELDS:
             ct.create_dataset(name, (0, *tail), dtype=dt, maxshape=(None, *tail),
-                              chunks=(CONTACT_CHUNK, *tail))
-        ct.create_dataset("offsets", data=np.zeros(1, np.int64), maxshape=(None,),
-                          chunks=(RHEOLOGY_CHUNK,))
+                              chunks=(CONTACT_CHUNK, *tail), dcpl=_early())
+        ct.create_dataset("offsets", (0,), dtype="i8", maxshape=(None,),
+                          chunks=(RHEOLOGY_CHUNK,), dcpl=_early())
+        _grow(ct["offsets"], 0, np.zeros(1, np.int64))
         ct.attrs[COMMITTED] = 0
         cp = f.create_group("checkpoint")
         for name in CHECKPOINT_SLOTS:
             g = cp.create_group(name)
             for attr in _CP_ATTRS:
                 g.attrs[attr] = 0.0 if attr == "strain" else 0
-            g.create_dataset(MANIFEST, (0,), dtype="u1", maxshape=(None,), chunks=(4096,))
+            g.create_dataset(MANIFEST, (0,), dtype="u1", maxshape=(None,), chunks=(4096,),
+                             dcpl=_early())
         self._n_rheo = self._n_frames = self._n_contacts = 0
         self._seq = 0
         self._cache_datasets()
@@ -681,12 +711,13 @@ class RunWriter:
             rows, ds = self._frame_buf, self._ds
             for name in FRAME_SCALARS:
                 _grow(ds[f"frames/{name}"], n_frames, np.array([getattr(r, name) for r in rows]))
-            _grow(ds["frames/positions"], n_frames, np.stack([r.positions for r in rows]))
+            grow = _grow_gzip if self._gzip else _grow
+            grow(ds["frames/positions"], n_frames, np.stack([r.positions for r in rows]))
             zero = np.zeros((self.N, 6))
             for name in self._ps_names():
                 g = name[len("particle_stress_"):] if name != "particle_stress" else "total"
-                _grow(ds[f"frames/{name}"], n_frames,
-                      np.stack([r.particle_stress.get(g, zero) for r in rows]))
+                grow(ds[f"frames/{name}"], n_frames,
+                     np.stack([r.particle_stress.get(g, zero) for r in rows]))
             counts = np.array([r.pairs.shape[0] for r in rows], dtype=np.int64)
             _grow(ds["frames/contacts/pairs"], n_contacts, np.concatenate([r.pairs for r in rows]))
             _grow(ds["frames/contacts/state"], n_contacts, np.concatenate([r.state for r in rows]))
@@ -739,7 +770,8 @@ class RunWriter:
                 ds = None
             if ds is None:
                 ds = g.create_dataset(name, (0, *block.shape[1:]), dtype=block.dtype,
-                                      maxshape=(None, *block.shape[1:]), chunks=True)
+                                      maxshape=(None, *block.shape[1:]), chunks=True,
+                                      dcpl=_early())
             _grow(ds, 0, block)
         ds = g[MANIFEST]
         _grow(ds, 0, np.frombuffer(manifest.encode(), dtype=np.uint8))

@@ -219,7 +219,7 @@ def test_automatic_flush_interval(tmp_path):
     w.close()
 
 
-@pytest.mark.parametrize("compression", ["gzip", "lzf"])
+@pytest.mark.parametrize("compression", ["gzip"])
 def test_compression_round_trip(tmp_path, compression):
     path = tmp_path / "c.h5"
     with make_writer(path, compression=compression) as w:
@@ -231,7 +231,7 @@ def test_compression_round_trip(tmp_path, compression):
         assert np.array_equal(r.frame(2).particle_stress["hydro"],
                               cc.frame_row(2).particle_stress["hydro"])
     with pytest.raises(OutputError, match="compression"):
-        make_writer(tmp_path / "d.h5", compression="zstd")
+        make_writer(tmp_path / "d.h5", compression="lzf")
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -493,9 +493,15 @@ def edge_separations(ei, ej, members, pos, box, offset):
         b = ej[e]
         if not (members[a] and members[b]):
             continue
+        # contacts are short: a raw separation strictly within half a box side in every
+        # component is its own minimum image, so minimum_image is needed only across a face
+        far = False
         for c in range(3):
             d[c] = pos[b, c] - pos[a, c]
-        minimum_image(d, box, offset)
+            if abs(d[c]) >= 0.5 * box[c]:
+                far = True
+        if far:
+            minimum_image(d, box, offset)
         for c in range(3):
             sep[e, c] = d[c]
     return sep
@@ -725,9 +731,13 @@ def analyze_range(t0, t1, n, pi, pj, state, offsets, use_state, positions, has_p
                 if labels[a] != best:
                     continue
                 b = ej[e]
+                far = False  # see edge_separations
                 for c in range(3):
                     d[c] = pos[b, c] - pos[a, c]
-                minimum_image(d, box, off)
+                    if abs(d[c]) >= 0.5 * box[c]:
+                        far = True
+                if far:
+                    minimum_image(d, box, off)
                 for c in range(3):
                     sep[e, c] = d[c]
             root = -1

@@ -12,6 +12,19 @@ from shearnet.plugins import Registry  # noqa: E402
 from shearnet_igraph import IgraphBackend  # noqa: E402
 
 
+@pytest.fixture(autouse=True)
+def registry_with_plugins():
+    """shearnet's own suite builds registries without entry points; these tests opt in."""
+    from shearnet import plugins
+
+    reg = Registry(load_entry_points=True)
+    if hasattr(plugins, "use_registry"):
+        with plugins.use_registry(reg):
+            yield reg
+    else:  # pragma: no cover - older shearnet
+        yield reg
+
+
 def _frame(n, edges, states=None, **kw):
     edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
     return Frame(positions=None, radii=None, box=(10, 10, 10), pairs=edges,

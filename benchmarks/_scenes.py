@@ -59,6 +59,15 @@ def load_checkpoint(sim, path: Path) -> dict:
         arrays = {k: z[k] for k in z.files if not k.startswith("__")}
         scalars = json.loads(str(z["__scalars__"]))
         meta = json.loads(str(z["__meta__"]))
+    # pair arrays added to the engine after the checkpoint was written (e.g. rolling stretch):
+    # zero history, the shape and dtype of the engine's empty PairList
+    from shearnet.state import PAIR_ARRAYS, PairList
+
+    empty, m = PairList(), len(arrays["pairs_i"])
+    for name in PAIR_ARRAYS:
+        if f"pairs_{name}" not in arrays:
+            e = getattr(empty, name)
+            arrays[f"pairs_{name}"] = np.zeros((m,) + e.shape[1:], e.dtype)
     sim.restore_state(arrays, scalars)
     return meta
 

@@ -73,6 +73,7 @@ def test_sample_operations_vs_step(benchmark, tmp_path):
     out = {}
     out["sample_solve_and_stresslets"] = _time(sample, rep)
     smp = sim.sample(per_particle=True)
+    out["last_good_snapshot"] = _time(sim.checkpoint_state, rep)  # taken at every sample instant (_fire)
     h5 = HDF5Output(str(tmp_path / "ops.h5"), sim, cfg, overwrite=True, frames=True, particle_stress=True)
     h5_nops = HDF5Output(str(tmp_path / "ops_nops.h5"), sim, cfg, overwrite=True, frames=True, particle_stress=False)
     try:

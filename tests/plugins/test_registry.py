@@ -167,7 +167,7 @@ def test_use_registry_restores_the_previous_one():
     inner.register_plugin(GluePlugin(), source="shearnet-glue")
     with plugins.use_registry(inner):
         assert get_registry() is inner
-        cfg = merge(default_config(), {"system": {"N": 10}, "forces": [{"model": "glue"}]})
+        cfg = merge(default_config(), {"system": {"N": 30}, "forces": [{"model": "glue"}]})
         assert cfg["forces"][0]["model"] == "glue"
         assert isinstance(build_simulation(cfg).forces[0], Glue)
     assert get_registry() is outer

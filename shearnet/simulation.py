@@ -174,6 +174,7 @@ class Simulation:
         #: snapshot (checkpoint_state) of the last sample instant, saved if the run goes unstable
         self.last_good: tuple[dict[str, np.ndarray], dict[str, Any]] | None = None
         self._initialized = False
+        self._fired_upto = -math.inf
         self._dt_sum = 0.0
         self._dt_count = 0
 
@@ -350,11 +351,11 @@ class Simulation:
         self.timers["stress"] += _time.perf_counter() - t0
         target = self.units.stress / (6.0 * math.pi)
         rate = (target - sig0) / sig1
-        if not (math.isfinite(rate) and rate > 0):
-            raise InstabilityError(
-                f"stress control: no positive shear rate gives the imposed stress at strain {self.state.strain:.4g} "
-                f"(rate-independent part {6 * math.pi * sig0:.4g} ≥ target {self.units.stress:.4g})"
-            )
+        # the rate may turn negative for a while (the contact network carries more than the
+        # imposed stress and unloads); only a non-finite value is an error
+        if not math.isfinite(rate):
+            raise InstabilityError(f"stress control: the shear rate is not finite at strain {self.state.strain:.4g} "
+                                   "(rate-proportional stress vanished)")
         return float(rate)
 
     # ------------------------------------------------------------------ stress --------
@@ -463,6 +464,7 @@ class Simulation:
         self._vel = np.array(arrays["velocity"]) if "velocity" in arrays else None
         self._components = None
         self._initialized = bool(scalars["initialized"])
+        self._fired_upto = st.strain
 
     # ------------------------------------------------------------------ run loop ------
     def initialize(self) -> None:
@@ -482,19 +484,24 @@ class Simulation:
         st = self.state
         if not self.steps:
             self._fire(st.strain)
+            self._fired_upto = st.strain
         ops = [t for t, _ in self.writers] + [t for t, _ in self.analyzers] + [t for t, _ in self.checkpointers]
         while st.strain < strain - 1e-10:
             nxt = min([strain] + [t.next_after(st.strain) for t in ops])
             self.integrator.step(self, nxt - st.strain)
             self.steps += 1
-            if abs(st.strain - nxt) < 1e-8:
+            # outputs fire once per instant, even if the strain (stress control) runs back and forth
+            due = abs(st.strain - nxt) < 1e-8 and nxt > self._fired_upto + 1e-10
+            if due:
                 # snap the strain to the output instant (LF_DEM hits it within 1e-8)
                 st.strain = self.boundary.strain = nxt
             self._check_health()
-            self._fire(st.strain)
-            for t, cb in self.checkpointers:
-                if t.fires_at(st.strain):
-                    cb(self)
+            if due:
+                self._fired_upto = nxt
+                self._fire(st.strain)
+                for t, cb in self.checkpointers:
+                    if t.fires_at(st.strain):
+                        cb(self)
             if progress is not None:
                 progress(self)
 

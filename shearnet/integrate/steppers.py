@@ -35,8 +35,10 @@ class _Stepper(Integrator):
         self.dt_max = float(dt_max)
 
     def choose_dt(self, sim: "Simulation", vel: np.ndarray, strain_cap: float) -> float:
-        rate = abs(sim.state.rate)
-        dt_cap = strain_cap / rate if rate > 0 else strain_cap
+        rate = sim.state.rate
+        # under stress control the rate can be ≤ 0 for a while: then no output instant is ahead
+        dt_cap = strain_cap / rate if rate > 0 else math.inf
+        rate = abs(rate)
         if self.fixed_dt:
             dt = self.dt
         else:
@@ -52,7 +54,7 @@ class _Stepper(Integrator):
             if not math.isfinite(dt):
                 dt = self.dt
         # land exactly on the next output instant; avoid a sliver step afterwards
-        if dt >= dt_cap * (1 - 1e-9) or dt_cap - dt < 1e-3 * dt:
+        if math.isfinite(dt_cap) and (dt >= dt_cap * (1 - 1e-9) or dt_cap - dt < 1e-3 * dt):
             dt = dt_cap
         return dt
 

@@ -9,6 +9,10 @@ Layout, units and the crash-safety protocol are specified in ``docs/format.md`` 
   (2) update the ``n_committed`` attribute of ``/rheology``, ``/frames`` and
   ``/frames/contacts``, ``H5Fflush``. Readers trust only ``n_committed``, so a kill at
   any instant leaves every sample of the last completed flush readable and consistent;
+* before every ``H5Fflush`` the in-memory end-of-allocation address is written into the
+  superblock (and the file extended to it), and no file space is ever allocated inside
+  ``H5Fflush`` (chunks are allocated at ``H5Dset_extent``), so on-disk metadata never
+  points past the stored EOA, whatever instant the kill comes;
 * the file stays in the classic HDF5 format (superblock v0, no SWMR): after a SIGKILL it
   opens with a plain ``h5py.File(path, "r")`` (SWMR files do not — see the docs);
 * ``/checkpoint`` holds two slots, ``a`` and ``b``, created with the file. A checkpoint is
@@ -328,9 +332,9 @@ class RunWriter:
         seconds of wall time between automatic flushes at append time (0: flush at every
         append; ``None``: only explicit :meth:`flush` / checkpoints / close).
     ``compression``
-        ``None`` (default), ``"gzip"`` (level 1) or ``"lzf"``; applied only to the
-        per-frame datasets whose chunk is one frame (positions, particle stresses), which
-        are written once and never rewritten (this keeps the crash guarantee; see docs).
+        ``None`` (default) or ``"gzip"`` (level 1); applied only to the per-frame datasets
+        whose chunk is one frame (positions, particle stresses), compressed here and
+        written once with ``H5Dwrite_chunk`` (this keeps the crash guarantee; see docs).
     ``fsync``
         also ``fsync`` the file at every flush (protects against power loss, not only
         process death; checkpoints are always fsynced).

@@ -72,10 +72,11 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--size", type=int, default=20000)
     ap.add_argument("--until", type=int, default=-1)
     ap.add_argument("--resume", action="store_true")
+    ap.add_argument("--compression", default=None)
     args = ap.parse_args(argv)
     out = sys.stdout
     w = RunWriter(args.path, **writer_kwargs(), overwrite=not args.resume, resume=args.resume,
-                  flush_interval=None)
+                  flush_interval=None, compression=args.compression)
     i = j = 0
     seq = 0
     if w.checkpoint is not None:

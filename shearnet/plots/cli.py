@@ -1,0 +1,51 @@
+"""``shearnet figures SWEEP_DIR --out FIGDIR``: the paper's figures from a sweep (PNG and PDF)."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ..errors import ConfigError, ShearnetError
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "figures", help="draw the paper's figures from a sweep folder",
+        description="Figures 1-19 of the k-core paper (and a 3-D snapshot coloured by coreness) from the "
+                    "points of a sweep folder; finished points and the flushed data of running ones "
+                    "(labelled as partial).")
+    p.add_argument("sweep_dir", help="output folder of `shearnet sweep` (with index.json)")
+    p.add_argument("--out", required=True, help="folder for the figures")
+    p.add_argument("--formats", default="png,pdf", help="comma-separated formats (default png,pdf)")
+    p.add_argument("--dpi", type=int, default=100)
+    p.add_argument("--discard-strain", type=float, help="transient (default: the sweep's discard_strain)")
+    p.add_argument("--only", nargs="*", help="figure names or prefixes (e.g. fig02 fig16)")
+    p.add_argument("--csv", help="also write the per-point averages to this CSV file")
+    p.add_argument("--min-frames", type=int, default=20, help="points with fewer frames after the transient are left out")
+    return p
+
+
+def main(args) -> int:
+    try:
+        return _main(args)
+    except ShearnetError as exc:
+        print(f"shearnet figures: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+
+
+def _main(args) -> int:
+    from .data import load_sweep_dir, write_points_csv
+    from .figures import make_figures
+
+    fmts = tuple(f.strip().lower() for f in args.formats.split(",") if f.strip())
+    bad = [f for f in fmts if f not in ("png", "pdf", "svg")]
+    if bad or not fmts:
+        raise ConfigError(f"--formats: unsupported {bad or args.formats!r} (png, pdf, svg)")
+    sd = load_sweep_dir(args.sweep_dir, discard=args.discard_strain, min_frames=args.min_frames)
+    print(f"{sd.name}: {len(sd.points)} points with data ({sd.n_done} of {sd.n_planned} finished)"
+          + (f" - {sd.note()}" if sd.partial else ""))
+    if args.csv:
+        print(f"per-point averages: {write_points_csv(sd, args.csv)}")
+    done = make_figures(sd, args.out, formats=fmts, only=args.only, dpi=args.dpi)
+    for name, res in done.items():
+        print(f"  {name}: " + (", ".join(str(f) for f in res) if isinstance(res, list) else res))
+    return 0

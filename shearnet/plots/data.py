@@ -1,0 +1,382 @@
+"""The numbers behind every figure, computed from a sweep folder (finished and partial points).
+
+Each function returns plain dicts of numpy arrays; the figure functions in
+:mod:`shearnet.plots.figures` only draw them, so tests check these values, not pixels.
+Per-φ dicts are keyed by φ rounded to 6 digits, rates sorted increasingly.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..analysis.run import RunStatistics
+from ..analysis.sweep_measures import RunSummary, first_core_rate, stress_susceptibility, z_conditioned
+from ..errors import ConfigError
+from ..sweep.averages import PointData, averages_of, load_point
+from ..sweep.driver import read_index
+
+
+@dataclass
+class SweepData:
+    """The loaded points of a sweep folder."""
+
+    out: Path
+    name: str
+    points: list[PointData]
+    rows: list[dict[str, Any]]  # index rows of the loaded points (same order)
+    n_planned: int
+    discard: float
+    averages: list[dict[str, Any]] = field(default_factory=list)
+    all_rows: list[dict[str, Any]] = field(default_factory=list)  # every index row
+
+    @property
+    def n_done(self) -> int:
+        return sum(1 for r in self.rows if r.get("status") == "done")
+
+    @property
+    def n_failed(self) -> int:
+        return sum(1 for r in self.all_rows if r.get("status") == "failed")
+
+    @property
+    def partial(self) -> bool:
+        """Points still to run (not finished, not failed) or loaded points still being written."""
+        return self.n_done + self.n_failed < self.n_planned or any(not p.complete for p in self.points)
+
+    @property
+    def phis(self) -> list[float]:
+        return sorted({key(p.phi) for p in self.points})
+
+    def by_phi(self) -> dict[float, list[tuple[PointData, dict, dict]]]:
+        out: dict[float, list] = {}
+        for p, r, a in zip(self.points, self.rows, self.averages):
+            out.setdefault(key(p.phi), []).append((p, r, a))
+        for v in out.values():
+            v.sort(key=lambda t: t[0].rate)
+        return dict(sorted(out.items()))
+
+    def note(self) -> str:
+        """The 'partial data' label put on every figure (empty when the sweep is complete)."""
+        if not self.partial:
+            return ""
+        running = [p for p in self.points if not p.complete]
+        s = f"PARTIAL DATA: {self.n_done} of {self.n_planned} points finished"
+        s += f" ({self.n_failed} failed)" if self.n_failed else ""
+        if running:
+            s += "; open symbols: runs in progress (strain " + ", ".join(
+                f"{p.strain.max():.2g}" for p in running) + ")"
+        return s
+
+
+def key(phi: float) -> float:
+    return round(float(phi), 6)
+
+
+def load_sweep_dir(out: str | Path, discard: float | None = None, min_frames: int = 20) -> SweepData:
+    """Load every point of a sweep folder that has a run file with at least ``min_frames`` frames."""
+    out = Path(out)
+    idx = read_index(out)
+    d = float(discard if discard is not None else idx["sweep"].get("discard_strain", 1.0))
+    pts, rows = [], []
+    for row in idx["points"]:
+        h5 = out / row["file"]
+        if not h5.exists():
+            continue
+        try:
+            pd = load_point(h5, d)
+        except Exception:  # a point that has not written anything usable yet
+            continue
+        if pd.fsel.sum() < min_frames:
+            continue
+        pts.append(pd)
+        rows.append(row)
+    if not pts:
+        raise ConfigError(f"{out}: no point has data yet (need run files with >= {min_frames} frames)")
+    sd = SweepData(out=out, name=idx["sweep"].get("name", out.name), points=pts, rows=rows,
+                   n_planned=len(idx["points"]), discard=d)
+    sd.averages = [averages_of(p) for p in pts]
+    sd.all_rows = list(idx["points"])
+    return sd
+
+
+# ------------------------------------------------------------------ per-φ averages (Figs. 2, 6-8, 12)
+AVG_KEYS = ("viscosity", "viscosity_err", "stress", "stress_err", "n", "n_err", "Z", "Z_err", "Z_net",
+            "lcc_fraction", "lcc_fraction_net", "lcc_extent_x", "lcc_extent_y", "lcc_extent_z",
+            "f0", "f1", "f2", "f3", "core3", "presence3", "molloy_reed", "max_degree", "max_coreness_seen")
+
+
+def averages_by_phi(sd: SweepData) -> dict[float, dict[str, np.ndarray]]:
+    out = {}
+    for phi, items in sd.by_phi().items():
+        d = {"rate": np.array([p.rate for p, _, _ in items]),
+             "complete": np.array([p.complete for p, _, _ in items])}
+        for k in AVG_KEYS:
+            d[k] = np.array([a.get(k, math.nan) for _, _, a in items], float)
+        out[phi] = d
+    return out
+
+
+# ------------------------------------------------------------------ Fig. 1
+def degree_distributions(sd: SweepData) -> dict[float, dict[str, Any]]:
+    """P(Z_i) per point, normalised by N·T (frames after the transient)."""
+    out = {}
+    for phi, items in sd.by_phi().items():
+        P = []
+        for p, _, _ in items:
+            deg = p.net.degree[p.fsel]
+            P.append(np.bincount(deg.ravel(), minlength=9) / deg.size)
+        L = max(len(x) for x in P)
+        out[phi] = {"rate": np.array([p.rate for p, _, _ in items]),
+                    "P": np.array([np.pad(x, (0, L - len(x))) for x in P])}
+    return out
+
+
+# ------------------------------------------------------------------ Figs. 3-4
+def temporal_distributions(sd: SweepData, name: str, bins: int = 40,
+                           value_range: tuple[float, float] | None = None) -> dict[float, dict[str, Any]]:
+    """Per φ: for each rate the histogram density P(x) of the per-frame series ``name`` (n or Z)."""
+    if value_range is None:
+        hi = max(float(np.max(p.net.series(name)[p.fsel])) for p in sd.points)
+        value_range = (0.0, 1.0) if name == "n" else (0.0, max(hi * 1.05, 1e-3))
+    edges = np.linspace(value_range[0], value_range[1], bins + 1)
+    out = {}
+    for phi, items in sd.by_phi().items():
+        P = np.array([np.histogram(np.asarray(p.net.series(name), float)[p.fsel], bins=edges, density=True)[0]
+                      for p, _, _ in items])
+        out[phi] = {"rate": np.array([p.rate for p, _, _ in items]), "edges": edges, "P": P,
+                    "modes": np.array([count_modes(row) for row in P])}
+    return out
+
+
+def count_modes(density: np.ndarray, smooth: int = 3, min_height: float = 0.1) -> int:
+    """Number of separated maxima of a histogram (moving average over ``smooth`` bins; a
+    maximum counts if it exceeds ``min_height`` of the highest and the dip between two
+    counted maxima falls below 60 % of the lower one)."""
+    y = np.convolve(np.asarray(density, float), np.ones(smooth) / smooth, mode="same")
+    if not np.any(y > 0):
+        return 0
+    top = y.max()
+    peaks = [i for i in range(len(y)) if y[i] >= min_height * top and (i == 0 or y[i] > y[i - 1])
+             and (i == len(y) - 1 or y[i] >= y[i + 1])]
+    kept = []
+    for i in peaks:
+        if kept and y[kept[-1]:i + 1].min() > 0.6 * min(y[kept[-1]], y[i]):
+            if y[i] > y[kept[-1]]:
+                kept[-1] = i
+            continue
+        kept.append(i)
+    return len(kept)
+
+
+# ------------------------------------------------------------------ Fig. 5
+def z_vs_stress(sd: SweepData) -> dict[float, dict[str, np.ndarray]]:
+    """Per φ: instantaneous (σ_xz, Z) of every frame after the transient, all rates."""
+    out = {}
+    for phi, items in sd.by_phi().items():
+        sig, Z, rate = [], [], []
+        for p, _, _ in items:
+            f = p.fsel
+            sig.append(np.interp(p.net.strain[f], p.strain, p.stress))
+            Z.append(p.net.Z[f])
+            rate.append(np.full(f.sum(), p.rate))
+        out[phi] = {"stress": np.concatenate(sig), "Z": np.concatenate(Z), "rate": np.concatenate(rate)}
+    return out
+
+
+def binned_mean(x: np.ndarray, y: np.ndarray, edges: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Centres, mean of y per x-bin (NaN where empty), counts."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    ok = np.isfinite(x) & np.isfinite(y)
+    x, y = x[ok], y[ok]
+    idx = np.clip(np.searchsorted(edges, x, side="right") - 1, 0, len(edges) - 2)
+    inside = (x >= edges[0]) & (x <= edges[-1])
+    nb = len(edges) - 1
+    cnt = np.bincount(idx[inside], minlength=nb)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        m = np.bincount(idx[inside], weights=y[inside], minlength=nb) / cnt
+    m[cnt == 0] = np.nan
+    return 0.5 * (edges[1:] + edges[:-1]), m, cnt
+
+
+def monotonic_fraction(stress: np.ndarray, Z: np.ndarray, bins: int = 20) -> float:
+    """Fraction of consecutive stress bins (log-spaced, populated) where the mean Z does not fall."""
+    s = np.asarray(stress, float)
+    ok = s > 0
+    if ok.sum() < 4:
+        return math.nan
+    edges = np.geomspace(s[ok].min(), s[ok].max() * (1 + 1e-9), bins + 1)
+    _, m, cnt = binned_mean(s[ok], np.asarray(Z)[ok], edges)
+    m = m[cnt >= 5]
+    if len(m) < 2:
+        return math.nan
+    return float(np.mean(np.diff(m) >= -0.02 * max(np.nanmax(m), 1e-9)))
+
+
+# ------------------------------------------------------------------ Fig. 9
+def lcc_vs_Z(sd: SweepData, bins: int = 30, z_max: float | None = None) -> dict[float, dict[str, np.ndarray]]:
+    """Per φ, Z-binned means over all frames: LCC fraction f, Molloy–Reed s (finite values) and γ̇."""
+    zmax = z_max or max(float(p.net.Z[p.fsel].max()) for p in sd.points) * 1.01 + 1e-9
+    edges = np.linspace(0.0, zmax, bins + 1)
+    out = {}
+    for phi, items in sd.by_phi().items():
+        Z = np.concatenate([p.net.Z[p.fsel] for p, _, _ in items])
+        f = np.concatenate([p.net.lcc_fraction[p.fsel] for p, _, _ in items])
+        s = np.concatenate([p.net.molloy_reed[p.fsel] for p, _, _ in items])
+        g = np.concatenate([np.full(p.fsel.sum(), p.rate) for p, _, _ in items])
+        c, mf, cnt = binned_mean(Z, f, edges)
+        s = np.where(np.isfinite(s) & (s > 0), s, np.nan)
+        _, ms, _ = binned_mean(Z, s, edges)
+        _, mg, _ = binned_mean(Z, g, edges)
+        out[phi] = {"Z": c, "f": mf, "s": ms, "rate": mg, "count": cnt}
+    return out
+
+
+def z_c_estimate(Z: np.ndarray, f: np.ndarray, count: np.ndarray | None = None) -> float:
+    """Z_c: where the LCC fraction f(Z) first exceeds 2 × its initial linear trend + 0.05
+    (the onset of the steep GCC growth; paper ≈ 0.28)."""
+    Z, f = np.asarray(Z, float), np.asarray(f, float)
+    ok = np.isfinite(f) & (Z > 0)
+    if count is not None:
+        ok &= np.asarray(count) >= 3
+    Z, f = Z[ok], f[ok]
+    if len(Z) < 3:
+        return math.nan
+    lo = Z <= max(0.1, Z[min(2, len(Z) - 1)])
+    slope = float(np.sum(f[lo] * Z[lo]) / np.sum(Z[lo] ** 2)) if np.any(lo) else 0.0
+    above = np.nonzero(f > 2 * slope * Z + 0.05)[0]
+    return float(Z[above[0]]) if len(above) else math.nan
+
+
+# ------------------------------------------------------------------ Fig. 13
+def fk_distributions(sd: SweepData, p: PointData, ks=(2, 3), bins: int = 25) -> dict[int, dict[str, np.ndarray]]:
+    st = RunStatistics(discard_strain=p.discard).compute(p.net)
+    out = {}
+    for k in ks:
+        dens, edges = st.distribution("f_k", k=k, bins=bins, range=(0.0, 1.0))
+        out[k] = {"P": dens, "edges": edges}
+    return out
+
+
+# ------------------------------------------------------------------ Figs. 14-15
+def summaries(items) -> list[RunSummary]:
+    return [RunSummary.from_result(p.net, phi=p.phi, rate=p.rate, stress=a["stress"], viscosity=a["viscosity"],
+                                   discard_strain=p.discard) for p, _, a in items]
+
+
+def z_conditioned_by_phi(sd: SweepData, bins: int = 30) -> dict[float, dict[str, np.ndarray]]:
+    zmax = max(float(p.net.Z[p.fsel].max()) for p in sd.points) * 1.01 + 1e-9
+    return {phi: z_conditioned(summaries(items), bins=bins, z_range=(0.0, zmax))
+            for phi, items in sd.by_phi().items()}
+
+
+# ------------------------------------------------------------------ Fig. 16
+def chi_and_f3(sd: SweepData, smoothing: int = 1) -> dict[float, dict[str, Any]]:
+    """Per φ: rate, ⟨f_3⟩ (3-core fraction), χ_σ = ∂σ/∂γ̇, first 3-core rate and rate of max χ_σ."""
+    out = {}
+    for phi, items in sd.by_phi().items():
+        rate = np.array([p.rate for p, _, _ in items])
+        sig = np.array([a["stress"] for _, _, a in items])
+        f3 = np.array([a.get("core3", 0.0) for _, _, a in items])
+        chi = stress_susceptibility(rate, sig, smoothing) if len(rate) > 1 else np.full(len(rate), np.nan)
+        first = first_core_rate(summaries(items), k=3)
+        rmax = float(rate[np.nanargmax(chi)]) if np.isfinite(chi).any() else math.nan
+        out[phi] = {"rate": rate, "stress": sig, "f3": f3, "chi": chi, "rate_first_3core": first,
+                    "rate_max_chi": rmax}
+    return out
+
+
+# ------------------------------------------------------------------ Figs. 17-19
+def core_stress_series(p: PointData, bins: int = 30) -> dict[str, Any]:
+    """σ̄^k(γ) for every k and the system Σ_i σ_i^xz, plus their distributions (log-spaced bins).
+
+    σ̄^k = (1/f_k) Σ_{coreness k} σ_i^xz (paper Eq. 2, stresslets in F_CL a/(6π)); the
+    system value is Σ_i σ_i^xz = V σ_xz. P(σ̄^k) integrates to the fraction of time shell k
+    exists.
+    """
+    net, f = p.net, p.fsel
+    strain = net.strain[f]
+    cs = net.core_stress[f]
+    total = net.sigma_xz[f] * net.volume
+    series = {k: cs[:, k] for k in range(cs.shape[1])}
+    allv = np.concatenate([v[np.isfinite(v) & (v > 0)] for v in list(series.values()) + [total]])
+    if len(allv) == 0:
+        allv = np.array([1.0, 10.0])
+    edges = np.geomspace(allv.min(), allv.max() * (1 + 1e-9), bins + 1)
+    dist = {}
+    for k, v in series.items():
+        ok = np.isfinite(v) & (v > 0)
+        h = np.histogram(v[ok], bins=edges)[0] / max(len(v), 1) / np.diff(np.log10(edges))
+        dist[k] = h
+    ok = np.isfinite(total) & (total > 0)
+    dist["total"] = np.histogram(total[ok], bins=edges)[0] / max(len(total), 1) / np.diff(np.log10(edges))
+    return {"strain": strain, "series": series, "total": total, "edges": edges, "P": dist,
+            "phi": p.phi, "rate": p.rate}
+
+
+def pick_core_stress_points(sd: SweepData) -> dict[str, dict[float, PointData]]:
+    """Per φ the points of Figs. 17-19: onset (lowest rate with a 2-shell present in ≥ 1 % of
+    frames, else the lowest rate), just below the first 3-core, and the first 3-core."""
+    out = {"onset": {}, "below_3core": {}, "first_3core": {}}
+    for phi, items in sd.by_phi().items():
+        pts = [p for p, _, _ in items]
+        has3 = [bool((p.net.shell_size[p.fsel][:, 3] > 0).any()) if p.net.kmax >= 3 else False for p in pts]
+        i3 = next((i for i, h in enumerate(has3) if h), None)
+        onset = next((p for p in pts if p.net.kmax >= 2 and (p.net.shell_size[p.fsel][:, 2] > 0).mean() >= 0.01), pts[0])
+        out["onset"][phi] = onset
+        if i3 is not None:
+            out["first_3core"][phi] = pts[i3]
+            if i3 > 0:
+                out["below_3core"][phi] = pts[i3 - 1]
+        else:
+            out["below_3core"][phi] = pts[-1]
+    return out
+
+
+# ------------------------------------------------------------------ snapshot (Figs. 10-11)
+def snapshot(sd: SweepData) -> dict[str, Any]:
+    """The frame with the largest 3-core (else largest max coreness) of the point with the
+    largest mean 3-core fraction: positions, radii, coreness, box."""
+    from ..io.hdf5 import open_run
+
+    best = max(sd.points, key=lambda p: (float(p.net.core_fraction[p.fsel][:, -1].mean()) if p.net.kmax >= 1 else 0.0,
+                                         p.net.kmax, p.rate))
+    f = np.nonzero(best.fsel)[0]
+    score = best.net.core_fraction[f][:, best.net.kmax] + best.net.max_coreness[f]
+    t = int(f[np.argmax(score)])
+    with open_run(best.path, live=True) as rd:
+        fr = rd.frame(t)
+        pos, rad, box = np.asarray(fr.positions), rd.radius, rd.box
+    return {"positions": pos, "radii": rad, "coreness": best.net.coreness[t], "box": box,
+            "strain": float(best.net.strain[t]), "phi": best.phi, "rate": best.rate, "frame": t}
+
+
+# ------------------------------------------------------------------ small CSV of per-point averages
+CSV_COLUMNS = ["phi", "rate", "seed", "N", "status", "complete", "strain_end", "averaged_from", "frames",
+               "wall_per_strain", "viscosity", "viscosity_err", "stress", "stress_err", "n", "n_err", "Z", "Z_err",
+               "Z_net", "lcc_fraction", "lcc_fraction_net", "lcc_extent_x", "lcc_extent_y", "lcc_extent_z",
+               "molloy_reed", "f0", "f1", "f2", "f3", "core3", "presence3", "max_degree", "max_coreness_seen"]
+
+
+def write_points_csv(sd: SweepData, path: str | Path) -> Path:
+    """One row per loaded point (finished or partial): the per-point averages of the figures."""
+    import csv
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rows = sorted(zip(sd.points, sd.rows, sd.averages), key=lambda t: (t[0].phi, t[0].rate))
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(CSV_COLUMNS)
+        for p, r, a in rows:
+            vals = {**a, "seed": r.get("seed", ""), "status": r.get("status", ""),
+                    "wall_per_strain": r.get("wall_per_strain", "")}
+            out = []
+            for c in CSV_COLUMNS:
+                v = vals.get(c, "")
+                out.append(f"{v:.6g}" if isinstance(v, float) and math.isfinite(v) else
+                           ("" if isinstance(v, float) else str(v)))
+            w.writerow(out)
+    return path

@@ -1,0 +1,280 @@
+"""Sweep machinery and figures on tiny runs (N = 40, strain 0.03) on a local Dask cluster.
+
+One module-scoped sweep: φ ∈ {0.55, 0.70} × γ̇ ∈ {0.05, 0.2, -1}: two points run, two fail
+in the packer (φ = 0.70 cannot be packed), two are invalid (γ̇ < 0).
+"""
+from __future__ import annotations
+
+import csv
+import json
+import textwrap
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+pytest.importorskip("distributed")
+
+from shearnet.sweep import load_sweep, point_averages, run_sweep  # noqa: E402
+from shearnet.sweep.driver import make_client, read_index  # noqa: E402
+from shearnet.sweep.spec import expand, spread_order  # noqa: E402
+
+BASE = """
+[system]
+N = 40
+phi = 0.55
+seed = 3
+[flow]
+rate = 0.1
+unit = "cl"
+[contact]
+model = "critical_load"
+mu = 1.0
+kn = "50000h"
+kt = "25000h"
+contact_relaxation_time = -1
+contact_relaxation_time_tan = -1
+[run]
+strain = 1.0
+sample_interval = 0.005
+frame_interval = 0.005
+checkpoint_interval = 0.005
+"""
+
+
+def write_sweep(d: Path, phis, rates, strain=0.03, name="tiny") -> Path:
+    (d / "base.toml").write_text(BASE)
+    f = d / "sweep.toml"
+    f.write_text(textwrap.dedent(f"""
+        [sweep]
+        name = "{name}"
+        base = "base.toml"
+        phi = {phis}
+        rate = {rates}
+        seed = [3]
+        strain = {strain}
+        N = 40
+        discard_strain = 0.01
+        """))
+    return f
+
+
+@pytest.fixture(scope="module")
+def client():
+    c, cluster = make_client(workers=2, processes=False)
+    yield c
+    c.close()
+    cluster.close()
+
+
+@pytest.fixture(scope="module")
+def sweep(tmp_path_factory, client):
+    d = tmp_path_factory.mktemp("sweep")
+    f = write_sweep(d, [0.55, 0.70], [0.05, 0.2, -1])
+    spec = load_sweep(f)
+    out = d / "out"
+    summary = run_sweep(spec, out, client=client, progress=False, poll=0.5)
+    return {"spec": spec, "out": out, "summary": summary, "file": f}
+
+
+def rows_by_id(out):
+    with (out / "index.csv").open() as fh:
+        return {r["id"]: r for r in csv.DictReader(fh)}
+
+
+def test_all_points_finish_and_failures_are_reported(sweep):
+    s = sweep["summary"]
+    assert s["points"] == 6 and s["done"] == 2 and s["failed"] == 4 and s["interrupted"] == 0
+    rows = rows_by_id(sweep["out"])
+    assert len(rows) == 6
+    for pid, r in rows.items():
+        if r["phi"] == "0.55" and r["rate"] in ("0.05", "0.2"):
+            assert r["status"] == "done", r
+            assert r["error"] == ""
+            assert float(r["strain_reached"]) == pytest.approx(0.03)
+        elif r["rate"] == "-1":
+            assert r["status"] == "failed" and "rate must be > 0" in r["error"]
+        else:
+            assert r["status"] == "failed" and "random packer" in r["error"]
+
+
+def test_index_is_correct(sweep):
+    out = sweep["out"]
+    idx = read_index(out)
+    assert idx["sweep"]["name"] == "tiny" and len(idx["points"]) == 6
+    rows = rows_by_id(out)
+    for p in idx["points"]:
+        r = rows[p["id"]]
+        assert float(r["phi"]) == p["phi"] and float(r["rate"]) == p["rate"] and int(r["seed"]) == 3
+        assert r["file"] == f"points/{p['id']}.h5"
+        if p["status"] != "done":
+            continue
+        h5 = out / p["file"]
+        with h5py.File(h5, "r") as f:
+            assert "analysis" in f and "stats" in f["analysis"]
+            assert f.attrs["phi"] == pytest.approx(p["phi"]) and int(f.attrs["N"]) == 40
+            assert json.loads(f.attrs["config"])["system"]["seed"] == 3
+            Z = f["analysis/Z"][()]
+            fs = f["analysis/strain"][()]
+            eta = f["rheology/viscosity"][()]
+            rs = f["rheology/strain"][()]
+        av = point_averages(h5, 0.01)
+        assert av == pytest.approx({k: v for k, v in p["averages"].items()}, nan_ok=True)
+        assert p["averages"]["Z"] == pytest.approx(Z[fs >= 0.01 - 1e-12].mean())
+        assert p["averages"]["viscosity"] == pytest.approx(eta[rs >= 0.01 - 1e-12].mean())
+        assert float(r["Z"]) == pytest.approx(p["averages"]["Z"], rel=1e-5, abs=1e-9)
+        assert float(r["viscosity"]) == pytest.approx(p["averages"]["viscosity"], rel=1e-5)
+
+
+def test_deterministic_per_point(sweep):
+    # the same point (same seed) gives the same packing and the same first stress
+    out = sweep["out"]
+    a = out / "points/phi0.5500_rate0.05_s3.h5"
+    b = out / "points/phi0.5500_rate0.2_s3.h5"
+    with h5py.File(a, "r") as fa, h5py.File(b, "r") as fb:
+        assert np.array_equal(fa["frames/positions"][0], fb["frames/positions"][0])  # same seed, same packing
+
+
+def test_rerun_skips_finished_points(sweep, client):
+    out = sweep["out"]
+    h5 = out / "points/phi0.5500_rate0.05_s3.h5"
+    mtime = h5.stat().st_mtime_ns
+    s = run_sweep(load_sweep(sweep["file"]), out, client=client, progress=False)
+    assert s["skipped"] == 2 and s["done"] == 0 and s["failed"] == 4
+    assert h5.stat().st_mtime_ns == mtime
+    rows = rows_by_id(out)
+    assert sum(r["status"] == "done" for r in rows.values()) == 2  # the index keeps the finished points
+
+
+def test_longer_strain_resumes_from_checkpoint(tmp_path, client):
+    f = write_sweep(tmp_path, [0.55], [0.1], strain=0.015, name="res")
+    out = tmp_path / "out"
+    assert run_sweep(load_sweep(f), out, client=client, progress=False)["done"] == 1
+    f = write_sweep(tmp_path, [0.55], [0.1], strain=0.03, name="res")
+    s = run_sweep(load_sweep(f), out, client=client, progress=False)
+    assert s["done"] == 1
+    res = json.loads((out / "points/phi0.5500_rate0.1_s3.result.json").read_text())
+    assert res["action"] == "resume" and res["strain_start"] == pytest.approx(0.015) and res["runs"] == 2
+    with h5py.File(out / "points/phi0.5500_rate0.1_s3.h5", "r") as h:
+        st = h["rheology/strain"][()]
+        assert st[-1] == pytest.approx(0.03)
+        assert np.all(np.diff(st) > 0)  # no duplicated samples across the resume
+        assert h.attrs["resume_count"] == 1
+        assert h["analysis/strain"][()][0] == pytest.approx(0.0)  # analysis covers the whole run
+
+
+def test_spec_expansion(tmp_path):
+    assert spread_order(8) == [3, 1, 5, 0, 2, 4, 6, 7]
+    assert sorted(spread_order(9)) == list(range(9))
+    spec = expand({"sweep": {"phi": [0.5, 0.52], "rate": [0.1, 0.2], "seed": [1, 2], "strain": 0.5, "N": 30,
+                             "order": "spread"}, "config": {"run": {"sample_interval": 0.02}}})
+    assert len(spec.points) == 8 and len({p.id for p in spec.points}) == 8
+    p = spec.points[0]
+    assert p.config["system"]["N"] == 30 and p.config["run"]["sample_interval"] == 0.02
+    assert p.config["analysis"]["network"] is False and p.config["run"]["strain"] == 0.5
+    from shearnet.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="did you mean 'rate'"):
+        expand({"sweep": {"phi": [0.5], "rates": [0.1]}})
+    with pytest.raises(ConfigError, match="needs 'rate'"):
+        expand({"sweep": {"phi": [0.5]}})
+    bad = expand({"sweep": {"phi": [0.5], "rate": [0.1], "N": 2.5}})
+    assert "N must be int" in bad.points[0].error
+
+
+def test_cli_dry_run(sweep, capsys):
+    from shearnet.cli import main
+
+    assert main(["sweep", str(sweep["file"]), "--out", str(sweep["out"]), "--dry-run"]) == 0
+    text = capsys.readouterr().out
+    assert "phi0.5500_rate0.05_s3: done" in text and "phi0.7000_rate0.05_s3: new" in text
+    assert "rate must be > 0" in text
+
+
+# ----------------------------------------------------------------------------- figures
+@pytest.fixture(scope="module")
+def sd(sweep):
+    from shearnet.plots.data import load_sweep_dir
+
+    return load_sweep_dir(sweep["out"], min_frames=2)
+
+
+def test_figures_are_written(sweep, sd, tmp_path):
+    from shearnet.plots.figures import FIGURES, make_figures
+
+    done = make_figures(sd, tmp_path / "figs", formats=("png",), dpi=40)
+    assert set(done) == set(FIGURES)
+    written = [n for n, v in done.items() if isinstance(v, list)]
+    assert len(written) >= len(FIGURES) - 2, done  # 17-19 may lack a suitable point in a tiny sweep
+    for n in written:
+        f = tmp_path / "figs" / f"{n}.png"
+        assert f.exists() and f.stat().st_size > 1000
+    pdf = make_figures(sd, tmp_path / "pdf", formats=("png", "pdf"), only=["fig02", "fig16"], dpi=40)
+    assert sorted(pdf) == ["fig02_n_Z_viscosity", "fig16_f3_chi"]
+    for files in pdf.values():
+        assert [f.suffix for f in files] == [".png", ".pdf"] and all(f.stat().st_size > 1000 for f in files)
+
+
+def test_figure_data_equal_the_averages(sweep, sd):
+    from shearnet.plots import data as D
+
+    idx = {p["id"]: p for p in read_index(sweep["out"])["points"]}
+    assert len(sd.points) == 2 and sd.phis == [0.55] and not sd.partial
+    av = D.averages_by_phi(sd)[0.55]
+    assert list(av["rate"]) == [0.05, 0.2]
+    for i, rate in enumerate(av["rate"]):
+        ref = idx[f"phi0.5500_rate{rate:g}_s3"]["averages"]
+        for k in ("n", "Z", "Z_net", "viscosity", "lcc_fraction", "f1", "f2", "f3"):
+            assert av[k][i] == pytest.approx(ref[k], nan_ok=True), k
+    # Fig. 1: P(Z_i) normalised by N T, its mean is <Z>
+    dd = D.degree_distributions(sd)[0.55]
+    for i in range(2):
+        P = dd["P"][i]
+        assert P.sum() == pytest.approx(1.0)
+        assert (np.arange(len(P)) * P).sum() == pytest.approx(av["Z"][i])
+    # Figs. 3-4: densities integrate to one
+    td = D.temporal_distributions(sd, "Z")[0.55]
+    w = np.diff(td["edges"])
+    assert np.allclose((td["P"] * w).sum(axis=1), 1.0)
+    # Fig. 5: one (σ, Z) pair per frame after the transient
+    zs = D.z_vs_stress(sd)[0.55]
+    assert len(zs["Z"]) == sum(int(p.fsel.sum()) for p in sd.points)
+    assert zs["Z"].mean() == pytest.approx(np.mean(np.concatenate([p.net.Z[p.fsel] for p in sd.points])))
+    # Fig. 16: χ_σ is the finite-difference slope of the flow curve (two rates: the secant)
+    cd = D.chi_and_f3(sd)[0.55]
+    slope = (cd["stress"][1] - cd["stress"][0]) / (cd["rate"][1] - cd["rate"][0])
+    assert np.allclose(cd["chi"], slope)
+    assert np.allclose(cd["stress"], av["stress"])
+    # Figs. 17-19: σ̄^k series are the /analysis core stresses
+    p = sd.points[0]
+    cs = D.core_stress_series(p)
+    assert np.array_equal(cs["series"][0], p.net.core_stress[p.fsel][:, 0], equal_nan=True)
+
+
+def test_partial_file_is_read_and_labelled(tmp_path):
+    """A run without /analysis (e.g. still running) is analysed on the fly and marked partial."""
+    from shearnet.config import load_toml
+    from shearnet.runner import run_config
+    from shearnet.sweep.averages import load_point
+
+    (tmp_path / "base.toml").write_text(BASE)
+    cfg = load_toml(tmp_path / "base.toml")
+    h5 = tmp_path / "p.h5"
+    run_config(cfg, h5, end_strain=0.02)
+    with h5py.File(h5, "a") as f:  # pretend the writer is still at work
+        f.attrs.modify("closed_cleanly", 0)
+    pd = load_point(h5, discard=1.0)
+    assert not pd.complete
+    assert pd.discard == pytest.approx(0.01)  # a short run averages its second half
+    assert len(pd.net) == len(pd.strain)
+    assert pd.net.Z.shape == (len(pd.strain),)
+
+
+def test_count_modes():
+    from shearnet.plots.data import count_modes
+
+    x = np.linspace(0, 1, 40)
+    one = np.exp(-((x - 0.5) / 0.1) ** 2)
+    two = np.exp(-((x - 0.2) / 0.05) ** 2) + np.exp(-((x - 0.8) / 0.05) ** 2)
+    assert count_modes(one) == 1 and count_modes(two) == 2 and count_modes(np.zeros(10)) == 0

@@ -126,7 +126,15 @@ class GraphBackend(Configurable):
                     np.divide(sums * n, shell, out=cs[gi], where=shell > 0)
             ncc = np.zeros(km + 1, np.int64)
             lgc = np.zeros(km + 1, np.int64)
-            for k in range(km + 1):
+            # k = 0, 1: the k-core of the scope is the scope itself (its components)
+            scope_sizes = sizes[best:best + 1] if lcc_only else sizes
+            for k in range(min(km, 1) + 1):
+                ncc[k] = len(scope_sizes)
+                lgc[k] = scope_sizes.max() if len(scope_sizes) else 0
+                raw["clf"].append(np.full(len(scope_sizes), t))
+                raw["clk"].append(np.full(len(scope_sizes), k))
+                raw["cls"].append(scope_sizes)
+            for k in range(2, km + 1):
                 sub = scope & (core >= k)
                 lab_k = K.canonical_labels(self.components(g, sub))
                 nk = int(lab_k.max()) + 1 if (lab_k >= 0).any() else 0

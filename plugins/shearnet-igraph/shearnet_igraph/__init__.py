@@ -1,6 +1,7 @@
 """igraph backend for shearnet's frictional contact network analysis (plugin)."""
 from __future__ import annotations
 
+import igraph
 import numpy as np
 
 from shearnet.analysis.backends import GraphBackend
@@ -16,21 +17,21 @@ class IgraphBackend(GraphBackend):
     name = "igraph"
 
     def build(self, n, ei, ej):
-        import igraph as ig
-
         edges = np.column_stack([np.asarray(ei, np.int64), np.asarray(ej, np.int64)])
-        return ig.Graph(n=int(n), edges=edges.tolist())
+        return igraph.Graph(n=int(n), edges=edges.tolist())
 
     def components(self, g, mask=None):
         n = g.vcount()
         labels = np.full(n, -1, np.int64)
+        # GraphBase.connected_components returns the membership list directly (the
+        # Graph method wraps it in a VertexClustering, which costs more than the search)
         if mask is None:
-            labels[:] = g.connected_components().membership
+            labels[:] = igraph.GraphBase.connected_components(g)
         else:
             vids = np.flatnonzero(mask)
             if len(vids):
                 h = g.induced_subgraph(vids.tolist())  # keeps the order of vids (sorted)
-                labels[vids] = h.connected_components().membership
+                labels[vids] = igraph.GraphBase.connected_components(h)
         return canonical_labels(labels)
 
     def core_numbers(self, g):

@@ -69,3 +69,30 @@ def test_lfdem_reference_values(lfdem_frames):
     assert r.molloy_reed[-1] == pytest.approx(1 + 19.116 / (2 * 4.016 - 19.116), rel=1e-12)
     assert r.molloy_reed_standard[-1] == pytest.approx(1 + 4.016**2 / (2 * 4.016 - 19.116), rel=1e-12)
     assert np.bincount(r.degree[-1]).tolist() == [25, 13, 40, 104, 127, 90, 72, 21, 6, 2]
+
+
+def test_threaded_numba_equals_serial(rand):
+    fr = rand[0]
+    serial = NumbaBackend(threads=1).analyze(fr)
+    be = NumbaBackend(threads=3)
+    be.min_frames_per_thread = 2  # split 6 frames into 3 ranges
+    assert be._n_threads(len(fr)) == 3
+    be.analyze(fr).assert_equal(serial)
+    np.testing.assert_array_equal(be.analyze(fr).core_cluster_frame, serial.core_cluster_frame)
+
+
+def test_invalid_frame_reported_from_any_thread(rand):
+    from shearnet.errors import InputFileError
+
+    fr = rand[1]
+    t = 4
+    a = fr.offsets[t]
+    fr2 = type(fr)(n=fr.n, box=fr.box, pairs=np.insert(fr.pairs, a, fr.pairs[a], axis=0),
+                   state=np.insert(fr.state, a, 2), offsets=fr.offsets + (np.arange(len(fr.offsets)) > t),
+                   strain=fr.strain, le_offset=fr.le_offset, positions=fr.positions)
+    fr2.state[a + 1] = 2
+    be = NumbaBackend(threads=2)
+    be.min_frames_per_thread = 2
+    for b in (be, NumbaBackend(threads=1)):
+        with pytest.raises(InputFileError, match=f"frame {t} .*listed twice"):
+            b.analyze(fr2)

@@ -177,3 +177,13 @@ def test_cli_main_is_callable_with_namespace(tmp_path):
     ns = argparse.Namespace(run=None, lfdem=None, pst=None, out=None, backend="numba", scope="lcc",
                             discard_strain=0.0, overwrite=False)
     assert main(ns) == 2
+
+
+def test_shearnet_cli_entry_point(tmp_path, capsys):
+    from shearnet.cli import main as shearnet_main
+
+    out = tmp_path / "lf.h5"
+    par, int_ = glob.glob(str(REF / "par_*"))[0], glob.glob(str(REF / "int_*"))[0]
+    assert shearnet_main(["analyze", "--lfdem", par, int_, "--out", str(out), "--backend", "networkx"]) == 0
+    assert "f_3" in capsys.readouterr().out
+    assert shearnet_main(["analyze", str(tmp_path / "missing.h5")]) == 2

@@ -173,7 +173,7 @@ def provenance() -> dict:
         head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True).stdout.strip()
         dirty = subprocess.run(["git", "status", "--porcelain", "--", "shearnet"], cwd=root, capture_output=True,
                                text=True).stdout.split("\n")
-        dirty = [d.strip() for d in dirty if d.strip()]
+        dirty = [d.strip() for d in dirty if d.strip() and not d.startswith("??")]
     except OSError:  # pragma: no cover
         head, dirty = "", []
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan

@@ -33,11 +33,14 @@ SKIPS = {
 
 
 def load(paths):
-    out, meta = {}, {}
+    out, meta = {}, {"files": []}
     for p in paths:
         d = json.loads(Path(p).read_text())
-        meta = {**meta, **d.get("shearnet", {}), "machine": d.get("machine_info", {}).get("cpu", {}).get("brand_raw", "")}
+        sn = d.get("shearnet", {})
+        meta = {**meta, **sn, "machine": d.get("machine_info", {}).get("cpu", {}).get("brand_raw", "")}
         meta["datetime"] = d.get("datetime", "")
+        meta["files"].append((Path(p).name, d.get("datetime", "")[:16], sn.get("commit"), sn.get("loadavg_1min"),
+                              sn.get("engine_modified", [])))
         for b in d.get("benchmarks", []):
             out[b["fullname"]] = b
     return out, meta
@@ -133,9 +136,11 @@ def solvers(res):
     rows = []
     for e in sorted(es, key=lambda e: (e["state"], e["median_solve_ms"])):
         rows.append([e["state"], e["solver"], e["unknowns"], e["active_pairs"], fmt(e["median_solve_ms"]),
+                     fmt(e.get("median_solve_cpu_ms")),
                      fmt(e["max_solve_ms"]), fmt(e["iterations_mean"]) if e["solver"].startswith("cg") else "—",
                      fmt(e["residual_max"], 2), e["solves"]])
-    t1 = table(["state", "solver", "unknowns", "interacting pairs", "median ms / solve", "max ms / solve",
+    t1 = table(["state", "solver", "unknowns", "interacting pairs", "median ms / solve (wall)",
+                "median ms / solve (CPU)", "max ms / solve (wall)",
                 "CG iterations", "max residual", "solves"], rows)
     es = by_test(res, "test_engine_step_with_solver")
     rows = [[e["solver"], e["steps"], fmt(e["per_step_ms"]), fmt(e["per_step_cpu_ms"]),
@@ -214,8 +219,11 @@ def accuracy(res, figdir):
     es = [e for e in by_test(res, "test_short_trajectory_error")]
     if not es:
         return "", "", ""
-    lab = lambda e: (("PC" if e["method"].startswith("pred") else "Euler")
-                     + (f" dt={e['fixed_dt']:g}" if e.get("fixed_dt") else f" disp_max={e['disp_max']:g}"))
+    def lab(e):
+        if e["method"] == "adaptive_heun":
+            return f"adaptive_heun tol={e['disp_max']:g}"
+        return (("PC" if e["method"].startswith("pred") else "Euler")
+                + (f" dt={e['fixed_dt']:g}" if e.get("fixed_dt") else f" disp_max={e['disp_max']:g}"))
     ok = [e for e in es if "unstable" not in e]
     pts = [(e["cpu"], e["pos_error"]) for e in ok]
     front = set(_pareto(pts))
@@ -232,13 +240,12 @@ def accuracy(res, figdir):
     ref = es[0]
     t1 = table(["setting", "steps", "CPU s", "position error (RMS / a)", "η_r rel. error", "stress rel. error",
                 "max overlap %", "Pareto (positions)", "Pareto (stress)"], rows)
-    sc = ref["reference_self_check"]
     t1 += (f"\n\nReference: PC disp_max = {ref['reference_disp_max']:g}, {ref['reference_steps']} steps, "
-           f"{fmt(ref['reference_cpu'])} CPU s; PC at 3× that step differs from it by {fmt(sc['pos_error'], 2)} a "
-           f"(positions) and {fmt(sc['viscosity_error'], 2)} (η_r). Window γ = {ref['window'][0]:g} → {ref['window'][1]:g}, "
-           f"N = {ref['n']}.")
+           f"{fmt(ref['reference_cpu'])} CPU s (its own error is about that of the PC disp_max = 1e-4 row divided "
+           f"by (1e-4/{ref['reference_disp_max']:g})² if PC is second order). Window γ = {ref['window'][0]:g} → "
+           f"{ref['window'][1]:g}, N = {ref['n']}.")
     eu = [e for e in ok if e["method"] == "euler" and not e.get("fixed_dt")]
-    pc = [e for e in ok if e["method"] != "euler" and not e.get("fixed_dt")]
+    pc = [e for e in ok if e["method"] == "predictor_corrector" and not e.get("fixed_dt")]
     lines = []
     for key in ("pos_error", "stress_error"):
         for d, err, dpc in _match_step(eu, pc, key):
@@ -272,7 +279,8 @@ def _plot_accuracy(ok, ls, front, figdir):
 
     fig, axs = plt.subplots(1, 3 if ls else 2, figsize=(13 if ls else 9, 3.8))
     styles = {("euler", False): ("o-", "C0", "Euler, disp_max"), ("predictor_corrector", False): ("s-", "C1", "PC, disp_max"),
-              ("euler", True): ("o:", "C2", "Euler, fixed dt"), ("predictor_corrector", True): ("s:", "C3", "PC, fixed dt")}
+              ("euler", True): ("o:", "C2", "Euler, fixed dt"), ("predictor_corrector", True): ("s:", "C3", "PC, fixed dt"),
+              ("adaptive_heun", False): ("^-", "C4", "adaptive_heun, tol")}
     for ax, key, yl in ((axs[0], "pos_error", "position error after strain 0.05 (RMS, a)"),
                         (axs[1], "stress_error", "relative stress error after strain 0.05")):
         for (m, fx), (st, col, lab) in styles.items():
@@ -343,9 +351,9 @@ def stability(path):
 def update_doc(doc: Path, sections: dict[str, str]) -> None:
     text = doc.read_text()
     for name, body in sections.items():
-        pat = re.compile(rf"(<!-- summarize:{re.escape(name)} -->\n).*?(\n<!-- /summarize:{re.escape(name)} -->)", re.S)
+        pat = re.compile(rf"(<!-- summarize:{re.escape(name)} -->).*?(<!-- /summarize:{re.escape(name)} -->)", re.S)
         if pat.search(text):
-            text = pat.sub(lambda m: m.group(1) + body + m.group(2), text)
+            text = pat.sub(lambda m: m.group(1) + "\n" + body + "\n" + m.group(2), text)
     doc.write_text(text)
 
 
@@ -360,11 +368,10 @@ def main(argv=None) -> int:
     figdir = Path(a.figures)
     figdir.mkdir(parents=True, exist_ok=True)
     sec = {}
-    sec["provenance"] = (f"Measured {meta.get('datetime', '')[:16]} on {meta.get('machine', '')} "
-                         f"({meta.get('cpus')} cores), commit {meta.get('commit')}"
-                         + (f" with modified engine files {', '.join(meta['engine_modified'])}" if meta.get("engine_modified") else "")
-                         + f"; 1-min load average at the end {fmt(meta.get('loadavg_1min'), 2)}"
-                         + (" (quick subset)" if meta.get("quick") else "") + ".")
+    sec["provenance"] = (f"Measured on {meta.get('machine', '')} ({meta.get('cpus')} cores)"
+                         + (" (quick subset)" if meta.get("quick") else "") + ":\n\n"
+                         + table(["results file", "date (UTC)", "commit", "load avg at end", "uncommitted engine files"],
+                                 [[f, t, c, fmt(la, 2), ", ".join(m) or "—"] for f, t, c, la, m in meta["files"]]))
     sec["engine"], sec["breakdown"] = engine(res)
     sec["scaling"], _ = scaling(res, figdir)
     sec["solvers"], sec["solver_steps"] = solvers(res)

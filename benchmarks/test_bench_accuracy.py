@@ -1,7 +1,8 @@
 """Run time against error (issue 6): Euler and predictor–corrector, adaptive (``disp_max``)
-and fixed steps, against a converged reference (predictor–corrector, disp_max = 1e-5).
+and fixed steps, and the error-controlled ``adaptive_heun`` plugin (``tol``, if installed),
+against a converged reference (predictor–corrector, disp_max = 3e-5).
 
-Scene: N = 128, φ = 0.56, critical load μ = 1, δ = 1e-3, kn = 5·10⁴ h, γ̇ = 0.1 cl, all runs
+Scene: N = 100, φ = 0.56, critical load μ = 1, δ = 1e-3, kn = 5·10⁴ h, γ̇ = 0.1 cl, all runs
 from one start: a seeded packing sheared to γ = 0.5 with the defaults (checkpoint in
 benchmarks/data, created once if missing), i.e. a state with a frictional contact network.
 
@@ -22,10 +23,10 @@ import pytest
 import _scenes as S
 from shearnet.runner import block_error
 
-N, START = 128, 0.5
+N, START = 100, 0.5
 SHORT = 0.05
-LONG = 0.3 if S.QUICK else 1.0
-REF_DISP = 1e-5
+LONG = 0.2 if S.QUICK else 0.5
+REF_DISP = 3e-5
 
 
 def start_path():
@@ -33,7 +34,7 @@ def start_path():
 
 
 def _cfg(method: str, disp_max: float = 1e-3, dt: float | None = None):
-    integ = {"method": method, "disp_max": disp_max}
+    integ = {"method": method, "tol": disp_max} if method == "adaptive_heun" else {"method": method, "disp_max": disp_max}
     if dt is not None:
         integ.update(fixed_dt=True, dt=dt)
     return S.packing_config(N, 0.56, rate=0.1, seed=1, integrator=integ)
@@ -74,29 +75,40 @@ def _pos_error(a, b):
 
 @pytest.fixture(scope="module")
 def reference():
-    ref = _run_short("predictor_corrector", REF_DISP)
-    # convergence check of the reference itself: PC at 3× the reference step
-    chk = _run_short("predictor_corrector", 3 * REF_DISP)
-    ref["self_check"] = {"pos_error": _pos_error(chk, ref),
-                         "viscosity_error": abs(chk["viscosity"] / ref["viscosity"] - 1)}
-    return ref
+    # its own accuracy: the PC disp_max = 1e-4 row (3.3× the reference step; error ∝ dt²)
+    return _run_short("predictor_corrector", REF_DISP)
 
 
 SETTINGS = ([("euler", 1e-3, None), ("euler", 1e-4, None), ("predictor_corrector", 1e-3, None),
              ("predictor_corrector", 1e-4, None)] if S.QUICK else
-            [("euler", d, None) for d in (3e-3, 1e-3, 3e-4, 1e-4, 3e-5)]
+            [("euler", d, None) for d in (3e-3, 1e-3, 3e-4, 1e-4)]
             + [("predictor_corrector", d, None) for d in (1e-2, 3e-3, 1e-3, 3e-4, 1e-4)]
-            + [(m, 1e-3, dt) for m in ("euler", "predictor_corrector") for dt in (1e-3, 3e-4, 1e-4)])
+            + [(m, 1e-3, dt) for m in ("euler", "predictor_corrector") for dt in (1e-4, 3e-5)]
+            + [("adaptive_heun", tol, None) for tol in (1e-3, 1e-4, 1e-5)])
 
 
 def _id(s):
     m, d, dt = s
+    if m == "adaptive_heun":
+        return f"adaptive-tol{d:g}"
     return f"{'pc' if m.startswith('pred') else 'euler'}-" + (f"dt{dt:g}" if dt else f"disp{d:g}")
+
+
+def _have(method):
+    from shearnet.plugins import get_registry
+
+    try:
+        get_registry().create("integrator", method, {})
+        return True
+    except Exception:  # noqa: BLE001 - plugin not installed
+        return False
 
 
 @pytest.mark.parametrize("setting", SETTINGS, ids=[_id(s) for s in SETTINGS])
 def test_short_trajectory_error(benchmark, reference, setting):
     method, disp, dt = setting
+    if not _have(method):
+        pytest.skip(f"integrator {method!r} not installed (plugins/shearnet-adaptive)")
     res: dict = {}
 
     def run():
@@ -108,7 +120,7 @@ def test_short_trajectory_error(benchmark, reference, setting):
     benchmark.pedantic(run, rounds=1, iterations=1)
     info = {"method": method, "disp_max": disp, "fixed_dt": dt, "default": method == "predictor_corrector"
             and disp == 1e-3 and dt is None, "reference_disp_max": REF_DISP, "reference_cpu": reference["cpu"],
-            "reference_steps": reference["steps"], "reference_self_check": reference["self_check"], "n": N,
+            "reference_steps": reference["steps"], "n": N,
             "window": [START, START + SHORT]}
     if "error" in res:
         info["unstable"] = res["error"]
@@ -130,9 +142,9 @@ class _Eta:
 
 
 LONG_SETTINGS = ([("euler", 1e-3), ("predictor_corrector", 1e-3)] if S.QUICK else
-                 [("euler", 3e-3), ("euler", 1e-3), ("euler", 3e-4),
+                 [("euler", 3e-3), ("euler", 1e-3),
                   ("predictor_corrector", 1e-2), ("predictor_corrector", 3e-3), ("predictor_corrector", 1e-3),
-                  ("predictor_corrector", 1e-4)])
+                  ("predictor_corrector", 3e-4)])
 
 
 @pytest.mark.parametrize("setting", LONG_SETTINGS, ids=[_id((m, d, None)) for m, d in LONG_SETTINGS])

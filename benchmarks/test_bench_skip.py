@@ -77,11 +77,18 @@ def test_sample_operations_vs_step(benchmark, tmp_path):
     h5 = HDF5Output(str(tmp_path / "ops.h5"), sim, cfg, overwrite=True, frames=True, particle_stress=True)
     h5_nops = HDF5Output(str(tmp_path / "ops_nops.h5"), sim, cfg, overwrite=True, frames=True, particle_stress=False)
     try:
-        out["rheology_row"] = _time(lambda: _Rheology(h5).write(sim, smp), rep)
-        out["frame_without_particle_stress"] = _time(lambda: _Frames(h5_nops).write(sim, smp), rep)
-        out["frame_with_particle_stress"] = _time(lambda: _Frames(h5).write(sim, smp), rep)
-        h5.writer.flush()
-        h5_nops.writer.flush()
+        # the writer buffers rows and writes them at flush: time `rep` rows + one flush, per row
+        def rows(op, w):
+            def f():
+                for _ in range(rep):
+                    op.write(sim, smp)
+                w.writer.flush()
+            wl, cl = _time(f, 1)
+            return wl / rep, cl / rep
+
+        out["rheology_row"] = rows(_Rheology(h5), h5)
+        out["frame_without_particle_stress"] = rows(_Frames(h5_nops), h5_nops)
+        out["frame_with_particle_stress"] = rows(_Frames(h5), h5)
     finally:
         h5.close()
         h5_nops.close()

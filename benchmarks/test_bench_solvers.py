@@ -73,15 +73,16 @@ def test_solver_on_engine_matrices(benchmark, recorded, name):
     if name == "pardiso" and not HAVE_PARDISO:
         pytest.skip("pypardiso not installed")
     solver = SOLVERS[name.split("_")[0]]()
-    times, its, res = [], [], []
+    times, cpus, its, res = [], [], [], []
     prev = None
     for k, sysm in enumerate(systems):
         diag, offd, pi, pj, kind, b, xref = sysm
         # warm start as in the engine: the solution of the previous solve (same step sequence)
         x0 = prev if (name == "cg" and prev is not None and prev.shape == b.shape) else None
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         x = solver.solve_blocks(diag, offd, pi, pj, kind, b, x0)
         times.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
         its.append(getattr(solver, "last_iterations", 0))
         res.append(_residual(sysm, x))
         prev = xref
@@ -92,7 +93,7 @@ def test_solver_on_engine_matrices(benchmark, recorded, name):
     benchmark.extra_info.update(
         state=state, solver=name, n=sim.state.n, unknowns=6 * sim.state.n, pairs=int(len(pi)),
         active_pairs=int(np.count_nonzero(kind)), solves=len(systems),
-        median_solve_ms=1e3 * float(np.median(times)), max_solve_ms=1e3 * float(np.max(times)),
+        median_solve_ms=1e3 * float(np.median(times)), median_solve_cpu_ms=1e3 * float(np.median(cpus)), max_solve_ms=1e3 * float(np.max(times)),
         iterations_mean=float(np.mean(its)), iterations_max=int(np.max(its)),
         residual_max=float(np.max(res)), fallbacks=getattr(solver, "fallbacks", 0),
         loadavg=S.provenance()["loadavg_1min"])

@@ -414,9 +414,9 @@ class RunWriter:
         self._last_flush = time.monotonic()
 
     # -- creation ---------------------------------------------------------------
-    def _h5open(self, mode: str) -> h5py.File:
+    def _h5open(self, mode: str, path: Path | None = None) -> h5py.File:
         try:
-            return h5py.File(self.path, mode)
+            return h5py.File(path or self.path, mode)
         except (OSError, BlockingIOError) as exc:
             msg = str(exc)
             if "lock" in msg.lower():
@@ -426,9 +426,29 @@ class RunWriter:
             raise OutputError(f"cannot open {self.path} for writing: {msg}") from None
 
     def _create(self, config, phi, force_unit, rate) -> None:
-        if self.path.exists():  # overwrite=True: the lock is ours, replace the file
-            self.path.unlink()
-        f = self._h5 = self._h5open("w-")
+        # Built under a temporary name and renamed into place once complete (os.replace is
+        # atomic): a kill during creation never leaves a half-made RUN.h5 (measured: "bad
+        # object header version number" on open), and --overwrite keeps the old file (whose
+        # lock is ours) until the new one is ready.
+        tmp = self.path.with_name(f".{self.path.name}.creating-{os.getpid()}")
+        try:
+            self._create_at(tmp, config, phi, force_unit, rate)
+            self._h5.close()
+            self._h5 = None
+            os.replace(tmp, self.path)
+        except BaseException:
+            if self._h5 is not None:
+                self._h5.close()
+                self._h5 = None
+            tmp.unlink(missing_ok=True)
+            raise
+        self._h5 = self._h5open("r+")
+        self._cache_datasets()
+        self._patch_eoa = self._superblock_eoa_ok()
+
+    def _create_at(self, tmp: Path, config, phi, force_unit, rate) -> None:
+        tmp.unlink(missing_ok=True)
+        f = self._h5 = self._h5open("w-", tmp)
         a = f.attrs
         a["format"] = FORMAT
         a["format_version"] = FORMAT_VERSION
@@ -485,9 +505,7 @@ class RunWriter:
                              dcpl=_early())
         self._n_rheo = self._n_frames = self._n_contacts = 0
         self._seq = 0
-        self._cache_datasets()
         f.flush()
-        self._patch_eoa = self._superblock_eoa_ok()
 
     def _open_resume(self, config, phi, force_unit, rate, must_match) -> None:
         f = self._h5 = self._h5open("r+")

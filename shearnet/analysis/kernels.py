@@ -431,6 +431,8 @@ def cluster_geometry_sep(ei, ej, sep, members, u, box, offset):
         dz = u[a, 2] + sep[e, 2] - u[b, 2]
         dy = u[a, 1] + sep[e, 1] - u[b, 1]
         dx = u[a, 0] + sep[e, 0] - u[b, 0]
+        if abs(dz) < 0.25 * box[2] and abs(dy) < 0.25 * box[1] and abs(dx) < 0.25 * box[0]:
+            continue  # w = 0 (tree edges, and every loop that closes within the cell)
         gz = np.int64(np.floor(dz * ilz + 0.5))
         gy = np.int64(np.floor(dy * ily + 0.5))
         gx = np.int64(np.floor((dx - gz * offset) * ilx + 0.5))
@@ -496,6 +498,28 @@ def edge_separations(ei, ej, members, pos, box, offset):
         # contacts are short: a raw separation strictly within half a box side in every
         # component is its own minimum image, so minimum_image is needed only across a face
         far = False
+        for c in range(3):
+            d[c] = pos[b, c] - pos[a, c]
+            if abs(d[c]) >= 0.5 * box[c]:
+                far = True
+        if far:
+            minimum_image(d, box, offset)
+        for c in range(3):
+            sep[e, c] = d[c]
+    return sep
+
+
+@njit(cache=True)
+def _lcc_separations(ei, ej, labels, best, pos, box, offset):
+    """Minimum-image separations of the edges of component ``best`` (other rows undefined)."""
+    sep = np.empty((ei.shape[0], 3))
+    d = np.empty(3)
+    for e in range(ei.shape[0]):
+        a = ei[e]
+        if labels[a] != best:
+            continue
+        b = ej[e]
+        far = False  # see edge_separations
         for c in range(3):
             d[c] = pos[b, c] - pos[a, c]
             if abs(d[c]) >= 0.5 * box[c]:
@@ -724,22 +748,7 @@ def analyze_range(t0, t1, n, pi, pj, state, offsets, use_state, positions, has_p
         if has_pos and best >= 0:
             off = le_offset[t]
             pos = positions[t]
-            sep = np.empty((m, 3))
-            d = np.empty(3)
-            for e in range(m):
-                a = ei[e]
-                if labels[a] != best:
-                    continue
-                b = ej[e]
-                far = False  # see edge_separations
-                for c in range(3):
-                    d[c] = pos[b, c] - pos[a, c]
-                    if abs(d[c]) >= 0.5 * box[c]:
-                        far = True
-                if far:
-                    minimum_image(d, box, off)
-                for c in range(3):
-                    sep[e, c] = d[c]
+            sep = _lcc_separations(ei, ej, labels, best, pos, box, off)
             root = -1
             for v in range(n):
                 allowed[v] = labels[v] == best

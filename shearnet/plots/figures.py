@@ -39,8 +39,17 @@ def phi_color(phi: float) -> str:
 
 def _label(fig, sd) -> None:
     note = sd.note()
-    if note:
-        fig.text(0.5, 0.002, note, ha="center", va="bottom", fontsize=7, color="tab:red")
+    if not note:
+        return
+    import textwrap
+
+    w = max(40, int(fig.get_figwidth() * 16))
+    note = "\n".join(textwrap.wrap(note, w))
+    st = fig._suptitle  # the note goes into the (constrained-layout managed) suptitle
+    if st is not None and st.get_text():
+        fig.suptitle(st.get_text() + "\n" + note, fontsize=8, color="tab:red")
+    else:
+        fig.suptitle(note, fontsize=7, color="tab:red")
 
 
 def _rate_plot(ax, rate, y, phi, complete, label=True, err=None, **kw):
@@ -370,7 +379,7 @@ def fig10_snapshot(sd):
         ax.tick_params(labelsize=6)
         ax.set_title(ttl)
     handles = [plt.Line2D([], [], marker="o", ls="", color=K_COLORS[k], label=f"coreness {k}") for k in range(4)]
-    fig.legend(handles=handles, loc="lower center", ncol=4, fontsize=7)
+    fig.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, 0.04), ncol=4, fontsize=7)
     fig.suptitle(f"φ = {s['phi']:g}, γ̇ = {s['rate']:g}, strain {s['strain']:.2f}: coloured by coreness")
     _label(fig, sd)
     return fig
@@ -398,6 +407,15 @@ FIGURES: dict[str, Callable] = {
 }
 
 
+def _tidy(fig) -> None:
+    """No labels on minor log ticks (they overlap at these figure sizes)."""
+    for ax in fig.axes:
+        for axis, scale, lim in ((ax.xaxis, ax.get_xscale(), ax.get_xlim()), (ax.yaxis, ax.get_yscale(), ax.get_ylim())):
+            lo, hi = sorted(lim)
+            if scale == "log" and lo > 0 and hi / lo > 10:
+                axis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+
+
 def make_figures(sd, out: str | Path, formats=("png", "pdf"), only: list[str] | None = None,
                  dpi: int = 100) -> dict[str, list[Path] | str]:
     """Draw every figure into ``out``; returns name -> written files (or the reason it was skipped)."""
@@ -417,6 +435,7 @@ def make_figures(sd, out: str | Path, formats=("png", "pdf"), only: list[str] | 
             if fig is None:
                 done[name] = "skipped: no suitable point in the data"
                 continue
+            _tidy(fig)
             files = []
             for fmt in formats:
                 f = out / f"{name}.{fmt}"

@@ -83,6 +83,13 @@ def test_sigint_sigterm_stop_cleanly_with_checkpoint_then_resume(scene, tmp_path
     out = tmp_path / "stopped.h5"
     child = Child(["run", str(toml), "--out", str(out), "--quiet"], tmp_path / "child.log")
     child.wait_for("checkpoint", 2)
+    # a second writer on the live file is refused with a clear message, and changes nothing
+    capsys.readouterr()
+    assert main(["run", "--resume", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert f"{out} is already being written by process {child.proc.pid}" in err and "Traceback" not in err
+    assert main(["run", str(toml), "--out", str(out), "--overwrite", "--quiet"]) == 2
+    assert "is already being written by process" in capsys.readouterr().err
     child.proc.send_signal(sig)
     assert child.finish() == 130
     text = "\n".join(child.lines())

@@ -1,0 +1,347 @@
+"""Property-based tests (issue 5, item 5): the TOML config parser/merge, the LF_DEM readers
+on the CLI path, and the network-analysis invariants."""
+from __future__ import annotations
+
+import json
+import math
+import string
+
+import networkx as nx
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from shearnet.config import DEFAULTS, build_simulation, default_config, load_toml, merge
+from shearnet.errors import ConfigError, InputFileError, ShearnetError
+
+from . import cases as C
+
+FAST = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                        HealthCheck.function_scoped_fixture])
+
+# ------------------------------------------------------------------------------ config
+pos = st.floats(1e-6, 1e6, allow_nan=False, allow_infinity=False)
+nonneg = st.floats(0.0, 1e3, allow_nan=False, allow_infinity=False)
+finite = st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False)
+
+#: valid values per (section, key) of the closed sections
+VALID = {
+    "system": {"N": st.integers(2, 10**6), "phi": st.floats(1e-6, 0.7399, exclude_max=True), "size_ratio": pos,
+               "seed": st.integers(0, 2**62)},
+    "flow": {"control": st.just("rate"), "rate": pos, "stress": pos, "unit": st.sampled_from(["cl", "r", "h"])},
+    "hydro": {"lubrication": st.sampled_from(["none", "normal", "tangential"]), "delta": pos, "lub_max_gap": pos,
+              "sd_coeff": pos, "interaction_range": finite, "rotational_stresslet": st.sampled_from(["YM", "YH"]),
+              "einstein_stresslet": st.booleans()},
+    "run": {"strain": pos, "sample_interval": pos, "frame_interval": pos, "checkpoint_interval": pos,
+            "sample_phase": nonneg, "frame_phase": nonneg, "max_overlap": pos},
+    "output": {"frames": st.booleans(), "particle_stress": st.booleans(),
+               "compression": st.sampled_from(["", "gzip", "lzf"]), "flush_interval": nonneg},
+    "analysis": {"network": st.booleans(), "backend": st.sampled_from(["numba", "networkx"])},
+}
+PARAM_VALUES = st.one_of(finite, st.booleans(), st.text(string.ascii_letters + string.digits + ".-", max_size=8))
+
+
+@st.composite
+def valid_raw(draw):
+    raw = {}
+    for sec, keys in VALID.items():
+        if draw(st.booleans()):
+            chosen = draw(st.lists(st.sampled_from(sorted(keys)), unique=True, max_size=len(keys)))
+            raw[sec] = {k: draw(keys[k]) for k in chosen}
+    if draw(st.booleans()):  # an open section: model name + any parameters (checked by the model)
+        params = draw(st.dictionaries(st.sampled_from(["mu", "kn", "kt", "critical_load", "x1"]), PARAM_VALUES,
+                                      max_size=3))
+        raw["contact"] = {"model": draw(st.sampled_from(["critical_load", "coulomb", "frictionless"])), **params}
+    if draw(st.booleans()):
+        raw["forces"] = [{"model": "repulsion", "length": draw(pos)}]
+    return raw
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return "inf" if v == math.inf else "-inf" if v == -math.inf else "nan" if v != v else repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    raise TypeError(v)
+
+
+def to_toml(raw: dict) -> str:
+    out = []
+    for sec, val in raw.items():
+        if sec == "forces":
+            for f in val:
+                out.append("[[forces]]")
+                out += [f"{k} = {_toml_value(v)}" for k, v in f.items()]
+            continue
+        out.append(f"[{sec}]")
+        out += [f"{k} = {_toml_value(v)}" for k, v in val.items()]
+    return "\n".join(out) + "\n"
+
+
+@FAST
+@given(raw=valid_raw())
+def test_valid_configs_round_trip_through_merge_toml_and_json(raw, tmp_path):
+    cfg = merge(default_config(), raw)
+    for sec, val in raw.items():  # every given value is there, every other key has its default
+        if sec == "forces":
+            assert cfg["forces"] == val
+            continue
+        for k, v in val.items():
+            assert cfg[sec][k] == v
+        for k, v in DEFAULTS[sec].items():
+            if k not in val and not (sec == "contact" and val.get("model", "critical_load") != "critical_load"):
+                assert cfg[sec][k] == v
+    assert merge(default_config(), cfg) == cfg  # idempotent
+    assert merge(cfg, {}) == cfg
+    # the run file stores the config as JSON; a resume merges it again: must be the same config
+    assert merge(default_config(), json.loads(json.dumps(cfg))) == cfg
+    p = tmp_path / "c.toml"
+    p.write_text(to_toml(raw))
+    assert load_toml(p) == cfg
+
+
+@FAST
+@given(valid_raw(), valid_raw())
+def test_merge_overlays_in_order(a, b):
+    ab = merge(merge(default_config(), a), b)
+    for sec, val in b.items():
+        if sec in VALID:
+            for k, v in val.items():
+                assert ab[sec][k] == v
+    for sec, val in a.items():
+        if sec in VALID:
+            for k, v in val.items():
+                if k not in b.get(sec, {}):
+                    assert ab[sec][k] == v
+
+
+garbage = st.recursive(
+    st.one_of(st.none(), st.booleans(), st.integers(-10**20, 10**20), st.floats(allow_nan=True),
+              st.text(max_size=10)),
+    lambda children: st.lists(children, max_size=3) | st.dictionaries(st.text(max_size=6), children, max_size=3),
+    max_leaves=8)
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.dictionaries(st.one_of(st.sampled_from(sorted(DEFAULTS) + ["forces"]), st.text(max_size=8)),
+                       st.one_of(garbage, st.dictionaries(st.text(max_size=12), garbage, max_size=4)), max_size=4))
+def test_garbage_configs_raise_config_error_only(raw):
+    try:
+        merge(default_config(), raw)
+    except ConfigError:
+        pass
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.data())
+def test_garbage_value_for_a_known_key_raises_config_error_only(data):
+    sec = data.draw(st.sampled_from(sorted(VALID)))
+    key = data.draw(st.sampled_from(sorted(DEFAULTS[sec])))
+    value = data.draw(garbage)
+    try:
+        cfg = merge(default_config(), {sec: {key: value}})
+    except ConfigError as exc:
+        assert f"[{sec}] {key}" in str(exc)
+        return
+    assert cfg[sec][key] == value or (value != value)
+
+
+SMALL = {"system": {"N": 20, "phi": 0.3, "seed": 1}}
+
+
+@settings(max_examples=40, deadline=None)
+@given(section=st.sampled_from(["contact", "integrator", "solver"]),
+       params=st.dictionaries(st.sampled_from(["mu", "kn", "kt", "critical_load", "clm_bound", "rtol", "maxiter",
+                                               "disp_max", "dt", "fixed_dt", "zz"]), garbage, min_size=1, max_size=2))
+def test_garbage_model_parameters_raise_shearnet_errors_only(section, params):
+    """Building the simulation (where plugins check their parameters) never raises anything
+    but a ShearnetError (the CLI turns those into exit status 2)."""
+    sel = {"contact": ("model", "critical_load"), "integrator": ("method", "predictor_corrector"),
+           "solver": ("name", "cg")}[section]
+    raw = {**SMALL, section: {sel[0]: sel[1], **params}}
+    try:
+        build_simulation(merge(default_config(), raw))
+    except ShearnetError:
+        pass
+
+
+# ------------------------------------------------------------------------------ LF_DEM readers
+def _mutate(text: str, data) -> str:
+    kind = data.draw(st.sampled_from(["delete", "insert", "replace_token", "duplicate_line", "truncate"]))
+    if not text:
+        return text
+    i = data.draw(st.integers(0, len(text) - 1))
+    if kind == "delete":
+        j = data.draw(st.integers(i, min(len(text), i + 5)))
+        return text[:i] + text[j:]
+    if kind == "insert":
+        return text[:i] + data.draw(st.text(";=#/* \n0123456789abcehlrnx.-+", min_size=1, max_size=4)) + text[i:]
+    if kind == "truncate":
+        return text[:i]
+    lines = text.splitlines(keepends=True)
+    k = data.draw(st.integers(0, len(lines) - 1))
+    if kind == "duplicate_line":
+        return "".join(lines[: k + 1] + lines[k:])
+    toks = lines[k].split(" ")
+    t = data.draw(st.integers(0, len(toks) - 1))
+    toks[t] = data.draw(st.sampled_from(["nan", "inf", "-1", "0", "1e400", "x", "", "1h", "-0.5cl", "1e-300", "7"]))
+    lines[k] = " ".join(toks)
+    return "".join(lines)
+
+
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_mutated_lfdem_parameter_files_give_input_errors_only(data, tmp_path):
+    from shearnet.io.lfdem_compat import lfdem_to_config
+
+    par = tmp_path / "p.txt"
+    conf = tmp_path / "c.dat"
+    if not conf.exists():
+        conf.write_text(C.base_dat())
+    par.write_text(_mutate(C.BASE_PARAMS, data))
+    try:
+        cfg = lfdem_to_config(par, conf, rate="0.1cl")
+    except ShearnetError:
+        return
+    assert cfg["run"]["strain"] > 0  # what was accepted is a valid config
+    merge(default_config(), cfg)
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_mutated_configuration_files_give_input_errors_only(data, tmp_path):
+    from shearnet.io.lfdem_config import read_configuration
+
+    conf = tmp_path / "c.dat"
+    conf.write_text(_mutate(C.base_dat(), data))
+    try:
+        c = read_configuration(conf)
+    except InputFileError:
+        return
+    # accepted: a usable configuration (finite, inside the box, positive radii, no big overlap)
+    assert np.isfinite(c.positions).all() and (c.radii > 0).all()
+    assert ((c.positions >= 0) & (c.positions < c.box)).all()
+    assert c.min_reduced_gap()[0] > -0.2
+
+
+# ------------------------------------------------------------------------------ analysis
+@st.composite
+def random_frame(draw):
+    from shearnet.analysis import Frame
+
+    n = draw(st.integers(2, 40))
+    all_pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
+    m = draw(st.integers(0, min(len(all_pairs), 3 * n)))
+    idx = draw(st.lists(st.integers(0, len(all_pairs) - 1), min_size=m, max_size=m, unique=True))
+    pairs = np.array([all_pairs[k] for k in sorted(idx)], dtype=np.int64).reshape(-1, 2)
+    state = np.array(draw(st.lists(st.sampled_from([1, 2, 3]), min_size=len(pairs), max_size=len(pairs))),
+                     dtype=np.int8)
+    L = 10.0
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    positions = rng.random((n, 3)) * L
+    stress = rng.normal(size=(n, 6))
+    return Frame(positions=positions, radii=np.where(np.arange(n) % 2, 1.4, 1.0), box=np.full(3, L),
+                 pairs=pairs, state=state, le_offset=float(rng.random() * L), stress=stress,
+                 stress_hydro=0.5 * stress, stress_contact=0.5 * stress)
+
+
+def _analyze(frame):
+    from shearnet.analysis import analyze
+
+    return analyze(frame)
+
+
+@settings(max_examples=80, deadline=None)
+@given(random_frame())
+def test_analysis_invariants(frame):
+    r = _analyze(frame)
+    deg, core = r.degree[0], r.coreness[0]
+    n = frame.n
+    # degree = number of frictional contacts
+    fr = np.isin(frame.state, (2, 3))
+    want_deg = np.bincount(frame.pairs[fr].ravel(), minlength=n)
+    assert np.array_equal(deg, want_deg)
+    assert (core <= deg).all()  # coreness <= degree
+    # k-cores nested and each the maximal subgraph of min degree k (networkx on the LCC)
+    g = nx.Graph()
+    g.add_nodes_from(range(n))
+    g.add_edges_from(map(tuple, frame.pairs[fr]))
+    comps = sorted(nx.connected_components(g), key=len, reverse=True)
+    lcc = comps[0] if comps and len(comps[0]) >= 2 else set()
+    assert r.lcc_size[0] == (len(lcc) if lcc else r.lcc_size[0])
+    want_core = np.zeros(n, int)
+    if lcc:
+        for node, k in nx.core_number(g.subgraph(lcc)).items():
+            want_core[node] = k
+    if lcc and sum(len(c) == len(lcc) for c in comps) == 1:  # unique LCC
+        assert np.array_equal(core, want_core)
+    prev = None
+    for k in range(r.kmax + 1):
+        members = set(np.flatnonzero(core >= k))
+        if prev is not None:
+            assert members <= prev
+        if k >= 1:
+            sub = g.subgraph(members)
+            assert all(d >= k for _, d in sub.degree())
+        prev = members
+    # f_k: sums to 1 over all k, and over k >= 1 to the LCC fraction
+    fk = r.f_k[0]
+    assert math.isclose(fk.sum(), 1.0, rel_tol=0, abs_tol=1e-12)
+    if r.lcc_size[0] >= 2:
+        assert math.isclose(fk[1:].sum(), r.lcc_fraction[0], rel_tol=0, abs_tol=1e-12)
+    assert np.array_equal(r.shell_size[0], np.bincount(core, minlength=r.kmax + 1))
+
+
+@settings(max_examples=100, deadline=None)
+@given(random_frame(), st.integers(0, 2**32 - 1))
+def test_analysis_unchanged_by_relabelling_particles(frame, seed):
+    from shearnet.analysis import Frame
+
+    n = frame.n
+    perm = np.random.default_rng(seed).permutation(n)  # new label of old particle i is perm[i]
+    inv = np.argsort(perm)
+    p = perm[frame.pairs]
+    p.sort(axis=1)
+    relabelled = Frame(positions=frame.positions[inv], radii=frame.radii[inv], box=frame.box, pairs=p,
+                       state=frame.state, le_offset=frame.le_offset, stress=frame.stress[inv],
+                       stress_hydro=frame.stress_hydro[inv], stress_contact=frame.stress_contact[inv])
+    a, b = _analyze(frame), _analyze(relabelled)
+    assert np.array_equal(a.degree[0], b.degree[0][perm])
+    for name in ("n_active", "zsum", "z2sum", "n_clusters", "lcc_size"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    if _lcc_tied(frame):  # two largest components of equal size: which is "the" LCC is a label choice
+        return
+    assert np.array_equal(a.coreness[0], b.coreness[0][perm])
+    for name in ("max_coreness", "shell_size", "percolating", "n_core_clusters", "largest_core_cluster"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    assert np.allclose(a.lcc_extent, b.lcc_extent, rtol=0, atol=1e-12)
+    assert np.array_equal(np.sort(a.core_cluster_size), np.sort(b.core_cluster_size))
+    assert np.allclose(a.core_stress_all, b.core_stress_all, rtol=1e-12, atol=1e-12, equal_nan=True)
+
+
+def _lcc_tied(frame) -> bool:
+    g = nx.Graph()
+    g.add_nodes_from(range(frame.n))
+    g.add_edges_from(map(tuple, frame.pairs[np.isin(frame.state, (2, 3))]))
+    sizes = sorted((len(c) for c in nx.connected_components(g)), reverse=True)
+    return len(sizes) > 1 and sizes[0] == sizes[1]
+
+
+@pytest.mark.parametrize("backend", ["numba", "networkx"])
+def test_empty_and_complete_graph_edge_cases(backend):
+    from shearnet.analysis import Frame, analyze
+
+    n = 5
+    empty = Frame(positions=np.random.default_rng(0).random((n, 3)) * 10, radii=np.ones(n), box=np.full(3, 10.0),
+                  pairs=np.zeros((0, 2)), state=np.zeros(0))
+    r = analyze(empty, backend=backend)
+    assert (r.degree == 0).all() and (r.coreness == 0).all() and r.f_k[0].sum() == 1.0
+    full = Frame(positions=empty.positions, radii=np.ones(n), box=np.full(3, 10.0),
+                 pairs=[(i, j) for i in range(n) for j in range(i + 1, n)], state=np.full(10, 2))
+    r = analyze(full, backend=backend)
+    assert (r.coreness == n - 1).all() and r.lcc_fraction[0] == 1.0 and r.f_k[0][n - 1] == 1.0

@@ -90,7 +90,7 @@ def small_packing():
 @pytest.mark.parametrize("entry", FORCE_ENTRIES, ids=[f"{e.name}[{e.source}]" for e in FORCE_ENTRIES])
 def test_force_model_declares_needs_and_returns_pair_forces(entry, small_packing):
     obj = build(entry)
-    needs = type(obj).needs
+    needs = obj.needs
     assert isinstance(needs, frozenset) and needs <= NEEDS_VOCABULARY, needs
     assert isinstance(obj.group, str) and obj.group
     pk = small_packing

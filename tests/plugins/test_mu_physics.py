@@ -19,7 +19,6 @@ import pytest
 
 from shearnet.contact.models import CoulombContact, CriticalLoadContact, FrictionlessContact
 from shearnet.packing import random_packing
-from shearnet.plugins import get_registry
 from shearnet.simulation import Simulation
 from shearnet.units import Units
 
@@ -97,8 +96,11 @@ def test_mu_infinity_gives_no_sliding_contacts(model):
     assert seen["sliding"] == 0 and seen["sticking"] > 0, seen
 
 
-def test_rolling_friction_reduces_free_rotations():
-    rolling = [e.name for e in get_registry().entries("force_model") if "rolling" in getattr(e.obj, "needs", ())]
-    if not rolling:
-        pytest.skip("rolling friction (spec §5.5) is not implemented in the engine yet: no force model needs 'rolling'")
-    pytest.fail(f"rolling friction models {rolling} exist: write this check")  # pragma: no cover
+def test_rolling_friction_is_declared_only_when_on():
+    """Rolling friction (spec §5.5) is the engine's (``mu_rolling`` of the Coulomb model; its
+    physics check, fewer free rotations, is tests/physics/test_engine.py); here: the model
+    asks the engine for the rolling stretch only when μ_r > 0."""
+    if "mu_rolling" not in CoulombContact.param_names:
+        pytest.skip("rolling friction (spec §5.5) is not implemented in the engine")
+    assert "rolling" not in CoulombContact(mu=1.0).needs
+    assert "rolling" in CoulombContact(mu=1.0, mu_rolling=0.1).needs

@@ -1,7 +1,7 @@
 """Numba kernels of the frictional-contact-network analysis (paper §III–IV).
 
-Arrays in, arrays out; no Python objects. The orchestration lives in
-:mod:`shearnet.analysis.backends`. Conventions:
+Arrays in, arrays out (plus two small Python helpers at the end that allocate outputs). The
+orchestration lives in :mod:`shearnet.analysis.backends`. Conventions:
 
 * a graph is ``n`` nodes and two int arrays ``ei, ej`` of equal length (undirected edges);
 * :func:`build_csr` turns it into a compressed adjacency (``indptr``, ``nbr``) and checks it

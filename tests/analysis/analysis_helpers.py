@@ -1,11 +1,9 @@
 """Shared builders for the network-analysis tests."""
 from __future__ import annotations
 
-import glob
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from shearnet.analysis.frames import Frame, Frames
 from shearnet.boundary.lees_edwards import pair_separations, wrap_positions

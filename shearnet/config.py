@@ -27,7 +27,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from .errors import ConfigError, InputFileError, ShearnetError, suggest
+from .errors import ConfigError, InputFileError, PluginError, ShearnetError, suggest
 
 DEFAULTS: dict[str, dict[str, Any]] = {
     "system": {"N": 500, "phi": 0.56, "size_ratio": 1.4, "seed": 1, "configuration": ""},
@@ -146,7 +146,7 @@ def validate(cfg: dict[str, Any], source: str = "config") -> None:
         _num(cfg, "run", key, source, lo=0.0, lo_open=False)
     _choice(cfg, "hydro", "lubrication", ("none", "normal", "tangential"), source)
     _choice(cfg, "hydro", "rotational_stresslet", ("YM", "YH"), source)
-    _choice(cfg, "output", "compression", ("", "gzip", "lzf"), source)
+    _choice(cfg, "output", "compression", ("", "gzip"), source)
     fi = cfg["output"]["flush_interval"]
     if fi is not None:
         _num(cfg, "output", "flush_interval", source, lo=0.0, lo_open=False)
@@ -201,6 +201,8 @@ def build_simulation(cfg: dict[str, Any], registry=None, initial=None):
         check_param_types(cls, params, f"{where} {name!r}")
         try:
             return reg.create(kind, name, params)
+        except (ConfigError, PluginError) as exc:
+            raise type(exc)(f"{where} {name!r}: {exc}") from None
         except ShearnetError:
             raise
         except (TypeError, ValueError) as exc:

@@ -127,4 +127,4 @@ class OnlineNetworkAnalysis:
     def finalize(self, writer: RunWriter) -> None:
         if self.acc.n_frames:
             writer.flush()
-            self.acc.finalize(writer._h5, overwrite=True)  # TODO: public accessor
+            self.acc.finalize(writer.file, overwrite=True)

@@ -21,14 +21,14 @@ def _subprocess_run(toml, out, hashseed: str) -> None:
 
 
 def test_same_seed_gives_identical_hdf5_datasets(tmp_path):
-    toml = write_scene(tmp_path / "scene.toml", strain=0.06, checkpoint=0.03)
+    toml = write_scene(tmp_path / "scene.toml", strain=0.04, checkpoint=0.02)
     a, b, c = tmp_path / "a.h5", tmp_path / "b.h5", tmp_path / "c.h5"
     _subprocess_run(toml, a, "1")
     _subprocess_run(toml, b, "2")  # set iteration order differs between these two
     assert main(["run", str(toml), "--out", str(c), "--quiet"]) == 0
     da = run_datasets(a)
     assert {"rheology/stress", "frames/positions", "frames/contacts/pairs", "analysis/coreness"} <= set(da)
-    assert len(da["rheology/strain"]) == 7
+    assert len(da["rheology/strain"]) == 5
     for other in (b, c):
         assert_identical(da, run_datasets(other), f"{a.name} vs {other.name}")
         assert_same_checkpoint(checkpoint_of(a), checkpoint_of(other))

@@ -116,7 +116,8 @@ def test_resume_continues_to_a_larger_strain_and_is_a_no_op_when_complete(scene,
     assert main(["run", "--resume", str(short), "--strain", "0.06", "--quiet"]) == 0
     assert "nothing to do" in capsys.readouterr().out
     assert short.read_bytes() == before  # not even reopened
-    assert main(["run", "--resume", str(short), "--strain", str(STRAIN), "--quiet"]) == 0
+    # with the config file given again (it must agree with the stored one; only the end strain differs)
+    assert main(["run", str(toml), "--resume", str(short), "--quiet"]) == 0
     got, want = run_datasets(short), run_datasets(ref)
     # the on-the-fly analysis of the short run was replaced by one over all frames
     assert_identical(got, want, "0.06 + resume vs straight")

@@ -125,7 +125,10 @@ def make_run_file(path: Path) -> None:
         from shearnet.config import load_toml
         from shearnet.runner import run_config
 
+        import atexit
+
         d = Path(tempfile.mkdtemp(prefix="shearnet-cases-"))
+        atexit.register(shutil.rmtree, d, True)
         (d / "base.toml").write_text(BASE_TOML)
         run_config(load_toml(d / "base.toml"), d / "run.h5")
         _RUN = d / "run.h5"

@@ -78,6 +78,9 @@ def main(kills: int = 20, seed: int = 7) -> None:
         print(f"kill {k}: committed {n['rheology']} rows, checkpoints {sum(ln.startswith('checkpoint') for ln in child.lines())}",
               flush=True)
     print(f"reference run {t_run:.1f} s; {stats}")
+    import shutil
+
+    shutil.rmtree(d, ignore_errors=True)
 
 
 if __name__ == "__main__":

@@ -21,12 +21,25 @@ def _cutoff(ai, aj, range_factor, ximax):
     return (2.0 + ximax) * 0.5 * (ai + aj)
 
 
+@njit(cache=True, inline="always")
+def _push(pi, pj, m, i, j):
+    """Append (i, j) at position m, doubling the buffers when full."""
+    if m == pi.shape[0]:
+        pi2 = np.empty(2 * m, dtype=np.int32)
+        pj2 = np.empty(2 * m, dtype=np.int32)
+        pi2[:m] = pi[:m]
+        pj2[:m] = pj[:m]
+        pi, pj = pi2, pj2
+    pi[m] = i
+    pj[m] = j
+    return pi, pj, m + 1
+
+
 @njit(cache=True)
 def _brute(pos, radius, box, offset, range_factor, ximax):
     n = pos.shape[0]
-    cap = 16 * n + 16
-    pi = np.empty(cap, dtype=np.int32)
-    pj = np.empty(cap, dtype=np.int32)
+    pi = np.empty(16 * n + 16, dtype=np.int32)
+    pj = np.empty(16 * n + 16, dtype=np.int32)
     m = 0
     d = np.empty(3)
     for i in range(n):
@@ -36,16 +49,7 @@ def _brute(pos, radius, box, offset, range_factor, ximax):
             minimum_image(d, box, offset)
             rc = _cutoff(radius[i], radius[j], range_factor, ximax)
             if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < rc * rc:
-                if m == cap:
-                    cap *= 2
-                    pi2 = np.empty(cap, dtype=np.int32)
-                    pj2 = np.empty(cap, dtype=np.int32)
-                    pi2[:m] = pi[:m]
-                    pj2[:m] = pj[:m]
-                    pi, pj = pi2, pj2
-                pi[m] = i
-                pj[m] = j
-                m += 1
+                pi, pj, m = _push(pi, pj, m, i, j)
     return pi[:m].copy(), pj[:m].copy()
 
 
@@ -66,9 +70,8 @@ def _cells(pos, radius, box, offset, range_factor, ximax, ncell):
         start[cell_of[k] + 1] += 1
     for c in range(nc):
         start[c + 1] += start[c]
-    cap = 16 * n + 16
-    pi = np.empty(cap, dtype=np.int32)
-    pj = np.empty(cap, dtype=np.int32)
+    pi = np.empty(16 * n + 16, dtype=np.int32)
+    pj = np.empty(16 * n + 16, dtype=np.int32)
     m = 0
     d = np.empty(3)
     for i in range(n):
@@ -99,16 +102,7 @@ def _cells(pos, radius, box, offset, range_factor, ximax, ncell):
                         minimum_image(d, box, offset)
                         rc = _cutoff(radius[i], radius[j], range_factor, ximax)
                         if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < rc * rc:
-                            if m == cap:
-                                cap *= 2
-                                pi2 = np.empty(cap, dtype=np.int32)
-                                pj2 = np.empty(cap, dtype=np.int32)
-                                pi2[:m] = pi[:m]
-                                pj2[:m] = pj[:m]
-                                pi, pj = pi2, pj2
-                            pi[m] = i
-                            pj[m] = j
-                            m += 1
+                            pi, pj, m = _push(pi, pj, m, i, j)
     pi = pi[:m]
     pj = pj[:m]
     key = pi.astype(np.int64) * n + pj

@@ -117,21 +117,40 @@ def assemble(pi, pj, nvec, xi, kind, radius, sd_coeff, lub_model, delta, cn, ct)
 
 
 @njit(cache=True)
-def matvec(diag, offd, pi, pj, kind, x):
-    """y = R x for the pair-block matrix; x, y of shape (N, 6)."""
+def active_pairs(pi, pj, kind):
+    """(i, j, pair index) of the resistive pairs, for the matrix-vector product."""
+    m = 0
+    for p in range(pi.shape[0]):
+        if kind[p] != KIND_NONE:
+            m += 1
+    ai = np.empty(m, np.int64)
+    aj = np.empty(m, np.int64)
+    ap = np.empty(m, np.int64)
+    m = 0
+    for p in range(pi.shape[0]):
+        if kind[p] != KIND_NONE:
+            ai[m] = pi[p]
+            aj[m] = pj[p]
+            ap[m] = p
+            m += 1
+    return ai, aj, ap
+
+
+@njit(cache=True)
+def matvec_into(diag, offd, act_i, act_j, act_p, x, y):
+    """y = R x (x, y of shape (N, 6)) over the active pairs, without allocating."""
     n_part = diag.shape[0]
-    y = np.zeros((n_part, 6))
     for k in range(n_part):
+        d = diag[k]
         for a in range(6):
             s = 0.0
             for b in range(6):
-                s += diag[k, a, b] * x[k, b]
+                s += d[a, b] * x[k, b]
             y[k, a] = s
-    for p in range(pi.shape[0]):
-        if kind[p] == KIND_NONE:
-            continue
-        i, j = pi[p], pj[p]
-        o = offd[p]
+    for q in range(act_p.shape[0]):
+        i = act_i[q]
+        j = act_j[q]
+        o = offd[act_p[q]]
         for a in range(6):
             sj = 0.0
             si = 0.0
@@ -140,6 +159,14 @@ def matvec(diag, offd, pi, pj, kind, x):
                 si += o[b, a] * x[j, b]
             y[j, a] += sj
             y[i, a] += si
+
+
+@njit(cache=True)
+def matvec(diag, offd, pi, pj, kind, x):
+    """y = R x for the pair-block matrix; x, y of shape (N, 6)."""
+    ai, aj, ap = active_pairs(pi, pj, kind)
+    y = np.empty((diag.shape[0], 6))
+    matvec_into(diag, offd, ai, aj, ap, x, y)
     return y
 
 

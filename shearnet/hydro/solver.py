@@ -20,7 +20,7 @@ from numba import njit
 
 from ..errors import SolverError
 from ..interfaces import LinearSolver
-from .resistance import KIND_NONE, matvec
+from .resistance import KIND_NONE, active_pairs, matvec_into
 
 
 @njit(cache=True)
@@ -33,19 +33,6 @@ def block_inverse(diag):
 
 
 @njit(cache=True)
-def _precond(dinv, r):
-    n = r.shape[0]
-    z = np.empty_like(r)
-    for k in range(n):
-        for a in range(6):
-            s = 0.0
-            for b in range(6):
-                s += dinv[k, a, b] * r[k, b]
-            z[k, a] = s
-    return z
-
-
-@njit(cache=True)
 def _dot(a, b):
     s = 0.0
     for k in range(a.shape[0]):
@@ -55,28 +42,18 @@ def _dot(a, b):
 
 
 @njit(cache=True)
-def _matvec_into(diag, offd, act_i, act_j, act_p, x, y):
-    """y = R x over the active pairs only (indices precomputed), no allocation."""
-    n_part = diag.shape[0]
-    for k in range(n_part):
-        d = diag[k]
+def _precond_into(dinv, r, z):
+    """z = D⁻¹ r block by block; returns r·z."""
+    rz = 0.0
+    for k in range(r.shape[0]):
+        d = dinv[k]
         for a in range(6):
             s = 0.0
-            for b in range(6):
-                s += d[a, b] * x[k, b]
-            y[k, a] = s
-    for q in range(act_p.shape[0]):
-        i = act_i[q]
-        j = act_j[q]
-        o = offd[act_p[q]]
-        for a in range(6):
-            sj = 0.0
-            si = 0.0
-            for b in range(6):
-                sj += o[a, b] * x[i, b]
-                si += o[b, a] * x[j, b]
-            y[j, a] += sj
-            y[i, a] += si
+            for c in range(6):
+                s += d[a, c] * r[k, c]
+            z[k, a] = s
+            rz += s * r[k, a]
+    return rz
 
 
 @njit(cache=True)
@@ -86,45 +63,24 @@ def pcg(diag, offd, pi, pj, kind, dinv, b, x0, rtol, maxiter):
     bnorm = np.sqrt(_dot(b, b))
     if bnorm == 0.0:
         return np.zeros_like(b), 0, 0.0
-    m = 0
-    for p_ in range(pi.shape[0]):
-        if kind[p_] != KIND_NONE:
-            m += 1
-    act_i = np.empty(m, np.int64)
-    act_j = np.empty(m, np.int64)
-    act_p = np.empty(m, np.int64)
-    m = 0
-    for p_ in range(pi.shape[0]):
-        if kind[p_] != KIND_NONE:
-            act_i[m] = pi[p_]
-            act_j[m] = pj[p_]
-            act_p[m] = p_
-            m += 1
+    act_i, act_j, act_p = active_pairs(pi, pj, kind)
     x = x0.copy()
     r = np.empty((n, 6))
     q = np.empty((n, 6))
     z = np.empty((n, 6))
     p = np.empty((n, 6))
-    _matvec_into(diag, offd, act_i, act_j, act_p, x, q)
+    matvec_into(diag, offd, act_i, act_j, act_p, x, q)
     rr = 0.0
     for k in range(n):
         for c in range(6):
             r[k, c] = b[k, c] - q[k, c]
             rr += r[k, c] * r[k, c]
-    rz = 0.0
-    for k in range(n):
-        d = dinv[k]
-        for a in range(6):
-            s = 0.0
-            for c in range(6):
-                s += d[a, c] * r[k, c]
-            z[k, a] = s
-            p[k, a] = s
-            rz += s * r[k, a]
+    rz = _precond_into(dinv, r, z)
+    p[:] = z
     it = 0
     tol2 = (rtol * bnorm) ** 2
     while rr > tol2 and it < maxiter:
-        _matvec_into(diag, offd, act_i, act_j, act_p, p, q)
+        matvec_into(diag, offd, act_i, act_j, act_p, p, q)
         pq = 0.0
         for k in range(n):
             for c in range(6):
@@ -139,22 +95,14 @@ def pcg(diag, offd, pi, pj, kind, dinv, b, x0, rtol, maxiter):
         it += 1
         if rr <= tol2:
             break
-        rz_new = 0.0
-        for k in range(n):
-            d = dinv[k]
-            for a in range(6):
-                s = 0.0
-                for c in range(6):
-                    s += d[a, c] * r[k, c]
-                z[k, a] = s
-                rz_new += s * r[k, a]
+        rz_new = _precond_into(dinv, r, z)
         beta = rz_new / rz
         rz = rz_new
         for k in range(n):
             for c in range(6):
                 p[k, c] = z[k, c] + beta * p[k, c]
     # true residual (guards against drift of the recurrence)
-    _matvec_into(diag, offd, act_i, act_j, act_p, x, q)
+    matvec_into(diag, offd, act_i, act_j, act_p, x, q)
     rt = 0.0
     for k in range(n):
         for c in range(6):

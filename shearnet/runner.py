@@ -245,12 +245,14 @@ def _execute(prep: PreparedRun, stop: dict[str, Any], progress: Callable | None)
         wall = time.perf_counter() - t0
         if last_cp["steps"] != sim.steps:
             checkpoint(sim)
-        if stop["sig"] is None and analysis is not None:
+        # a signal that arrives after the last step does not interrupt a finished run
+        reached = sim.state.strain >= prep.target - 1e-10
+        if reached and analysis is not None:
             analysis.finalize(output.writer)
     finally:
         output.close()
     return {"path": str(prep.out), "strain": sim.state.strain, "steps": sim.steps - steps0, "wall": wall,
-            "interrupted": stop["sig"] is not None, "complete": False, "timers": dict(sim.timers)}
+            "interrupted": not reached, "complete": False, "timers": dict(sim.timers)}
 
 
 def _attach_analysis(sim, cfg, h5=None, n_frames: int = 0):

@@ -21,7 +21,9 @@ import h5py
 from .helpers import Child, assert_identical, committed, run_datasets, write_scene
 
 
-def main(kills: int = 20, seed: int = 7) -> None:
+def main(kills: int = 20, seed: int = 7, after_checkpoint: int = 0) -> None:
+    """``after_checkpoint = 1``: kill at a random moment after the first checkpoint (so every
+    kill is resumable); 0: at a random moment after the start."""
     rng = random.Random(seed)
     d = Path(tempfile.mkdtemp(prefix="shearnet-kills-"))
     toml = write_scene(d / "scene.toml", strain=0.2)
@@ -36,7 +38,12 @@ def main(kills: int = 20, seed: int = 7) -> None:
     for k in range(kills):
         out = d / f"k{k}.h5"
         child = Child(["run", str(toml), "--out", str(out), "--quiet"], d / f"k{k}.log")
-        time.sleep(rng.uniform(0.0, t_run))
+        if after_checkpoint:
+            t1 = time.monotonic()
+            child.wait_for("checkpoint")
+            time.sleep(rng.uniform(0.0, max(t_run - (time.monotonic() - t1), 0.5)))
+        else:
+            time.sleep(rng.uniform(0.0, t_run))
         if child.proc.poll() is not None:
             stats["finished_first"] += 1
             child.finish()

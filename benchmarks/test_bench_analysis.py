@@ -21,7 +21,9 @@ from shearnet.analysis.backends import NumbaBackend, get_backend
 from shearnet.analysis.frames import Frame, Frames
 from shearnet.analysis.run import RunStatistics
 
-REF = "/work/shared/reference/lfdem-clm-N500"
+from shearnet._reference import reference_dir
+
+REF = str(reference_dir() / "lfdem-clm-N500")
 BACKENDS = ["numba", "igraph", "networkx"]
 
 

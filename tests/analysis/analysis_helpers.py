@@ -8,8 +8,10 @@ import numpy as np
 from shearnet.analysis.frames import Frame, Frames
 from shearnet.boundary.lees_edwards import pair_separations, wrap_positions
 
-REF = Path("/work/shared/reference/lfdem-clm-N500")
-CHECK = Path("/work/shared/reference/lfdem-check")
+from shearnet._reference import reference_dir
+
+REF = reference_dir() / "lfdem-clm-N500"
+CHECK = reference_dir() / "lfdem-check"
 
 
 def graph_frame(n, edges, states=None, **kw) -> Frame:

@@ -29,7 +29,7 @@ def _backend(name):
     from shearnet.analysis.backends import get_backend
 
     if name == "igraph":
-        pytest.importorskip("shearnet_igraph", reason="shearnet-igraph plugin not installed")
+        import shearnet_igraph  # noqa: F401  (installed by `make`; missing is a failure, not a skip)
         from shearnet.plugins import Registry
 
         # explicit opt-in: the suite's own registry does not load entry points (tests/conftest.py)

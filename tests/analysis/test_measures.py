@@ -25,7 +25,7 @@ def test_registry_has_backends_and_analyzers():
 
 
 def test_igraph_plugin_registers_through_entry_point():
-    pytest.importorskip("shearnet_igraph")
+    import shearnet_igraph  # noqa: F401  (installed by `make`)
     reg = Registry()
     entry = [e for e in reg.entries("graph_backend") if e.name == "igraph"][0]
     assert entry.source == "shearnet-igraph"
@@ -110,6 +110,6 @@ def test_export_networkx_and_igraph():
     assert g.number_of_nodes() == 5 and g.number_of_edges() == 4
     assert nx.core_number(g) == {0: 2, 1: 2, 2: 2, 3: 1, 4: 0}
     assert g.nodes[1]["pos"] == (3.0, 4.0, 5.0) and g.edges[0, 1]["state"] == 2
-    pytest.importorskip("shearnet_igraph")
+    import shearnet_igraph  # noqa: F401  (installed by `make`)
     ig = f.to_igraph()
     assert ig.vcount() == 5 and ig.ecount() == 4 and ig.coreness() == [2, 2, 2, 1, 0]

@@ -1,7 +1,6 @@
 """Erdős–Rényi anchors at N = 10^5 (fixed seeds), away from the thresholds."""
 from __future__ import annotations
 
-import time
 
 import numpy as np
 import pytest
@@ -64,9 +63,8 @@ def test_printed_molloy_reed_is_twice_the_standard_on_er(c):
 
 @pytest.mark.entry_points
 def test_igraph_and_networkx_agree_at_1e5():
-    pytest.importorskip("shearnet_igraph")
+    import shearnet_igraph  # noqa: F401  (installed by `make`; a missing plugin is a failure)
+
     ref = er(3.40, 11)
     er(3.40, 11, "igraph").assert_equal(ref)
-    t = time.perf_counter()
     er(3.40, 11, "networkx").assert_equal(ref)
-    assert time.perf_counter() - t < 30

@@ -22,11 +22,12 @@ from shearnet.io.lfdem_config import (
     write_dat,
 )
 
-REF = Path("/work/shared/reference")
+from shearnet._reference import reference_dir
+
+REF = reference_dir()
 DAT200 = REF / "lfdem-check" / "D3N200VF0.45Bidi1.4_0.5Cubic_1.dat"
 BIN200 = REF / "lfdem-check" / "D3N200VF0.45Bidi1.4_0.5Cubic_1.bin"
 DAT500 = REF / "lfdem-clm-N500" / "D3N500VF0.56Bidi1.4_0.5Cubic_1_.dat"
-needs_ref = pytest.mark.skipif(not REF.exists(), reason="reference data not available")
 
 
 def np_min_gap(pos, rad, box, off):
@@ -50,7 +51,6 @@ def np_min_gap(pos, rad, box, off):
 # ---------------------------------------------------------------- reference files
 
 
-@needs_ref
 def test_reference_dat_n200():
     c = read_dat(DAT200)
     assert c.n == 200
@@ -67,7 +67,6 @@ def test_reference_dat_n200():
     assert gap == pytest.approx(np_min_gap(c.positions, c.radii, c.box, 0.0), rel=1e-12)
 
 
-@needs_ref
 def test_reference_bin_n200():
     c = read_bin(BIN200)
     assert c.n == 200 and (c.radii == 1).sum() == 147
@@ -85,7 +84,6 @@ def test_reference_bin_n200():
     assert read_configuration(BIN200).le_offset == c.le_offset
 
 
-@needs_ref
 def test_reference_dat_n500():
     c = read_configuration(DAT500)
     assert c.n == 500 and (c.radii == 1).sum() == 366 and (c.radii == 1.4).sum() == 134
@@ -141,7 +139,6 @@ def test_bin_roundtrip_with_contacts(tmp_path, version):
     np.testing.assert_array_equal(d.stretch_r, c.stretch_r)
 
 
-@needs_ref
 def test_reference_bin_rewrite_identical(tmp_path):
     f = tmp_path / "x.bin"
     write_bin(read_bin(BIN200), f)
@@ -188,7 +185,6 @@ def _wrap(pos, box, off):
     return p
 
 
-@needs_ref
 def test_recentred_coordinates_fold_back(tmp_path):
     c = read_dat(DAT200)
     shifted = c.positions - c.box / 2  # every coordinate re-centred
@@ -309,7 +305,6 @@ def test_dat_read_errors(tmp_path):
         read_dat(tmp_path / "b.dat")
 
 
-@needs_ref
 @pytest.mark.parametrize(
     "mutate, message",
     [
@@ -361,7 +356,6 @@ def test_property_random_bytes_only_input_file_error(data):
         pass
 
 
-@needs_ref
 @settings(max_examples=150, deadline=None)
 @given(st.integers(0, 6463), st.integers(0, 255))
 def test_property_corrupted_reference_bin(pos, byte):

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
+
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -29,10 +29,11 @@ from shearnet.io.lfdem_params import (
     write_lfdem_params,
 )
 
-REF = Path("/work/shared/reference")
+from shearnet._reference import reference_dir
+
+REF = reference_dir()
 CHECK = REF / "lfdem-check"
 N500 = REF / "lfdem-clm-N500"
-needs_ref = pytest.mark.skipif(not REF.exists(), reason="reference data not available")
 
 
 def parse(text):
@@ -48,7 +49,6 @@ def err(text):
 # ---------------------------------------------------------------- reference files
 
 
-@needs_ref
 def test_repulsive_txt():
     p = read_lfdem_params(CHECK / "repulsive.txt")
     assert list(p)[:3] == ["fixed_dt", "dt", "integration_method"]
@@ -71,7 +71,6 @@ def test_repulsive_txt():
     check_supported(p)
 
 
-@needs_ref
 def test_repulsive_stress_txt_and_stress_units():
     p = read_lfdem_params(CHECK / "repulsive_stress.txt")
     assert p["kn"].value == 5000 and p["kn"].unit == "r"
@@ -88,7 +87,6 @@ def test_repulsive_stress_txt_and_stress_units():
     assert r["repulsive_length"] == 0.02
 
 
-@needs_ref
 def test_clm_txt_rate_cl():
     p = read_lfdem_params(N500 / "clm_mu1.txt")
     assert len(p) == 21
@@ -107,7 +105,6 @@ def test_clm_txt_rate_cl():
     assert r.units.rate_in_force_units == 0.1
 
 
-@needs_ref
 def test_hydro_gamma0_txt():
     p = read_lfdem_params(CHECK / "gamma0-hydro" / "hydro_gamma0.txt")
     assert p["friction_model"].value == 0
@@ -118,7 +115,6 @@ def test_hydro_gamma0_txt():
     assert r["lub_max_gap"] == 0.5 and r["lub_reduce_parameter"] == 1e-3
 
 
-@needs_ref
 def test_rate_regression_units():
     p = read_lfdem_params(CHECK / "repulsive.txt")
     r = convert_units(p, "rate", 0.2, "r")

@@ -211,8 +211,8 @@ def fig09_f_s_vs_Z(sd):
     for ax in axes:
         ax.axvline(0.28, color="0.5", ls="--", lw=0.8)
     axes[0].set_ylabel(r"$f$ (LCC / N)")
-    axes[1].set_ylabel(r"Molloy–Reed $s$")
-    axes[1].set_yscale("log")
+    axes[1].set_ylabel(r"Molloy–Reed $s$ (negative beyond percolation)")
+    axes[1].set_yscale("symlog", linthresh=1.0)
     axes[2].set_ylabel(r"$\dot\gamma$ (Z-averaged)")
     axes[2].set_yscale("log")
     axes[2].set_xlabel(r"$Z$ (instantaneous mean degree); dashed: paper $Z_c$ = 0.28, dotted: estimate")
@@ -435,12 +435,19 @@ def make_figures(sd, out: str | Path, formats=("png", "pdf"), only: list[str] | 
             if fig is None:
                 done[name] = "skipped: no suitable point in the data"
                 continue
-            _tidy(fig)
             files = []
-            for fmt in formats:
-                f = out / f"{name}.{fmt}"
-                fig.savefig(f, dpi=dpi)
-                files.append(f)
-            plt.close(fig)
+            try:
+                _tidy(fig)
+                for fmt in formats:
+                    f = out / f"{name}.{fmt}"
+                    fig.savefig(f, dpi=dpi)
+                    files.append(f)
+            except Exception as exc:  # e.g. a log axis with nothing positive to show yet
+                for f in files:
+                    f.unlink(missing_ok=True)
+                done[name] = f"skipped: {type(exc).__name__}: {exc}"
+                continue
+            finally:
+                plt.close(fig)
             done[name] = files
     return done

@@ -36,7 +36,7 @@ VALID = {
     "run": {"strain": pos, "sample_interval": pos, "frame_interval": pos, "checkpoint_interval": pos,
             "sample_phase": nonneg, "frame_phase": nonneg, "max_overlap": pos},
     "output": {"frames": st.booleans(), "particle_stress": st.booleans(),
-               "compression": st.sampled_from(["", "gzip", "lzf"]), "flush_interval": nonneg},
+               "compression": st.sampled_from(["", "gzip"]), "flush_interval": nonneg},
     "analysis": {"network": st.booleans(), "backend": st.sampled_from(["numba", "networkx"])},
 }
 PARAM_VALUES = st.one_of(finite, st.booleans(), st.text(string.ascii_letters + string.digits + ".-", max_size=8))

@@ -180,7 +180,7 @@ class Simulation:
 
     # ------------------------------------------------------------------ operations ---
     def add_writer(self, writer: Any, period: float, phase: float = 0.0) -> None:
-        """Attach an object with ``write_sample(sim, sample)`` / ``write_frame(sim, sample)``."""
+        """Attach an object with ``write(sim, sample)``, called every ``period`` strain."""
         self.writers.append((Trigger(period, phase), writer))
 
     def add_checkpoint(self, callback: Callable[["Simulation"], None], period: float) -> None:
@@ -188,7 +188,8 @@ class Simulation:
         self.checkpointers.append((Trigger(period), callback))
 
     def add_analyzer(self, analyzer: Any, period: float, phase: float = 0.0) -> None:
-        """Attach an object with ``on_frame(frame)``; frames are built only if one is attached."""
+        """Attach an object with ``on_frame(sim, sample)``; nothing graph-related is computed
+        unless an analyser is attached."""
         self.analyzers.append((Trigger(period, phase), analyzer))
 
     # ------------------------------------------------------------------ primitives ---

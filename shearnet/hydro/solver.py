@@ -204,7 +204,7 @@ class CGSolver(_Base):
     name = "cg"
     param_names = ("rtol", "maxiter", "fallback")
 
-    def __init__(self, rtol: float = 1e-8, maxiter: int = 2000, fallback: str = "splu") -> None:
+    def __init__(self, rtol: float = 1e-6, maxiter: int = 2000, fallback: str = "splu") -> None:
         super().__init__(rtol)
         self.maxiter = int(maxiter)
         self.fallback = fallback

@@ -12,10 +12,20 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 
-def pytest_benchmark_update_json(config, benchmarks, output_json):
+def _provenance():
     try:
         import _scenes
 
-        output_json["shearnet"] = {**_scenes.provenance(), "quick": _scenes.QUICK}
+        return {**_scenes.provenance(), "quick": _scenes.QUICK}
     except Exception as exc:  # pragma: no cover - provenance is best effort
-        output_json["shearnet"] = {"error": repr(exc)}
+        return {"error": repr(exc)}
+
+
+#: the engine is imported once per session: its commit is the one at the start
+_START = _provenance()
+
+
+def pytest_benchmark_update_json(config, benchmarks, output_json):
+    end = _provenance()
+    output_json["shearnet"] = {**_START, "loadavg_1min": end.get("loadavg_1min"),
+                               "loadavg_1min_start": _START.get("loadavg_1min")}

@@ -231,7 +231,8 @@ def accuracy(res, figdir):
     front_s = set(_pareto(pts_s))
     rows = []
     for k, e in enumerate(ok):
-        rows.append([lab(e) + (" **(default)**" if e.get("default") else ""), e["steps"], fmt(e["cpu"]),
+        rows.append([lab(e) + (" **(default)**" if e.get("default") else ""), e["steps"] - e.get("start_steps", 0),
+                     fmt(e["cpu"]),
                      fmt(e["pos_error"], 2), fmt(e["viscosity_error"], 2), fmt(e["stress_error"], 2),
                      fmt(100 * e["max_overlap"], 2), "yes" if k in front else "", "yes" if k in front_s else ""])
     for e in es:
@@ -240,7 +241,8 @@ def accuracy(res, figdir):
     ref = es[0]
     t1 = table(["setting", "steps", "CPU s", "position error (RMS / a)", "η_r rel. error", "stress rel. error",
                 "max overlap %", "Pareto (positions)", "Pareto (stress)"], rows)
-    t1 += (f"\n\nReference: PC disp_max = {ref['reference_disp_max']:g}, {ref['reference_steps']} steps, "
+    t1 += (f"\n\nReference: PC disp_max = {ref['reference_disp_max']:g}, "
+           f"{ref['reference_steps'] - ref.get('start_steps', 0)} steps, "
            f"{fmt(ref['reference_cpu'])} CPU s (its own error is about that of the PC disp_max = 1e-4 row divided "
            f"by (1e-4/{ref['reference_disp_max']:g})² if PC is second order). Window γ = {ref['window'][0]:g} → "
            f"{ref['window'][1]:g}, N = {ref['n']}.")
@@ -261,7 +263,8 @@ def accuracy(res, figdir):
             d = e["mean_viscosity"] - ref_l["mean_viscosity"]
             s = math.hypot(e["viscosity_block_error"], ref_l["viscosity_block_error"])
             rows.append([("PC" if e["method"].startswith("pred") else "Euler") + f" disp_max={e['disp_max']:g}"
-                         + (" **(default)**" if e.get("default") else ""), e["steps"], fmt(e["cpu"]),
+                         + (" **(default)**" if e.get("default") else ""), e["steps"] - e.get("start_steps", 0),
+                         fmt(e["cpu"]),
                          fmt(e["mean_viscosity"], 4), fmt(e["viscosity_block_error"], 3),
                          "reference" if e is ref_l else f"{fmt(d, 3)} ({fmt(d / s, 2)} σ)", e.get("unstable", "")[:60]])
         t3 = table(["setting", "steps", "CPU s", "⟨η_r⟩", "block std. error", "difference to reference", "stop"], rows)

@@ -53,13 +53,14 @@ def _sim(method: str, disp_max: float = 1e-3, dt: float | None = None):
 
 def _run_short(method, disp_max=1e-3, dt=None):
     sim = _sim(method, disp_max, dt)
+    s0 = sim.steps
     t0, c0 = time.perf_counter(), time.process_time()
     sim.run(START + SHORT)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     smp = sim.sample(per_particle=False)
     return {"pos": sim.state.pos.copy(), "box": sim.state.box.copy(), "offset": sim.state.offset,
             "stress": smp.stress["total"].copy(), "viscosity": smp.derived["viscosity"], "wall": wall,
-            "cpu": cpu, "steps": sim.steps, "max_overlap": sim.max_overlap_fraction()}
+            "cpu": cpu, "steps": sim.steps, "start_steps": s0, "max_overlap": sim.max_overlap_fraction()}
 
 
 def _pos_error(a, b):
@@ -120,7 +121,7 @@ def test_short_trajectory_error(benchmark, reference, setting):
     benchmark.pedantic(run, rounds=1, iterations=1)
     info = {"method": method, "disp_max": disp, "fixed_dt": dt, "default": method == "predictor_corrector"
             and disp == 1e-3 and dt is None, "reference_disp_max": REF_DISP, "reference_cpu": reference["cpu"],
-            "reference_steps": reference["steps"], "n": N,
+            "reference_steps": reference["steps"], "start_steps": reference["start_steps"], "n": N,
             "window": [START, START + SHORT]}
     if "error" in res:
         info["unstable"] = res["error"]
@@ -154,6 +155,7 @@ def test_mean_viscosity(benchmark, setting):
 
     def run():
         sim = _sim(method, disp)
+        res["start_steps"] = sim.steps
         rec = _Eta()
         sim.add_writer(rec, 0.01)
         t0, c0 = time.perf_counter(), time.process_time()

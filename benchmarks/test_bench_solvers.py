@@ -91,13 +91,13 @@ def test_solver_on_engine_matrices(benchmark, recorded, name):
     x0 = systems[-2][6] if name == "cg" else None
     benchmark.pedantic(lambda: solver.solve_blocks(diag, offd, pi, pj, kind, b, x0), rounds=3, iterations=1)
     benchmark.extra_info.update(
-        state=state, solver=name, n=sim.state.n, unknowns=6 * sim.state.n, pairs=int(len(pi)),
+        state=state, solver=name, rtol=solver.rtol, n=sim.state.n, unknowns=6 * sim.state.n, pairs=int(len(pi)),
         active_pairs=int(np.count_nonzero(kind)), solves=len(systems),
         median_solve_ms=1e3 * float(np.median(times)), median_solve_cpu_ms=1e3 * float(np.median(cpus)), max_solve_ms=1e3 * float(np.max(times)),
         iterations_mean=float(np.mean(its)), iterations_max=int(np.max(its)),
         residual_max=float(np.max(res)), fallbacks=getattr(solver, "fallbacks", 0),
         loadavg=S.provenance()["loadavg_1min"])
-    assert max(res) < 1e-8
+    assert max(res) <= max(10 * solver.rtol, 1e-8)
 
 
 @pytest.mark.parametrize("name", ["cg", "splu", "pardiso", "dense"])
@@ -112,4 +112,4 @@ def test_engine_step_with_solver(benchmark, name):
     res.update(solver=name, n=sim.state.n, state="thickened", last_residual=float(sim.solver.last_residual),
                loadavg=S.provenance()["loadavg_1min"])
     benchmark.extra_info.update(res)
-    assert sim.solver.last_residual < 1e-8
+    assert sim.solver.last_residual <= max(10 * sim.solver.rtol, 1e-8)

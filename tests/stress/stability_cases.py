@@ -28,9 +28,11 @@ import numpy as np
 from shearnet.config import build_simulation, default_config, merge
 from shearnet.errors import ShearnetError
 
-#: residual accepted after a solve (the CG solver falls back to a direct solve above 10·rtol;
-#: the direct solvers raise SolverError above max(1e3·rtol, 1e-8))
-RESIDUAL_BOUND = 1e-8
+#: residual accepted after a solve, relative to the solver's own tolerance: the CG solver
+#: accepts up to 10·rtol (else it falls back to a direct solve), the direct solvers raise
+#: SolverError above max(1e3·rtol, 1e-8); the bound is 10·rtol, at least 1e-8
+def residual_bound(solver) -> float:
+    return max(10.0 * float(getattr(solver, "rtol", 1e-9)), 1e-8)
 
 
 @dataclass
@@ -122,8 +124,9 @@ class _Checker:
             self._bad(f"overlap {ov:.3g} above the bound {sim.max_overlap:g} without a stop")
         res = float(getattr(sim.solver, "last_residual", 0.0))
         self.max_residual = max(self.max_residual, res)
-        if not (res <= RESIDUAL_BOUND):
-            self._bad(f"solver residual {res:.3g} above {RESIDUAL_BOUND:g}")
+        bound = residual_bound(sim.solver)
+        if not (res <= bound):
+            self._bad(f"solver residual {res:.3g} above {bound:g}")
         if len(sim.pairs) and not (np.isfinite(sim.pairs.fn).all() and np.isfinite(sim.pairs.xt).all()):
             self._bad("non-finite contact forces or stretches")
 

@@ -420,7 +420,8 @@ def table(outcomes: dict[str, Outcome]) -> str:
     for c in CASES:
         o = outcomes[c.id]
         msg = o.message.replace("|", "\\|").replace("\n", " ")
-        rows.append(f"| {c.klass} | `{c.id}` | {o.code} | `{msg}` |")
+        code = f"`` {msg} ``" if "`" in msg else f"`{msg}`"  # a message may quote a command
+        rows.append(f"| {c.klass} | `{c.id}` | {o.code} | {code} |")
     rows += ["", END]
     return "\n".join(rows)
 

@@ -27,7 +27,7 @@ from typing import Any, Callable
 import numpy as np
 
 from .config import build_simulation
-from .errors import ConfigError, OutputError
+from .errors import ConfigError, InstabilityError, OutputError
 
 #: config keys a resumed run must share with the stored one (the end strain may change).
 #: ``run.checkpoint_interval`` is included because the checkpoint instants cap the time
@@ -242,6 +242,14 @@ def _execute(prep: PreparedRun, stop: dict[str, Any], progress: Callable | None)
             sim.run(prep.target, progress=step_done)
         except _Stop:
             pass
+        except InstabilityError as exc:
+            # keep the last good state (the latest sample instant) as the checkpoint
+            if sim.last_good is not None:
+                arrays, scalars = sim.last_good
+                output.writer.write_checkpoint(scalars["strain"], arrays, scalars)
+                raise InstabilityError(f"{exc}; the state at strain {scalars['strain']:.4g} was saved as the "
+                                       f"checkpoint of {prep.out}") from None
+            raise
         wall = time.perf_counter() - t0
         if last_cp["steps"] != sim.steps:
             checkpoint(sim)

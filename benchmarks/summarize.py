@@ -152,17 +152,23 @@ def solvers(res):
 
 
 def skip(res):
-    es = {e["variant"]: e for e in by_test(res, "test_step_cost_by_variant")}
+    es = by_test(res, "test_step_cost_by_variant")
     rows = []
-    full = es.get("full")
-    for v, e in es.items():
-        saved = (1 - e["per_step_cpu_ms"] / full["per_step_cpu_ms"]) if full else math.nan
-        rows.append([v, SKIPS.get(v, ""), fmt(e["per_step_ms"]), fmt(e["per_step_cpu_ms"]), f"{100 * saved:+.0f} %",
-                     fmt(1e3 * e["timers"]["contacts"] / e["steps"]), fmt(1e3 * e["timers"]["solve"] / e["steps"]),
-                     fmt(1e3 * e["timers"]["assembly"] / e["steps"]), fmt(e["cg_iterations_per_solve"]),
+    vs = es[-1]["variants"] if es and "variants" in es[-1] else {}
+    full = vs.get("full")
+    for v, e in vs.items():
+        saved = (1 - e["per_step_cpu_ms_min"] / full["per_step_cpu_ms_min"]) if full else math.nan
+        t = e["timers_ms_per_step_min"]
+        rows.append([v, SKIPS.get(v, ""), fmt(e["per_step_cpu_ms_min"]), fmt(e["per_step_cpu_ms_median"]),
+                     f"{100 * saved:+.0f} %", fmt(t["contacts"]), fmt(t["assembly"]), fmt(t["solve"]),
+                     fmt(e["cg_iterations_per_solve"]), fmt(1e3 * e["solve_ms_per_cg_iteration_min"], 3),
                      fmt(e["steps_per_strain"], 4)])
-    t1 = table(["variant", "what it skips", "ms / step (wall)", "ms / step (CPU)", "CPU saved vs full",
-                "contacts ms / step", "solve ms / step", "assembly ms / step", "CG it. / solve", "steps / strain"], rows)
+    t1 = table(["variant", "what it skips", "ms / step (CPU, min)", "ms / step (CPU, median)", "saved vs full (min)",
+                "contacts ms / step", "assembly ms / step", "solve ms / step", "CG it. / solve",
+                "µs per CG iteration", "steps / strain"], rows)
+    if es:
+        t1 += (f"\n\n{es[-1]['rounds']} interleaved rounds × {es[-1]['steps_per_round']} steps per variant; "
+               "per-component columns are the minimum over rounds.")
     t2 = ""
     ops = by_test(res, "test_sample_operations_vs_step")
     if ops:

@@ -20,7 +20,7 @@ import pytest
 import _scenes as S
 from shearnet.io.output import HDF5Output, OnlineNetworkAnalysis, _Frames, _Rheology
 
-STEPS = 4 if S.QUICK else 12
+STEPS = 4 if S.QUICK else 8
 CONTACT = {"kn": "50000h", "kt": "25000h", "contact_relaxation_time": "-1h", "contact_relaxation_time_tan": "-1h"}
 VARIANTS = {
     "full": {},
@@ -34,19 +34,44 @@ VARIANTS = {
 }
 
 
-@pytest.mark.parametrize("variant", list(VARIANTS))
-def test_step_cost_by_variant(benchmark, variant):
-    sim, _ = S.thickened_sim("0.1cl", **VARIANTS[variant])
-    counter = S.use_counting_solver(sim)
-    S.measure_window(sim, 0.0, steps=2)  # warm-up (and first update of the variant's contact law)
-    it0, c0 = counter.iterations, counter.calls
-    res: dict = {}
-    benchmark.pedantic(lambda: res.update(S.measure_window(sim, 0.0, steps=STEPS)), rounds=1, iterations=1)
-    res.update(variant=variant, n=sim.state.n, tangential=bool(sim.tangential),
-               cg_iterations_per_solve=(counter.iterations - it0) / max(counter.calls - c0, 1),
-               loadavg=S.provenance()["loadavg_1min"])
-    benchmark.extra_info.update(res)
-    assert res["steps"] == STEPS
+ROUNDS = 2 if S.QUICK else 6
+
+
+def test_step_cost_by_variant(benchmark):
+    """Variants interleaved (round robin, ROUNDS × STEPS steps each) so that a slow spell of the
+    machine (another job on the sibling hyperthread) hits all of them; per variant the minimum
+    and the median over rounds of the per-step time are kept."""
+    sims = {}
+    for v, sec in VARIANTS.items():
+        sim, _ = S.thickened_sim("0.1cl", **sec)
+        counter = S.use_counting_solver(sim)
+        S.measure_window(sim, 0.0, steps=2)  # warm-up (and first update of the variant's contact law)
+        sims[v] = (sim, counter, [])
+
+    def rounds():
+        for _ in range(ROUNDS):
+            for v, (sim, counter, out) in sims.items():
+                it0, c0 = counter.iterations, counter.calls
+                r = S.measure_window(sim, 0.0, steps=STEPS)
+                r["cg_iterations_per_solve"] = (counter.iterations - it0) / max(counter.calls - c0, 1)
+                out.append(r)
+
+    benchmark.pedantic(rounds, rounds=1, iterations=1)
+    res = {}
+    for v, (sim, counter, out) in sims.items():
+        cpu = [r["per_step_cpu_ms"] for r in out]
+        wall = [r["per_step_ms"] for r in out]
+        per_it = [1e3 * r["timers"]["solve"] / max(r["steps"] * 2 * r["cg_iterations_per_solve"], 1) for r in out]
+        res[v] = {"per_step_cpu_ms_min": min(cpu), "per_step_cpu_ms_median": float(np.median(cpu)),
+                  "per_step_ms_min": min(wall), "per_step_ms_median": float(np.median(wall)),
+                  "solve_ms_per_cg_iteration_min": min(per_it),
+                  "cg_iterations_per_solve": float(np.mean([r["cg_iterations_per_solve"] for r in out])),
+                  "timers_ms_per_step_min": {k: min(1e3 * r["timers"][k] / r["steps"] for r in out)
+                                             for k in out[0]["timers"]},
+                  "steps_per_strain": sum(r["steps"] for r in out) / sum(r["strain"] for r in out),
+                  "tangential": bool(sim.tangential)}
+    benchmark.extra_info.update(variants=res, rounds=ROUNDS, steps_per_round=STEPS, n=500,
+                                loadavg=S.provenance()["loadavg_1min"])
 
 
 def _time(fn, repeat: int) -> tuple[float, float]:
@@ -94,6 +119,9 @@ def test_sample_operations_vs_step(benchmark, tmp_path):
         h5_nops.close()
     ana = OnlineNetworkAnalysis()
     nfr = 16 if S.QUICK else 64
+    for _ in range(2):  # warm-up: numba compilation / cache load of the analysis kernels
+        ana.on_frame(sim, smp)
+    ana.acc.flush()
 
     def analyse():
         for _ in range(nfr):

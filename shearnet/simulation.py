@@ -481,6 +481,8 @@ class Simulation:
         """Integrate to cumulative strain ``strain`` (see the module docstring for the order)."""
         if not (math.isfinite(strain)):
             raise ConfigError(f"end strain must be finite, got {strain!r}")
+        if self.last_good is None:  # the starting state, until a sample instant replaces it
+            self.last_good = self.checkpoint_state()
         self.initialize()
         st = self.state
         if not self.steps:

@@ -73,6 +73,15 @@ class PairList:
         """Recompute d, s_z, r, n, ξ of the existing pairs at the current positions."""
         self.d, self.sz = pair_separations(st.pos, self.i, self.j, st.box, st.offset)
         self.r = np.sqrt(np.einsum("ij,ij->i", self.d, self.d))
+        if len(self.r) and not self.r.min() > 0.0:
+            from .errors import InstabilityError
+
+            k = int(np.argmin(np.where(np.isfinite(self.r), self.r, -1.0)))
+            raise InstabilityError(
+                f"particles {self.i[k]} and {self.j[k]} coincide (centre distance {self.r[k]:.3g}) at strain "
+                f"{st.strain:.4g}: the contact normal is undefined; separate them in the configuration "
+                "(or increase kn if they were pushed together)"
+            )
         self.n = self.d / self.r[:, None]
         self.xi = self.r / (0.5 * (st.radius[self.i] + st.radius[self.j])) - 2.0
 

@@ -14,10 +14,9 @@ from shearnet.errors import ShearnetError
 
 from .stability_cases import BY_ID, CASES, Case, build, run_case
 
-KNOWN_ENGINE_GAPS = {
-    # the lead fixes these in the engine; strict: the test reports when the fix lands
-    "coincident": "exactly coincident particles: PairList.update_geometry divides by r = 0 and the NaN "
-                  "reaches numpy.linalg.inv in block_inverse (LinAlgError, not a ShearnetError)",
+KNOWN_ENGINE_GAPS: dict[str, str] = {
+    # engine gaps found by these cases go here (strict xfail: the test reports when the fix lands);
+    # fixed: coincident particles (clear InstabilityError), last_good without writers
 }
 
 
@@ -56,8 +55,6 @@ def test_checker_catches_a_silent_overlap():
     assert any("non-finite positions" in p for p in chk.problems)
 
 
-@pytest.mark.xfail(strict=True, reason="engine: Simulation.last_good is only saved in _fire (when a writer or "
-                   "analyser is due), so a run without writers that stops has last_good = None")
 def test_stop_without_writers_keeps_last_good():
     sim = build(BY_ID["disp_max_0.5"])
     with pytest.raises(ShearnetError, match="overlap"):

@@ -127,6 +127,9 @@ def _execute(cfg, out: Path, args, resume: bool = False, end_strain=None) -> int
     print(f"  relative viscosity <eta_r> = {summ['viscosity']:.4g} ± {summ['viscosity_err']:.2g}  "
           f"frictional contacts per particle <Z> = {summ['frictional_Z']:.3g} ± {summ['frictional_Z_err']:.2g}  "
           f"(averaged over strain >= {summ['averaged_from']:.3g}, {summ['samples']} samples)")
+    if "n" in summ:
+        print(f"  frictional network: <n> = {summ['n']:.3g}, <Z> = {summ['Z_network']:.3g}, largest cluster "
+              f"{summ['lcc_fraction']:.3g} of N, max coreness {summ['max_coreness']}, <f_3> = {summ['f3']:.3g}")
     print(f"  output: {Path(out).resolve()}")
     return 130 if res["interrupted"] else 0
 

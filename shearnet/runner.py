@@ -315,7 +315,26 @@ def summarize(path: str | Path, transient: float = 1.0) -> dict[str, float]:
     for name, x in (("viscosity", eta[keep]), ("frictional_Z", zf[keep])):
         out[name] = float(np.mean(x)) if len(x) else math.nan
         out[name + "_err"] = block_error(x)
+    out.update(_network_summary(path, min(transient, out["strain_end"] / 2)))
     return out
+
+
+def _network_summary(path: str | Path, transient: float) -> dict[str, float]:
+    """Time averages of the /analysis group (if the run has one) after the transient."""
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        if "analysis" not in f or "strain" not in f["analysis"]:
+            return {}
+        g = f["analysis"]
+        keep = g["strain"][:] >= transient
+        if not keep.any():
+            return {}
+        fk = g["f_k"][:][keep]
+        return {"n": float(g["n"][:][keep].mean()), "Z_network": float(g["Z"][:][keep].mean()),
+                "lcc_fraction": float(g["lcc_fraction"][:][keep].mean()),
+                "max_coreness": int(g["coreness"][:][keep].max()),
+                "f3": float(fk[:, 3].mean()) if fk.shape[1] > 3 else 0.0}
 
 
 def block_error(x: np.ndarray, blocks: int = 10) -> float:

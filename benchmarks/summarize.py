@@ -249,8 +249,7 @@ def accuracy(res, figdir):
                 "max overlap %", "Pareto (positions)", "Pareto (stress)"], rows)
     t1 += (f"\n\nReference: PC disp_max = {ref['reference_disp_max']:g}, "
            f"{ref['reference_steps'] - ref.get('start_steps', 0)} steps, "
-           f"{fmt(ref['reference_cpu'])} CPU s (its own error is about that of the PC disp_max = 1e-4 row divided "
-           f"by (1e-4/{ref['reference_disp_max']:g})² if PC is second order). Window γ = {ref['window'][0]:g} → "
+           f"{fmt(ref['reference_cpu'])} CPU s. Window γ = {ref['window'][0]:g} → "
            f"{ref['window'][1]:g}, N = {ref['n']}.")
     eu = [e for e in ok if e["method"] == "euler" and not e.get("fixed_dt")]
     pc = [e for e in ok if e["method"] == "predictor_corrector" and not e.get("fixed_dt")]

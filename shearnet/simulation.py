@@ -34,7 +34,7 @@ from .hydro import resistance as HR
 from .hydro.solver import CGSolver
 from .interfaces import Boundary, ForceModel, Integrator, LinearSolver
 from .integrate.steppers import PredictorCorrector
-from .state import PairList, State
+from .state import PAIR_ARRAYS, PairList, State
 from .stress import ROT_YH, ROT_YM, bulk, derived, solvent, stresslet_gu, stresslet_me, stresslet_xf
 from .units import Units
 
@@ -460,7 +460,14 @@ class Simulation:
         self.boundary.strain, self.boundary.offset = scalars["boundary_strain"], scalars["offset"]
         self.steps, self.max_slip = int(scalars["steps"]), scalars["max_slip"]
         self._dt_sum, self._dt_count = scalars["dt_sum"], int(scalars["dt_count"])
-        self.pairs = PairList(**{k[6:]: np.array(v) for k, v in arrays.items() if k.startswith("pairs_")})
+        stored = {k[6:]: np.array(v) for k, v in arrays.items() if k.startswith("pairs_")}
+        m = len(stored["i"])
+        template = PairList()
+        for name in PAIR_ARRAYS:  # arrays added in later versions (e.g. rolling stretch) start empty
+            if name not in stored:
+                proto = getattr(template, name)
+                stored[name] = np.zeros((m,) + proto.shape[1:], dtype=proto.dtype)
+        self.pairs = PairList(**stored)
         self._vel_guess = np.array(arrays["velocity_guess"]) if "velocity_guess" in arrays else None
         self._vel = np.array(arrays["velocity"]) if "velocity" in arrays else None
         self._components = None
@@ -474,6 +481,15 @@ class Simulation:
         self.search_pairs()
         self.pairs.update_geometry(self.state)
         self.pairs.active[:] = True
+        ov = self.max_overlap_fraction()
+        if ov > self.max_overlap:
+            pl, rad = self.pairs, self.state.radius
+            k = int(np.argmax(-(pl.r - rad[pl.i] - rad[pl.j]) / np.minimum(rad[pl.i], rad[pl.j])))
+            raise ConfigError(
+                f"the initial configuration overlaps: particles {pl.i[k]} and {pl.j[k]} overlap by {100 * ov:.1f} % "
+                f"of a radius (limit {100 * self.max_overlap:.0f} %, [run] max_overlap); relax the configuration "
+                "first (e.g. generate it with shearnet's packer) or raise max_overlap"
+            )
         self.contact.update(self.state, self.pairs, 0.0)
         self._initialized = True
 

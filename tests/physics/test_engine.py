@@ -84,7 +84,10 @@ def test_lees_edwards_pair_across_boundary_equals_unwrapped():
 
 def test_lattice_shift_leaves_velocities_and_stress_unchanged(dense_packing):
     pos, rad, box = dense_packing
-    off = 2.3
+    off = 0.3
+    # a configuration consistent with the offset: shear the periodic packing affinely
+    pos = pos.copy()
+    pos[:, 0] += off * pos[:, 2] / box[2]
 
     def stress(p):
         s = _sim(p, rad, box, le_offset=off)

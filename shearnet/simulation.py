@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from .boundary.neighbours import find_pairs
+from .boundary.neighbours import VerletList
 from .boundary.sheared_cube import LeesEdwards
 from .contact import kernels as CK
 from .contact.models import ContactModel
@@ -129,6 +129,7 @@ class Simulation:
         strain: float = 0.0,
         le_offset: float = 0.0,
         max_overlap: float = 0.1,
+        neighbour_skin: float = 0.3,
     ) -> None:
         pos = np.array(positions, dtype=float, copy=True)
         rad = np.array(radius, dtype=float, copy=True)
@@ -159,6 +160,9 @@ class Simulation:
         self.rolling = "rolling" in self.needs
         self.max_slip = 0.0
         self.step_rate = self.state.rate
+        #: candidate pairs within r_c + skin, refreshed only when the skin may have been crossed
+        self.neighbours = VerletList(neighbour_skin)
+        self._last_move: np.ndarray | None = None
         self._vel: np.ndarray | None = None  # cached non-affine velocity at the current state
         self._vel_guess: np.ndarray | None = None
         self._components: dict[str, np.ndarray] | None = None
@@ -197,7 +201,11 @@ class Simulation:
         """Find pairs within the interaction range; new pairs start with no history (spec §3.2)."""
         t0 = _time.perf_counter()
         st = self.state
-        ni, nj = find_pairs(st.pos, st.radius, st.box, st.offset, self.hydro.lub_max_gap, self.hydro.interaction_range)
+        if self._last_move is not None:
+            self.neighbours.moved(self._last_move)
+            self._last_move = None
+        ni, nj = self.neighbours.pairs(st.pos, st.radius, st.box, st.offset, st.strain, self.hydro.lub_max_gap,
+                                       self.hydro.interaction_range)
         new = self.pairs.merge(ni, nj, st.n)
         self.timers["search"] += _time.perf_counter() - t0
         if len(new):
@@ -255,6 +263,9 @@ class Simulation:
         pos = x0 + vel[:, :3] * dt
         zmid = x0[:, 2] if predictor_vel is None else x0[:, 2] + 0.5 * predictor_vel[:, 2] * dt
         pos[:, 0] += rate * zmid * dt
+        # the non-affine part of this move (for the Verlet-list bound); the last call of a step wins
+        self._last_move = pos - x0
+        self._last_move[:, 0] -= rate * x0[:, 2] * dt
         self.boundary.wrap(pos)
         st.pos = pos
         self._invalidate()
@@ -470,6 +481,8 @@ class Simulation:
         self.pairs = PairList(**stored)
         self._vel_guess = np.array(arrays["velocity_guess"]) if "velocity_guess" in arrays else None
         self._vel = np.array(arrays["velocity"]) if "velocity" in arrays else None
+        self.neighbours.invalidate()
+        self._last_move = None
         self._components = None
         self._initialized = bool(scalars["initialized"])
         self._fired_upto = st.strain

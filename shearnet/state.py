@@ -90,6 +90,8 @@ class PairList:
 
         Returns the indices (into the new list) of the pairs that are new.
         """
+        if len(new_i) == len(self.i) and np.array_equal(new_i, self.i) and np.array_equal(new_j, self.j):
+            return np.zeros(0, dtype=np.int64)  # the usual case: nothing appeared or vanished
         old_key = self.i.astype(np.int64) * n_particles + self.j
         new_key = new_i.astype(np.int64) * n_particles + new_j
         pos = np.searchsorted(old_key, new_key)

@@ -21,6 +21,22 @@ def _cutoff(ai, aj, range_factor, ximax):
     return (2.0 + ximax) * 0.5 * (ai + aj)
 
 
+@njit(cache=True)
+def filter_pairs(pos, radius, box, offset, ci, cj, range_factor, ximax):
+    """The candidate pairs (sorted) that lie within their interaction range now."""
+    m = ci.shape[0]
+    keep = np.zeros(m, dtype=np.bool_)
+    d = np.empty(3)
+    for k in range(m):
+        i, j = ci[k], cj[k]
+        for c in range(3):
+            d[c] = pos[j, c] - pos[i, c]
+        minimum_image(d, box, offset)
+        rc = _cutoff(radius[i], radius[j], range_factor, ximax)
+        keep[k] = d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < rc * rc
+    return ci[keep].copy(), cj[keep].copy()
+
+
 @njit(cache=True, inline="always")
 def _push(pi, pj, m, i, j):
     """Append (i, j) at position m, doubling the buffers when full."""
@@ -36,7 +52,7 @@ def _push(pi, pj, m, i, j):
 
 
 @njit(cache=True)
-def _brute(pos, radius, box, offset, range_factor, ximax):
+def _brute(pos, radius, box, offset, range_factor, ximax, skin):
     n = pos.shape[0]
     pi = np.empty(16 * n + 16, dtype=np.int32)
     pj = np.empty(16 * n + 16, dtype=np.int32)
@@ -47,14 +63,14 @@ def _brute(pos, radius, box, offset, range_factor, ximax):
             for c in range(3):
                 d[c] = pos[j, c] - pos[i, c]
             minimum_image(d, box, offset)
-            rc = _cutoff(radius[i], radius[j], range_factor, ximax)
+            rc = _cutoff(radius[i], radius[j], range_factor, ximax) + skin
             if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < rc * rc:
                 pi, pj, m = _push(pi, pj, m, i, j)
     return pi[:m].copy(), pj[:m].copy()
 
 
 @njit(cache=True)
-def _cells(pos, radius, box, offset, range_factor, ximax, ncell):
+def _cells(pos, radius, box, offset, range_factor, ximax, ncell, skin):
     n = pos.shape[0]
     w = box / ncell
     nc = ncell[0] * ncell[1] * ncell[2]
@@ -100,7 +116,7 @@ def _cells(pos, radius, box, offset, range_factor, ximax, ncell):
                         for q in range(3):
                             d[q] = pos[j, q] - pos[i, q]
                         minimum_image(d, box, offset)
-                        rc = _cutoff(radius[i], radius[j], range_factor, ximax)
+                        rc = _cutoff(radius[i], radius[j], range_factor, ximax) + skin
                         if d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < rc * rc:
                             pi, pj, m = _push(pi, pj, m, i, j)
     pi = pi[:m]
@@ -111,11 +127,57 @@ def _cells(pos, radius, box, offset, range_factor, ximax, ncell):
 
 
 def find_pairs(pos: np.ndarray, radius: np.ndarray, box: np.ndarray, offset: float,
-               ximax: float = 0.5, range_factor: float = -1.0) -> tuple[np.ndarray, np.ndarray]:
-    """All pairs with centre distance below the interaction range r_c (spec §3.2)."""
+               ximax: float = 0.5, range_factor: float = -1.0, skin: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """All pairs with centre distance below the interaction range r_c (spec §3.2), plus ``skin``."""
     rmax = float(radius.max())
-    rc_max = range_factor * rmax if range_factor > 0 else (2.0 + ximax) * rmax
+    rc_max = (range_factor * rmax if range_factor > 0 else (2.0 + ximax) * rmax) + skin
     ncell = np.floor(box / rc_max).astype(np.int64)
     if (ncell < 3).any():
-        return _brute(pos, radius, box, float(offset), float(range_factor), float(ximax))
-    return _cells(pos, radius, box, float(offset), float(range_factor), float(ximax), ncell)
+        pi, pj = _brute(pos, radius, box, float(offset), float(range_factor), float(ximax), float(skin))
+        key = pi.astype(np.int64) * len(radius) + pj
+        o = np.argsort(key)
+        return pi[o], pj[o]
+    return _cells(pos, radius, box, float(offset), float(range_factor), float(ximax), ncell, float(skin))
+
+
+class VerletList:
+    """Candidate pairs within r_c + skin, rebuilt only when particles may have crossed the skin.
+
+    A pair's separation changes by at most the sum of the two non-affine displacements plus
+    the affine part Δγ·|d_z| since the build (the Lees–Edwards offset moves with the flow, so
+    pairs across the z boundary obey the same bound). While ``2 max|D_i| + |Δγ| (r_c + skin) < skin``
+    no pair outside the candidates can be within r_c, and filtering the candidates gives exactly
+    the set a full search would (same order: sorted by (i, j)).
+    """
+
+    def __init__(self, skin: float = 0.3) -> None:
+        self.skin = float(skin)
+        self.ci = self.cj = None
+        self.disp = None
+        self.strain0 = 0.0
+        self.builds = 0
+        self.rc_max = 0.0
+
+    def invalidate(self) -> None:
+        self.ci = None
+
+    def moved(self, dx: np.ndarray) -> None:
+        """Accumulate the non-affine displacement of a completed step."""
+        if self.disp is not None:
+            self.disp += dx
+
+    def pairs(self, pos, radius, box, offset, strain, ximax, range_factor):
+        if self.skin <= 0:
+            return find_pairs(pos, radius, box, offset, ximax, range_factor)
+        if self.ci is not None:
+            dmax = float(np.sqrt((self.disp**2).sum(axis=1)).max()) if len(self.disp) else 0.0
+            if 2.0 * dmax + abs(strain - self.strain0) * (self.rc_max + self.skin) >= self.skin:
+                self.ci = None
+        if self.ci is None:
+            self.ci, self.cj = find_pairs(pos, radius, box, offset, ximax, range_factor, self.skin)
+            self.disp = np.zeros((len(radius), 3))
+            self.strain0 = strain
+            rmax = float(radius.max())
+            self.rc_max = range_factor * rmax if range_factor > 0 else (2.0 + ximax) * rmax
+            self.builds += 1
+        return filter_pairs(pos, radius, box, float(offset), self.ci, self.cj, float(range_factor), float(ximax))

@@ -40,7 +40,7 @@ DEFAULTS: dict[str, dict[str, Any]] = {
     "solver": {"name": "cg"},
     "boundary": {"name": "lees_edwards"},
     "run": {"strain": 20.0, "sample_interval": 0.01, "frame_interval": 0.01, "checkpoint_interval": 0.1,
-            "sample_phase": 0.0, "frame_phase": 0.0, "max_overlap": 0.1},
+            "sample_phase": 0.0, "frame_phase": 0.0, "max_overlap": 0.1, "neighbour_skin": 0.3},
     "output": {"frames": True, "particle_stress": True, "compression": "", "flush_interval": 1.0},
     "analysis": {"network": False, "backend": "numba"},
 }
@@ -132,6 +132,7 @@ def validate(cfg: dict[str, Any], source: str = "config") -> None:
     _num(cfg, "system", "size_ratio", source, lo=0.0)
     _num(cfg, "system", "seed", source, lo=0, lo_open=False, integer=True)
     _num(cfg, "flow", "rate", source, lo=0.0)
+    _num(cfg, "run", "neighbour_skin", source, lo=0.0, lo_open=False)
     for key in ("strain", "sample_interval", "frame_interval", "checkpoint_interval", "max_overlap"):
         _num(cfg, "run", key, source, lo=0.0)
     if cfg["flow"]["control"] not in ("rate", "stress"):
@@ -229,7 +230,8 @@ def build_simulation(cfg: dict[str, Any], registry=None, initial=None):
         pos, rad, box = pk.positions, pk.radii, pk.box
     return Simulation(pos, rad, box, contact=contact, forces=forces, integrator=integrator, solver=solver,
                       boundary=boundary, hydro=hydro, units=units, le_offset=le_offset,
-                      max_overlap=float(cfg["run"]["max_overlap"]))
+                      max_overlap=float(cfg["run"]["max_overlap"]),
+                      neighbour_skin=float(cfg["run"].get("neighbour_skin", 0.3)))
 
 
 _ANNOTATION_TYPES = {"float": (int, float), "int": (int,), "bool": (bool,), "str": (str,)}

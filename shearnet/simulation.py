@@ -166,6 +166,7 @@ class Simulation:
         self._vel: np.ndarray | None = None  # cached non-affine velocity at the current state
         self._vel_guess: np.ndarray | None = None
         self._components: dict[str, np.ndarray] | None = None
+        self._last_components: dict[str, np.ndarray] | None = None
         self.writers: list[tuple[Trigger, Any]] = []
         self.analyzers: list[tuple[Trigger, Any]] = []
         self.checkpointers: list[tuple[Trigger, Callable[["Simulation"], None]]] = []
@@ -330,15 +331,24 @@ class Simulation:
             names = [k for k in rhs if np.any(rhs[k])]
             comp = {k: np.zeros_like(v) for k, v in rhs.items()}
             if names:
-                sols = self.solver.solve_blocks(diag, offd, pl.i, pl.j, kind, np.stack([rhs[k] for k in names]))
+                # warm start from the previous component solve (the last sample, or the last step
+                # under stress control)
+                prev = self._last_components
+                x0 = None
+                if prev is not None and all(k in prev and prev[k].shape == rhs[k].shape for k in names):
+                    x0 = np.stack([prev[k] for k in names])
+                sols = self.solver.solve_blocks(diag, offd, pl.i, pl.j, kind, np.stack([rhs[k] for k in names]), x0)
                 for k, x in zip(names, sols):
                     comp[k] = x
             self.timers["solve"] += _time.perf_counter() - t1
+            raw = comp  # solutions of this RHS (rate-proportional parts at γ̇ = 1 under stress control)
             if stress_control:
+                raw = dict(comp)
                 st.rate = self._controlled_rate(comp)
                 for g in RATE_PROPORTIONAL:
                     comp[g] = comp[g] * st.rate
             self._components = comp
+            self._last_components = {k: v.copy() for k, v in raw.items()}
             vel = sum(comp.values())
         else:
             total = sum(rhs.values())
@@ -455,6 +465,8 @@ class Simulation:
             arrays["velocity_guess"] = self._vel_guess.copy()
         if self._vel is not None:
             arrays["velocity"] = self._vel.copy()
+        for k, v in (self._last_components or {}).items():  # warm start of the next component solve
+            arrays[f"components_{k}"] = v.copy()
         scalars = {
             "strain": st.strain, "time": st.time, "offset": st.offset, "rate": st.rate, "dt": st.dt,
             "boundary_strain": self.boundary.strain, "steps": self.steps, "max_slip": self.max_slip,
@@ -483,6 +495,8 @@ class Simulation:
         self._vel = np.array(arrays["velocity"]) if "velocity" in arrays else None
         self.neighbours.invalidate()
         self._last_move = None
+        comps = {k[11:]: np.array(v) for k, v in arrays.items() if k.startswith("components_")}
+        self._last_components = comps or None
         self._components = None
         self._initialized = bool(scalars["initialized"])
         self._fired_upto = st.strain

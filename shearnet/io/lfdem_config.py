@@ -48,6 +48,7 @@ import numpy as np
 from numba import njit
 
 from ..boundary.lees_edwards import minimum_image, wrap_positions
+from ._files import read_bytes
 from ..errors import InputFileError
 
 __all__ = [
@@ -267,15 +268,7 @@ def read_dat(
 ) -> Configuration:
     """Read an LF_DEM text configuration (see module docstring)."""
     name = os.fspath(path)
-    try:
-        with open(name, "rb") as fh:
-            data = fh.read()
-    except FileNotFoundError:
-        raise InputFileError(f"{name}: configuration file not found") from None
-    except IsADirectoryError:
-        raise InputFileError(f"{name}: is a directory, not a configuration file") from None
-    except OSError as exc:
-        raise InputFileError(f"{name}: cannot read configuration file ({exc.strerror})") from None
+    data = read_bytes(name, "configuration file")
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError:
@@ -499,15 +492,7 @@ def read_bin(
 ) -> Configuration:
     """Read an LF_DEM binary configuration (see module docstring)."""
     name = os.fspath(path)
-    try:
-        with open(name, "rb") as fh:
-            data = fh.read()
-    except FileNotFoundError:
-        raise InputFileError(f"{name}: configuration file not found") from None
-    except IsADirectoryError:
-        raise InputFileError(f"{name}: is a directory, not a configuration file") from None
-    except OSError as exc:
-        raise InputFileError(f"{name}: cannot read configuration file ({exc.strerror})") from None
+    data = read_bytes(name, "configuration file")
     return parse_bin(data, name, max_overlap=max_overlap, outside_tol=outside_tol)
 
 

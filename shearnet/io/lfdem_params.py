@@ -57,6 +57,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from ._files import read_bytes
 from ..errors import ConfigError, InputFileError, suggest
 
 __all__ = [
@@ -586,15 +587,7 @@ def parse_lfdem_params(text: str, filename: str = "<string>") -> dict[str, Lfdem
 def read_lfdem_params(path: str | os.PathLike) -> dict[str, LfdemValue]:
     """Read an LF_DEM parameter file; see :func:`parse_lfdem_params`."""
     name = os.fspath(path)
-    try:
-        with open(name, "rb") as fh:
-            data = fh.read()
-    except FileNotFoundError:
-        raise InputFileError(f"{name}: parameter file not found") from None
-    except IsADirectoryError:
-        raise InputFileError(f"{name}: is a directory, not a parameter file") from None
-    except OSError as exc:
-        raise InputFileError(f"{name}: cannot read parameter file ({exc.strerror})") from None
+    data = read_bytes(name, "parameter file")
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:

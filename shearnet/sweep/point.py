@@ -15,7 +15,6 @@ runs) and ``ID.log`` (the child's output).
 from __future__ import annotations
 
 import json
-import math
 import os
 import signal
 import subprocess

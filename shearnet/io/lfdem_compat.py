@@ -84,7 +84,9 @@ def lfdem_to_config(param_file: str | Path, configuration: str | Path, *, rate: 
         "contact": contact,
         "forces": forces,
         "integrator": integ,
+        # LF_DEM has no overlap guard and its own reference run reaches 12.7 % of a radius
+        # (min reduced gap −0.106); keep only a guard against blow-ups
         "run": {"strain": v["time_end"], "sample_interval": v["time_interval_output_data"],
-                "frame_interval": v["time_interval_output_config"]},
+                "frame_interval": v["time_interval_output_config"], "max_overlap": 0.5},
     }
     return merge(default_config(), raw, source=str(param_file))

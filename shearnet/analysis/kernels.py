@@ -539,6 +539,205 @@ def cluster_geometry(ei, ej, members, u, pos, box, offset):
 
 
 @njit(cache=True)
+def _build_csr_into(n, m, ei, ej, indptr, nbr, slot, fill):
+    """:func:`build_csr_e` of the first ``m`` edges into preallocated arrays
+    (``indptr``: n + 1, ``nbr``/``slot``: >= 2 m, ``fill``: n); returns ``(err, bad)``."""
+    for v in range(n + 1):
+        indptr[v] = 0
+    for e in range(m):
+        a = ei[e]
+        b = ej[e]
+        if a < 0 or b < 0 or a >= n or b >= n:
+            return ERR_RANGE, e
+        if a == b:
+            return ERR_SELF, e
+        indptr[a + 1] += 1
+        indptr[b + 1] += 1
+    for v in range(n):
+        indptr[v + 1] += indptr[v]
+        fill[v] = indptr[v]
+    for e in range(m):
+        a = ei[e]
+        b = ej[e]
+        nbr[fill[a]] = b
+        slot[fill[a]] = e
+        fill[a] += 1
+        nbr[fill[b]] = a
+        slot[fill[b]] = e
+        fill[b] += 1
+    stamp = fill
+    for v in range(n):
+        stamp[v] = -1
+    for v in range(n):
+        for p in range(indptr[v], indptr[v + 1]):
+            u = nbr[p]
+            if stamp[u] == v:
+                bad = slot[p]
+                for q in range(indptr[v], p):
+                    if nbr[q] == u and slot[q] > bad:
+                        bad = slot[q]
+                return ERR_DUP, bad
+            stamp[u] = v
+    return ERR_OK, -1
+
+
+@njit(cache=True)
+def lcc_geometry(indptr, nbr, slot, ei, ej, pos, box, offset, root, u, order, rank, mark, stamp,
+                 d, extent_t, perc_t):
+    """:func:`_lcc_separations` + :func:`unwrap_bfs` + :func:`cluster_geometry_sep` of the
+    component of ``root`` in one BFS (same spanning tree, same results).
+
+    Every edge is handled once, when first met: a tree edge unwraps its child, any other edge
+    (both ends already queued) contributes its winding vector. The winding group, and so the
+    percolation flags and the pivot, do not depend on the order edges are met in (see
+    :func:`cluster_geometry_sep`). Scratch: ``u`` (n, 3), ``order``/``rank``/``mark`` (n),
+    ``d`` (3); a node is visited iff ``mark[v] == stamp``. Writes ``extent_t``, ``perc_t``
+    (3 each) and returns the component size.
+    """
+    hx = 0.5 * box[0]
+    hy = 0.5 * box[1]
+    hz = 0.5 * box[2]
+    qx = 0.25 * box[0]
+    qy = 0.25 * box[1]
+    qz = 0.25 * box[2]
+    ilx = 1.0 / box[0]
+    ily = 1.0 / box[1]
+    ilz = 1.0 / box[2]
+    p0 = False
+    p1 = False
+    p2 = False
+    have_pivot = False
+    px = 0
+    pz = 0
+    cnt = 0
+    lo0 = hi0 = u[root, 0] = pos[root, 0]
+    lo1 = hi1 = u[root, 1] = pos[root, 1]
+    lo2 = hi2 = u[root, 2] = pos[root, 2]
+    mark[root] = stamp
+    rank[root] = 0
+    order[0] = root
+    head = 0
+    tail = 1
+    while head < tail:
+        v = order[head]
+        head += 1
+        for p in range(indptr[v], indptr[v + 1]):
+            w = nbr[p]
+            tree = mark[w] != stamp
+            if not tree and rank[w] < head - 1:
+                continue  # met before, from w
+            e = slot[p]
+            a = ei[e]
+            b = ej[e]
+            cnt += 1
+            sx = pos[b, 0] - pos[a, 0]
+            sy = pos[b, 1] - pos[a, 1]
+            sz = pos[b, 2] - pos[a, 2]
+            if abs(sx) >= hx or abs(sy) >= hy or abs(sz) >= hz:
+                d[0] = sx
+                d[1] = sy
+                d[2] = sz
+                minimum_image(d, box, offset)
+                sx = d[0]
+                sy = d[1]
+                sz = d[2]
+            if tree:
+                if a == v:
+                    x = u[v, 0] + sx
+                    y = u[v, 1] + sy
+                    z = u[v, 2] + sz
+                else:
+                    x = u[v, 0] - sx
+                    y = u[v, 1] - sy
+                    z = u[v, 2] - sz
+                u[w, 0] = x
+                u[w, 1] = y
+                u[w, 2] = z
+                if x < lo0:
+                    lo0 = x
+                if x > hi0:
+                    hi0 = x
+                if y < lo1:
+                    lo1 = y
+                if y > hi1:
+                    hi1 = y
+                if z < lo2:
+                    lo2 = z
+                if z > hi2:
+                    hi2 = z
+                mark[w] = stamp
+                rank[w] = tail
+                order[tail] = w
+                tail += 1
+                continue
+            dz = u[a, 2] + sz - u[b, 2]
+            dy = u[a, 1] + sy - u[b, 1]
+            dx = u[a, 0] + sx - u[b, 0]
+            if abs(dz) < qz and abs(dy) < qy and abs(dx) < qx:
+                continue
+            gz = np.int64(np.floor(dz * ilz + 0.5))
+            gy = np.int64(np.floor(dy * ily + 0.5))
+            gx = np.int64(np.floor((dx - gz * offset) * ilx + 0.5))
+            if gy != 0:
+                p1 = True
+            if gz == 0:
+                if gx != 0:
+                    p0 = True
+                continue
+            p2 = True
+            if not have_pivot:
+                have_pivot = True
+                if gz < 0:
+                    gx, gz = -gx, -gz
+                px, pz = gx, gz
+                continue
+            g, ca, cb = _egcd(pz, gz)
+            kx = (gz // g) * px - (pz // g) * gx
+            if kx != 0:
+                p0 = True
+            px, pz = ca * px + cb * gx, g
+    for c in range(3):
+        extent_t[c] = 0.0
+    perc_t[0] = p0
+    perc_t[1] = p1
+    perc_t[2] = p2
+    if cnt == 0:
+        perc_t[0] = False
+        perc_t[1] = False
+        perc_t[2] = False
+        return tail
+    lo3 = np.inf
+    hi3 = -np.inf
+    if p2 and not p0:
+        slope = 0.0
+        if have_pivot:
+            slope = (px * box[0] + pz * offset) / (pz * box[2])
+        for i in range(tail):
+            v = order[i]
+            xs = u[v, 0] - slope * u[v, 2]
+            if xs < lo3:
+                lo3 = xs
+            if xs > hi3:
+                hi3 = xs
+    if p0:
+        extent_t[0] = 1.0
+    else:
+        span = ((hi3 - lo3) if p2 else (hi0 - lo0)) / box[0]
+        extent_t[0] = span if span < 1.0 else 1.0
+    if p1:
+        extent_t[1] = 1.0
+    else:
+        span = (hi1 - lo1) / box[1]
+        extent_t[1] = span if span < 1.0 else 1.0
+    if p2:
+        extent_t[2] = 1.0
+    else:
+        span = (hi2 - lo2) / box[2]
+        extent_t[2] = span if span < 1.0 else 1.0
+    return tail
+
+
+@njit(cache=True)
 def max_frame_degree(n, pi, pj, state, offsets, use_state):
     """Largest degree over all frames (edges with ``use_state[state]``)."""
     deg = np.zeros(n, dtype=np.int64)
@@ -605,16 +804,19 @@ def _alloc_outputs(T, n, kcap):
 
 @njit(cache=True, nogil=True)
 def analyze_range(t0, t1, n, pi, pj, state, offsets, use_state, positions, has_pos, box, le_offset,
-                  stress_xz, has_stress, lcc_only, kcap, degree, coreness, n_active, zsum, z2sum,
-                  n_clusters, lcc_size, extent, perc, kmax, shell, core_stress, n_core_clusters,
+                  s_tot, s_hyd, s_con, smode, scol, lcc_only, kcap, degree, coreness, n_active, zsum,
+                  z2sum, n_clusters, lcc_size, extent, perc, kmax, shell, core_stress, n_core_clusters,
                   largest_core_cluster):
     """Every per-frame measure of frames ``t0 <= t < t1``, written into the output arrays.
 
-    ``positions`` is (T, N, 3) (ignored unless ``has_pos``); ``stress_xz`` is (3, T, N)
-    (total, hydro, contact xz stresslets; ignored unless ``has_stress``); ``kcap`` bounds
-    the coreness (max degree + 1). With ``lcc_only`` coreness is computed within the
-    largest connected component (paper §IV), otherwise within the whole network. Releases
-    the GIL, so disjoint frame ranges can run in parallel threads.
+    ``positions`` is (T, N, 3) (ignored unless ``has_pos``). Stress: ``s_tot``, ``s_hyd``,
+    ``s_con`` are the (T, N, ·) per-particle stresslets (total, hydro, contact), of which column
+    ``scol`` (xz) is used; ``smode[g]`` says how part ``g`` is obtained: 0 missing (its core
+    stress stays NaN), 1 from its own array, 2 (total only) as hydro + contact — as
+    :meth:`Frames.stress_xz`, without copying. ``kcap`` bounds the coreness + 1 (e.g. max degree
+    + 1). With ``lcc_only`` coreness is computed within the largest connected component (paper
+    §IV), otherwise within the whole network. Releases the GIL, so disjoint frame ranges can
+    run in parallel threads. Scratch is allocated once per call.
 
     Returns ``(cl_frame, cl_k, cl_size, err, err_frame, err_edge)``: the k-core clusters of
     the range (frame, k, size) and the first invalid contact list found (``ERR_*`` code).
@@ -624,16 +826,33 @@ def analyze_range(t0, t1, n, pi, pj, state, offsets, use_state, positions, has_p
     cl_size = np.empty(64, dtype=np.int64)
     ncl = 0
     # scratch
+    mmax = 0
+    for t in range(t0, t1):
+        if offsets[t + 1] - offsets[t] > mmax:
+            mmax = offsets[t + 1] - offsets[t]
+    ei = np.empty(mmax, dtype=np.int64)
+    ej = np.empty(mmax, dtype=np.int64)
+    eid = np.empty(mmax, dtype=np.int64)
+    indptr = np.empty(n + 1, dtype=np.int64)
+    nbr = np.empty(2 * mmax, dtype=np.int64)
+    slot = np.empty(2 * mmax, dtype=np.int64)
+    fill = np.empty(n, dtype=np.int64)
     labels = np.empty(n, dtype=np.int64)
     klabels = np.empty(n, dtype=np.int64)
     queue = np.empty(n, dtype=np.int64)
+    rank = np.empty(n, dtype=np.int64)
+    mark = np.zeros(n, dtype=np.int64)
     allowed = np.empty(n, dtype=np.bool_)
     deg = np.empty(n, dtype=np.int64)
     vert = np.empty(n, dtype=np.int64)
     posi = np.empty(n, dtype=np.int64)
-    binstart = np.empty(kcap + 2, dtype=np.int64)
+    binstart = np.empty(n + 2, dtype=np.int64)
     csize = np.empty(n + 1, dtype=np.int64)
     u = np.empty((n, 3))
+    pbuf = np.empty((n, 3))
+    dsc = np.empty(3)
+    nus = use_state.shape[0]
+    has_stress = smode[0] != 0 or smode[1] != 0 or smode[2] != 0
     err = ERR_OK
     err_frame = -1
     err_edge = -1
@@ -642,20 +861,12 @@ def analyze_range(t0, t1, n, pi, pj, state, offsets, use_state, positions, has_p
         m = 0
         for e in range(offsets[t], offsets[t + 1]):
             st = state[e]
-            if st >= 0 and st < use_state.shape[0] and use_state[st]:
-                m += 1
-        ei = np.empty(m, dtype=np.int64)
-        ej = np.empty(m, dtype=np.int64)
-        eid = np.empty(m, dtype=np.int64)
-        m = 0
-        for e in range(offsets[t], offsets[t + 1]):
-            st = state[e]
-            if st >= 0 and st < use_state.shape[0] and use_state[st]:
+            if st >= 0 and st < nus and use_state[st]:
                 ei[m] = pi[e]
                 ej[m] = pj[e]
                 eid[m] = e
                 m += 1
-        indptr, nbr, slot, code, bad = build_csr_e(n, ei, ej)
+        code, bad = _build_csr_into(n, m, ei, ej, indptr, nbr, slot, fill)
         if code != ERR_OK:
             err = code
             err_frame = t
@@ -706,10 +917,18 @@ def analyze_range(t0, t1, n, pi, pj, state, offsets, use_state, positions, has_p
         kmax[t] = km
         if has_stress:
             for g in range(3):
+                mode = smode[g]
+                if mode == 0:
+                    continue  # NaN, as the missing part's stresslets
                 for k in range(km + 1):
                     core_stress[g, t, k] = 0.0
-                for v in range(n):
-                    core_stress[g, t, deg[v]] += stress_xz[g, t, v]
+                if mode == 2:
+                    for v in range(n):
+                        core_stress[g, t, deg[v]] += s_hyd[t, v, scol] + s_con[t, v, scol]
+                else:
+                    sg = s_tot if g == 0 else (s_hyd if g == 1 else s_con)
+                    for v in range(n):
+                        core_stress[g, t, deg[v]] += sg[t, v, scol]
                 for k in range(km + 1):
                     if shell[t, k] > 0:
                         core_stress[g, t, k] *= n / shell[t, k]
@@ -744,35 +963,60 @@ def analyze_range(t0, t1, n, pi, pj, state, offsets, use_state, positions, has_p
                     lg = csize[c]
                 cl_frame, cl_k, cl_size, ncl = _push_cluster(cl_frame, cl_k, cl_size, ncl, t, k, csize[c])
             largest_core_cluster[t, k] = lg
-        # geometry of the LCC
+        # geometry of the LCC (its smallest node is the root, as in unwrap_bfs)
         if has_pos and best >= 0:
-            off = le_offset[t]
-            pos = positions[t]
-            sep = _lcc_separations(ei, ej, labels, best, pos, box, off)
-            root = -1
+            root = 0
+            while labels[root] != best:
+                root += 1
+            # a sequential copy streams the frame's positions into cache (the BFS reads them
+            # in random order)
             for v in range(n):
-                allowed[v] = labels[v] == best
-                if root < 0 and allowed[v]:
-                    root = v
                 for c in range(3):
-                    u[v, c] = np.nan
-            unwrap_bfs(indptr, nbr, slot, ei, sep, pos, root, u, queue)
-            ext, pc = cluster_geometry_sep(ei, ej, sep, allowed, u, box, off)
-            for c in range(3):
-                extent[t, c] = ext[c]
-                perc[t, c] = pc[c]
+                    pbuf[v, c] = positions[t, v, c]
+            lcc_geometry(indptr, nbr, slot, ei, ej, pbuf, box, le_offset[t], root, u, queue,
+                         rank, mark, t + 1, dsc, extent[t], perc[t])
         elif has_pos:
             for c in range(3):
                 extent[t, c] = 0.0
     return cl_frame[:ncl], cl_k[:ncl], cl_size[:ncl], err, err_frame, err_edge
 
 
+def stress_arguments(frames):
+    """``(s_tot, s_hyd, s_con, smode, scol)`` of :func:`analyze_range` for a :class:`Frames`
+    (no copy; a missing part is a dummy array with mode 0)."""
+    from .frames import STRESS_PARTS, XZ
+
+    dummy = np.zeros((1, 1, 1))
+    arrs = []
+    smode = np.zeros(3, dtype=np.int64)
+    for g, part in enumerate(STRESS_PARTS):
+        a = frames.stress.get(part)
+        if a is None:
+            arrs.append(dummy)
+        else:
+            arrs.append(np.ascontiguousarray(a, dtype=np.float64))
+            smode[g] = 1
+    if smode[0] == 0 and smode[1] == 1 and smode[2] == 1:
+        smode[0] = 2
+    return arrs[0], arrs[1], arrs[2], smode, XZ
+
+
+def coreness_cap(n, offsets):
+    """An upper bound of max coreness + 1 over frames, from the contacts per frame: a
+    non-empty k-core has at least k + 1 nodes of degree >= k, so k (k + 1) / 2 <= m."""
+    mmax = int(np.diff(offsets).max()) if len(offsets) > 1 else 0
+    k = int((np.sqrt(8.0 * mmax + 1.0) - 1.0) / 2.0) + 1
+    while k * (k + 1) // 2 > mmax:
+        k -= 1
+    return max(0, min(k, n - 1)) + 1
+
+
 def analyze_batch(n, pi, pj, state, offsets, use_state, positions, has_pos, box, le_offset,
-                  stress_xz, has_stress, lcc_only, kcap):
+                  s_tot, s_hyd, s_con, smode, scol, lcc_only, kcap):
     """All frames serially in one compiled call; returns the outputs followed by
     ``(cl_frame, cl_k, cl_size, err, err_frame, err_edge)``."""
     T = offsets.shape[0] - 1
     outs = _alloc_outputs(T, n, kcap)
     tail = analyze_range(0, T, n, pi, pj, state, offsets, use_state, positions, has_pos, box, le_offset,
-                         stress_xz, has_stress, lcc_only, kcap, *outs)
+                         s_tot, s_hyd, s_con, smode, scol, lcc_only, kcap, *outs)
     return outs + tail

@@ -510,28 +510,6 @@ def edge_separations(ei, ej, members, pos, box, offset):
 
 
 @njit(cache=True)
-def _lcc_separations(ei, ej, labels, best, pos, box, offset):
-    """Minimum-image separations of the edges of component ``best`` (other rows undefined)."""
-    sep = np.empty((ei.shape[0], 3))
-    d = np.empty(3)
-    for e in range(ei.shape[0]):
-        a = ei[e]
-        if labels[a] != best:
-            continue
-        b = ej[e]
-        far = False  # see edge_separations
-        for c in range(3):
-            d[c] = pos[b, c] - pos[a, c]
-            if abs(d[c]) >= 0.5 * box[c]:
-                far = True
-        if far:
-            minimum_image(d, box, offset)
-        for c in range(3):
-            sep[e, c] = d[c]
-    return sep
-
-
-@njit(cache=True)
 def cluster_geometry(ei, ej, members, u, pos, box, offset):
     """:func:`cluster_geometry_sep` from positions (extent (3), percolating (3))."""
     sep = edge_separations(ei, ej, members, pos, box, offset)
@@ -584,7 +562,7 @@ def _build_csr_into(n, m, ei, ej, indptr, nbr, slot, fill):
 @njit(cache=True)
 def lcc_geometry(indptr, nbr, slot, ei, ej, pos, box, offset, root, u, order, rank, mark, stamp,
                  d, extent_t, perc_t):
-    """:func:`_lcc_separations` + :func:`unwrap_bfs` + :func:`cluster_geometry_sep` of the
+    """:func:`edge_separations` (on the LCC) + :func:`unwrap_bfs` + :func:`cluster_geometry_sep` of the
     component of ``root`` in one BFS (same spanning tree, same results).
 
     Every edge is handled once, when first met: a tree edge unwraps its child, any other edge

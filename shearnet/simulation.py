@@ -577,6 +577,14 @@ class Simulation:
         due_a = [a for t, a in self.analyzers if t.fires_at(strain)]
         if not (due_w or due_a):
             return
+        if self.units.stress_control and self.steps and not self.pairs.active.all():
+            # LF_DEM samples a stress-controlled run in an extra step of length ≈ 0, whose
+            # interaction update activates the pairs found by the last search (checked on the
+            # -s 5r regression: without it two of eleven lines differ by 1.4e-3 and 5.4e-4)
+            fresh = np.flatnonzero(~self.pairs.active)
+            self.pairs.active[fresh] = True
+            self.contact.update(self.state, self.pairs, 0.0, subset=fresh)
+            self._invalidate()
         smp = self.sample(per_particle=True)
         self.last_good = self.checkpoint_state()
         t0 = _time.perf_counter()

@@ -175,12 +175,9 @@ def test_output_units_follow_lfdem(tmp_path):
 
 
 def test_stress_controlled_repulsive_regression():
-    """LF_DEM -s 5r <.dat> repulsive_stress.txt: rate and viscosity at every output.
-
-    Agreement is ≤ 5e-6 except around strain 0.006–0.007, where a pair leaves the
-    lubrication range and the rate responds one output earlier than in LF_DEM
-    (1.4e-3 there; see docs/physics.md, open items).
-    """
+    """LF_DEM -s 5r <.dat> repulsive_stress.txt: rate and viscosity at every output within 1e-3
+    (measured ≤ 5e-6; pairs found in the last step before a sample are active in it, as in
+    LF_DEM's zero-length sampling step, docs/physics.md)."""
     cfg = lfdem_to_config(CHECK / "repulsive_stress.txt", CONF200, stress="5r")
     sim = build_simulation(cfg)
     rec = _Collect()
@@ -195,5 +192,5 @@ def test_stress_controlled_repulsive_regression():
         errs.append(max(abs(smp.rate / row[2] - 1), abs(smp.derived["viscosity"] / row[3] - 1)))
         assert smp.time == pytest.approx(row[0], rel=2e-4)
     errs = np.array(errs)
-    assert errs.max() < 2e-3
-    assert np.sum(errs > 1e-5) <= 2  # only the two lines around the lubrication cut-off event
+    assert errs.max() < 1e-3
+    assert errs.max() < 1e-5  # what it measures now: a regression here is a change of behaviour

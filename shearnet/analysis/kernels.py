@@ -35,43 +35,11 @@ def build_csr_e(n, ei, ej):
     indptr = np.zeros(n + 1, dtype=np.int64)
     nbr = np.empty(2 * m, dtype=np.int64)
     slot = np.empty(2 * m, dtype=np.int64)
-    for e in range(m):
-        a = ei[e]
-        b = ej[e]
-        if a < 0 or b < 0 or a >= n or b >= n:
-            return indptr, nbr[:0], slot[:0], ERR_RANGE, e
-        if a == b:
-            return indptr, nbr[:0], slot[:0], ERR_SELF, e
-        indptr[a + 1] += 1
-        indptr[b + 1] += 1
-    for v in range(n):
-        indptr[v + 1] += indptr[v]
-    fill = indptr[:-1].copy()
-    for e in range(m):
-        a = ei[e]
-        b = ej[e]
-        nbr[fill[a]] = b
-        slot[fill[a]] = e
-        fill[a] += 1
-        nbr[fill[b]] = a
-        slot[fill[b]] = e
-        fill[b] += 1
-    # duplicates: stamp the neighbours of each node
-    stamp = fill  # reuse: n entries
-    for v in range(n):
-        stamp[v] = -1
-    for v in range(n):
-        for p in range(indptr[v], indptr[v + 1]):
-            u = nbr[p]
-            if stamp[u] == v:
-                # report the later of the two copies
-                bad = slot[p]
-                for q in range(indptr[v], p):
-                    if nbr[q] == u and slot[q] > bad:
-                        bad = slot[q]
-                return indptr, nbr, slot, ERR_DUP, bad
-            stamp[u] = v
-    return indptr, nbr, slot, ERR_OK, -1
+    fill = np.empty(n, dtype=np.int64)
+    err, bad = _build_csr_into(n, m, ei, ej, indptr, nbr, slot, fill)
+    if err == ERR_RANGE or err == ERR_SELF:
+        return indptr, nbr[:0], slot[:0], err, bad
+    return indptr, nbr, slot, err, bad
 
 
 @njit(cache=True)

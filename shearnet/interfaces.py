@@ -148,11 +148,28 @@ class Integrator(Configurable, ABC):
 
 
 class LinearSolver(Configurable, ABC):
-    """Solves the SPD resistance system ``R u = F`` for one or several right-hand sides."""
+    """Solves the SPD resistance system ``R u = F`` (spec §4.8) in pair-block format.
+
+    ``diag`` (N, B, B) holds the diagonal blocks, ``offd`` (P, B, B) the block R^{ji} of each
+    pair p = (pi[p], pj[p]) with ``kind[p] != 0`` (R^{ij} is its transpose); see
+    ``shearnet/hydro/resistance.py``. B = 6 for the full system (u, ω) and 3 for the
+    translational system the engine solves when rotations decouple (frictionless contacts
+    with normal lubrication). A solver that handles only B = 6 keeps ``block_sizes = (6,)``
+    and is always given the full system.
+    """
+
+    #: block sizes this solver accepts
+    block_sizes: ClassVar[tuple[int, ...]] = (6,)
 
     @abstractmethod
-    def solve(self, matrix: Any, rhs: np.ndarray, x0: np.ndarray | None = None) -> np.ndarray:
-        """Solve; ``rhs`` has shape (6N,) or (6N, k). Raise SolverError if not converged."""
+    def solve_blocks(self, diag: np.ndarray, offd: np.ndarray, pi: np.ndarray, pj: np.ndarray,
+                     kind: np.ndarray, rhs: np.ndarray, x0: np.ndarray | None = None) -> np.ndarray:
+        """Solve for ``rhs`` of shape (N, B) or (k, N, B) (``x0`` a starting guess of the same
+        shape, or None); raise SolverError if not converged."""
+
+    def solve(self, matrix: tuple, rhs: np.ndarray, x0: np.ndarray | None = None) -> np.ndarray:
+        """``solve_blocks`` with ``matrix = (diag, offd, pi, pj, kind)``."""
+        return self.solve_blocks(*matrix, rhs, x0)
 
 
 class GraphAnalyzer(Configurable, ABC):

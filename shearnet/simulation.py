@@ -158,6 +158,10 @@ class Simulation:
         self.needs = set(self.contact.needs).union(*(m.needs for m in self.forces))
         self.tangential = "tangential" in self.needs and getattr(self.contact, "frictional", True)
         self.rolling = "rolling" in self.needs
+        #: rotations decouple from translations (hydro/resistance.py): no tangential lubrication,
+        #: no tangential dashpot, no friction; the 3N system is solved whenever no torque acts
+        self.translational = (self._lub != HR.LUB_TANGENTIAL and self.contact.ct == 0.0 and not self.tangential
+                              and not self.rolling and 3 in getattr(self.solver, "block_sizes", (6,)))
         self.max_slip = 0.0
         self.step_rate = self.state.rate
         #: candidate pairs within r_c + skin, refreshed only when the skin may have been crossed
@@ -278,12 +282,31 @@ class Simulation:
         self._components = None
 
     # ------------------------------------------------------------------ hydrodynamics -
-    def _system(self):
+    def _pair_kinds(self) -> np.ndarray:
+        pl = self.pairs
+        return HR.pair_kinds(pl.xi, pl.active, self.hydro.lub_max_gap, self._lub, True)
+
+    def _system(self, kind: np.ndarray | None = None, translational: bool = False):
+        """(kind, diag, offd) of R; of its translational 3N block R_UU when ``translational``."""
         st, pl = self.state, self.pairs
-        kind = HR.pair_kinds(pl.xi, pl.active, self.hydro.lub_max_gap, self._lub, True)
-        diag, offd = HR.assemble(pl.i, pl.j, pl.n, pl.xi, kind, st.radius, self.hydro.sd_coeff, self._lub,
-                                 self.hydro.delta, self.contact.cn, self.contact.ct)
-        return kind, diag, offd
+        kind = self._pair_kinds() if kind is None else kind
+        if translational:
+            return kind, *HR.assemble_translational(pl.i, pl.j, pl.n, pl.xi, kind, st.radius, self.hydro.sd_coeff,
+                                                    self._lub, self.hydro.delta, self.contact.cn)
+        return kind, *HR.assemble(pl.i, pl.j, pl.n, pl.xi, kind, st.radius, self.hydro.sd_coeff, self._lub,
+                                  self.hydro.delta, self.contact.cn, self.contact.ct)
+
+    def _solve(self, diag: np.ndarray, offd: np.ndarray, kind: np.ndarray, rhs: np.ndarray,
+               x0: np.ndarray | None) -> np.ndarray:
+        """Solve R u = rhs (rhs (…, N, 6)); with a 3×3-block system only u is solved and ω = 0."""
+        pl = self.pairs
+        if diag.shape[1] == 6:
+            return self.solver.solve_blocks(diag, offd, pl.i, pl.j, kind, rhs, x0)
+        u = self.solver.solve_blocks(diag, offd, pl.i, pl.j, kind, np.ascontiguousarray(rhs[..., :3]),
+                                     None if x0 is None else np.ascontiguousarray(x0[..., :3]))
+        out = np.zeros(rhs.shape)
+        out[..., :3] = u
+        return out
 
     def _rhs(self, kind: np.ndarray) -> dict[str, np.ndarray]:
         """Right-hand side by force component (spec §4.9)."""
@@ -321,12 +344,14 @@ class Simulation:
         stress_control = self.units.stress_control
         st.rate = 1.0 if stress_control else self.boundary.shear_rate(st.time)
         t0 = _time.perf_counter()
-        kind, diag, offd = self._system()
+        kind = self._pair_kinds()
         rhs = self._rhs(kind)
+        # the 3N system is exact only without torques on the right (R is block diagonal, so ω = 0)
+        reduce = self.translational and not any(v[:, 3:].any() for v in rhs.values())
+        _, diag, offd = self._system(kind, reduce)
         self._kind = kind
         t1 = _time.perf_counter()
         self.timers["assembly"] += t1 - t0
-        pl = self.pairs
         if components or stress_control:
             names = [k for k in rhs if np.any(rhs[k])]
             comp = {k: np.zeros_like(v) for k, v in rhs.items()}
@@ -337,7 +362,7 @@ class Simulation:
                 x0 = None
                 if prev is not None and all(k in prev and prev[k].shape == rhs[k].shape for k in names):
                     x0 = np.stack([prev[k] for k in names])
-                sols = self.solver.solve_blocks(diag, offd, pl.i, pl.j, kind, np.stack([rhs[k] for k in names]), x0)
+                sols = self._solve(diag, offd, kind, np.stack([rhs[k] for k in names]), x0)
                 for k, x in zip(names, sols):
                     comp[k] = x
             self.timers["solve"] += _time.perf_counter() - t1
@@ -353,7 +378,7 @@ class Simulation:
         else:
             total = sum(rhs.values())
             guess = self._vel_guess if self._vel_guess is not None and self._vel_guess.shape == total.shape else None
-            vel = self.solver.solve_blocks(diag, offd, pl.i, pl.j, kind, total, guess)
+            vel = self._solve(diag, offd, kind, total, guess)
             self.timers["solve"] += _time.perf_counter() - t1
         if not np.isfinite(vel).all():
             raise InstabilityError(f"non-finite velocities at strain {self.state.strain:.6g}")

@@ -8,6 +8,12 @@ particle are (u_x, u_y, u_z, ω_x, ω_y, ω_z), non-affine.
 
 Pair kinds (``kind`` array): 0 inactive, 1 lubricated (0 < ξ < ξ_max), 2 contact dashpot
 (ξ ≤ 0). Lubrication models: 0 none, 1 normal (XA, XG, XM), 2 tangential (all).
+
+Translational reduction: with normal lubrication (or none) and contacts without a tangential
+dashpot (c_t = 0, frictionless), every pair block is XA n nᵀ in the force–velocity corner and
+zero elsewhere, so R = diag(R_UU, Stokes rotational drag) and, with no torques on the right,
+ω = 0 exactly. :func:`assemble_translational` and :func:`matvec3_into` build and apply the
+3N × 3N system R_UU (3×3 blocks, a quarter of the arithmetic of the 6×6 blocks).
 """
 from __future__ import annotations
 
@@ -117,6 +123,36 @@ def assemble(pi, pj, nvec, xi, kind, radius, sd_coeff, lub_model, delta, cn, ct)
 
 
 @njit(cache=True)
+def assemble_translational(pi, pj, nvec, xi, kind, radius, sd_coeff, lub_model, delta, cn):
+    """R_UU in pair-block format with 3×3 blocks: (diag (N,3,3), offd (P,3,3)).
+
+    Valid when R decouples (module docstring): ``lub_model`` none or normal and no tangential
+    dashpot. Entry by entry the same sums as the translational corner of :func:`assemble`.
+    """
+    n_part = radius.shape[0]
+    m = pi.shape[0]
+    diag = np.zeros((n_part, 3, 3))
+    offd = np.zeros((m, 3, 3))
+    for k in range(n_part):
+        for c in range(3):
+            diag[k, c, c] = sd_coeff * radius[k]
+    for p in range(m):
+        if kind[p] == KIND_NONE:
+            continue
+        i, j = pi[p], pj[p]
+        t = pair_scalars(radius[i], radius[j], xi[p], kind[p], lub_model, delta, cn, 0.0)
+        n = nvec[p]
+        xii, xjj, xji = t[XA, II], t[XA, JJ], t[XA, JI]
+        for a in range(3):
+            for b in range(3):
+                q = n[a] * n[b]
+                diag[i, a, b] += xii * q
+                diag[j, a, b] += xjj * q
+                offd[p, a, b] += xji * q
+    return diag, offd
+
+
+@njit(cache=True)
 def active_pairs(pi, pj, kind):
     """(i, j, pair index) of the resistive pairs, for the matrix-vector product."""
     m = 0
@@ -162,11 +198,31 @@ def matvec_into(diag, offd, act_i, act_j, act_p, x, y):
 
 
 @njit(cache=True)
+def matvec3_into(diag, offd, act_i, act_j, act_p, x, y):
+    """:func:`matvec_into` for the translational system (3×3 blocks, x, y of shape (N, 3))."""
+    n_part = diag.shape[0]
+    for k in range(n_part):
+        d = diag[k]
+        for a in range(3):
+            y[k, a] = d[a, 0] * x[k, 0] + d[a, 1] * x[k, 1] + d[a, 2] * x[k, 2]
+    for q in range(act_p.shape[0]):
+        i = act_i[q]
+        j = act_j[q]
+        o = offd[act_p[q]]
+        for a in range(3):
+            y[j, a] += o[a, 0] * x[i, 0] + o[a, 1] * x[i, 1] + o[a, 2] * x[i, 2]
+            y[i, a] += o[0, a] * x[j, 0] + o[1, a] * x[j, 1] + o[2, a] * x[j, 2]
+
+
+@njit(cache=True)
 def matvec(diag, offd, pi, pj, kind, x):
-    """y = R x for the pair-block matrix; x, y of shape (N, 6)."""
+    """y = R x for the pair-block matrix; x, y of shape (N, 6) or, for 3×3 blocks, (N, 3)."""
     ai, aj, ap = active_pairs(pi, pj, kind)
-    y = np.empty((diag.shape[0], 6))
-    matvec_into(diag, offd, ai, aj, ap, x, y)
+    y = np.empty((diag.shape[0], diag.shape[1]))
+    if diag.shape[1] == 3:
+        matvec3_into(diag, offd, ai, aj, ap, x, y)
+    else:
+        matvec_into(diag, offd, ai, aj, ap, x, y)
     return y
 
 

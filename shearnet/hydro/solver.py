@@ -20,7 +20,7 @@ from numba import njit
 
 from ..errors import SolverError
 from ..interfaces import LinearSolver
-from .resistance import KIND_NONE, active_pairs, matvec_into
+from .resistance import KIND_NONE, active_pairs, matvec3_into, matvec_into
 
 
 @njit(cache=True)
@@ -34,16 +34,16 @@ def block_inverse(diag):
 
 @njit(cache=True)
 def _dot(a, b):
+    """a·b over flat (contiguous) vectors."""
     s = 0.0
     for k in range(a.shape[0]):
-        for c in range(6):
-            s += a[k, c] * b[k, c]
+        s += a[k] * b[k]
     return s
 
 
 @njit(cache=True)
 def _precond_into(dinv, r, z):
-    """z = D⁻¹ r block by block; returns r·z."""
+    """z = D⁻¹ r block by block (6×6); returns r·z."""
     rz = 0.0
     for k in range(r.shape[0]):
         d = dinv[k]
@@ -57,75 +57,104 @@ def _precond_into(dinv, r, z):
 
 
 @njit(cache=True)
+def _precond3_into(dinv, r, z):
+    """:func:`_precond_into` for 3×3 blocks (the translational system)."""
+    rz = 0.0
+    for k in range(r.shape[0]):
+        d = dinv[k]
+        for a in range(3):
+            s = d[a, 0] * r[k, 0] + d[a, 1] * r[k, 1] + d[a, 2] * r[k, 2]
+            z[k, a] = s
+            rz += s * r[k, a]
+    return rz
+
+
+@njit(cache=True, inline="always")
+def _apply(diag, offd, act_i, act_j, act_p, x, y):
+    if diag.shape[1] == 3:
+        matvec3_into(diag, offd, act_i, act_j, act_p, x, y)
+    else:
+        matvec_into(diag, offd, act_i, act_j, act_p, x, y)
+
+
+@njit(cache=True, inline="always")
+def _precondition(dinv, r, z):
+    if dinv.shape[1] == 3:
+        return _precond3_into(dinv, r, z)
+    return _precond_into(dinv, r, z)
+
+
+@njit(cache=True)
 def pcg(diag, offd, pi, pj, kind, dinv, b, x0, rtol, maxiter):
-    """Block-Jacobi PCG; returns (x, iterations, relative residual ‖b − R x‖/‖b‖)."""
-    n = b.shape[0]
-    bnorm = np.sqrt(_dot(b, b))
+    """Block-Jacobi PCG; returns (x, iterations, relative residual ‖b − R x‖/‖b‖).
+
+    Blocks of 6×6 (the full system, b of shape (N, 6)) or 3×3 (the translational system,
+    (N, 3)); the vector updates run over the flat arrays and are the same for both.
+    """
+    n, nb = b.shape
+    bf = np.ascontiguousarray(b).reshape(-1)
+    bnorm = np.sqrt(_dot(bf, bf))
     if bnorm == 0.0:
         return np.zeros_like(b), 0, 0.0
     act_i, act_j, act_p = active_pairs(pi, pj, kind)
     x = x0.copy()
-    r = np.empty((n, 6))
-    q = np.empty((n, 6))
-    z = np.empty((n, 6))
-    p = np.empty((n, 6))
-    matvec_into(diag, offd, act_i, act_j, act_p, x, q)
+    r = np.empty((n, nb))
+    q = np.empty((n, nb))
+    z = np.empty((n, nb))
+    p = np.empty((n, nb))
+    xf, rf, qf, zf, pf = x.reshape(-1), r.reshape(-1), q.reshape(-1), z.reshape(-1), p.reshape(-1)
+    m = n * nb
+    _apply(diag, offd, act_i, act_j, act_p, x, q)
     rr = 0.0
-    for k in range(n):
-        for c in range(6):
-            r[k, c] = b[k, c] - q[k, c]
-            rr += r[k, c] * r[k, c]
-    rz = _precond_into(dinv, r, z)
+    for k in range(m):
+        rf[k] = bf[k] - qf[k]
+        rr += rf[k] * rf[k]
+    rz = _precondition(dinv, r, z)
     p[:] = z
     it = 0
     tol2 = (rtol * bnorm) ** 2
     while rr > tol2 and it < maxiter:
-        matvec_into(diag, offd, act_i, act_j, act_p, p, q)
-        pq = 0.0
-        for k in range(n):
-            for c in range(6):
-                pq += p[k, c] * q[k, c]
+        _apply(diag, offd, act_i, act_j, act_p, p, q)
+        pq = _dot(pf, qf)
         alpha = rz / pq
         rr = 0.0
-        for k in range(n):
-            for c in range(6):
-                x[k, c] += alpha * p[k, c]
-                r[k, c] -= alpha * q[k, c]
-                rr += r[k, c] * r[k, c]
+        for k in range(m):
+            xf[k] += alpha * pf[k]
+            rf[k] -= alpha * qf[k]
+            rr += rf[k] * rf[k]
         it += 1
         if rr <= tol2:
             break
-        rz_new = _precond_into(dinv, r, z)
+        rz_new = _precondition(dinv, r, z)
         beta = rz_new / rz
         rz = rz_new
-        for k in range(n):
-            for c in range(6):
-                p[k, c] = z[k, c] + beta * p[k, c]
+        for k in range(m):
+            pf[k] = zf[k] + beta * pf[k]
     # true residual (guards against drift of the recurrence)
-    matvec_into(diag, offd, act_i, act_j, act_p, x, q)
+    _apply(diag, offd, act_i, act_j, act_p, x, q)
     rt = 0.0
-    for k in range(n):
-        for c in range(6):
-            e = b[k, c] - q[k, c]
-            rt += e * e
+    for k in range(m):
+        e = bf[k] - qf[k]
+        rt += e * e
     return x, it, np.sqrt(rt) / bnorm
 
 
 def to_csr(diag: np.ndarray, offd: np.ndarray, pi: np.ndarray, pj: np.ndarray, kind: np.ndarray) -> sp.csr_matrix:
-    """The full symmetric matrix in CSR (for direct solvers and tests)."""
-    n = diag.shape[0]
+    """The full symmetric matrix in CSR (for direct solvers and tests); 6×6 or 3×3 blocks."""
+    n, nb = diag.shape[0], diag.shape[1]
     act = kind != KIND_NONE
     bi = np.concatenate([np.arange(n), pj[act], pi[act]])
     bj = np.concatenate([np.arange(n), pi[act], pj[act]])
     blocks = np.concatenate([diag, offd[act], np.transpose(offd[act], (0, 2, 1))])
-    a6 = np.arange(6)
-    rows = (6 * bi[:, None, None] + a6[None, :, None]) + 0 * a6[None, None, :]
-    cols = (6 * bj[:, None, None] + a6[None, None, :]) + 0 * a6[None, :, None]
-    return sp.csr_matrix((blocks.ravel(), (rows.ravel(), cols.ravel())), shape=(6 * n, 6 * n))
+    ab = np.arange(nb)
+    rows = (nb * bi[:, None, None] + ab[None, :, None]) + 0 * ab[None, None, :]
+    cols = (nb * bj[:, None, None] + ab[None, None, :]) + 0 * ab[None, :, None]
+    return sp.csr_matrix((blocks.ravel(), (rows.ravel(), cols.ravel())), shape=(nb * n, nb * n))
 
 
 class _Base(LinearSolver):
     param_names: ClassVar[tuple[str, ...]] = ("rtol",)
+    block_sizes: ClassVar[tuple[int, ...]] = (6, 3)
 
     def __init__(self, rtol: float = 1e-10) -> None:
         if not rtol > 0:
@@ -148,14 +177,6 @@ class _Base(LinearSolver):
                 "check sd_coeff > 0 and the overlaps)"
             )
 
-    def solve_blocks(self, diag, offd, pi, pj, kind, rhs, x0=None):
-        """Solve R x = rhs with rhs (N, 6) or (k, N, 6)."""
-        raise NotImplementedError
-
-    def solve(self, matrix, rhs, x0=None):
-        diag, offd, pi, pj, kind = matrix
-        return self.solve_blocks(diag, offd, pi, pj, kind, rhs, x0)
-
 
 class DirectSolver(_Base):
     """Direct sparse solve with residual check (SuperLU, or PARDISO when installed)."""
@@ -169,10 +190,10 @@ class DirectSolver(_Base):
 
     def solve_blocks(self, diag, offd, pi, pj, kind, rhs, x0=None):
         a = to_csr(diag, offd, pi, pj, kind)
-        n = diag.shape[0]
-        b = rhs.reshape(-1, 6 * n).T
+        size = diag.shape[0] * diag.shape[1]
+        b = rhs.reshape(-1, size).T
         x = self._factor_solve(a, np.ascontiguousarray(b))
-        x = x.reshape(6 * n, -1)
+        x = x.reshape(size, -1)
         for k in range(x.shape[1]):
             self._check(a, x[:, k], b[:, k])
         return x.T.reshape(rhs.shape)

@@ -24,7 +24,7 @@ import numpy as np
 from ..errors import ConfigError, InputFileError
 from ..interfaces import Configurable
 from . import kernels as K
-from .frames import FRICTIONAL_STATES, XZ, Frame, Frames
+from .frames import FRICTIONAL_STATES, Frame, Frames
 from .results import NetworkResult
 
 _ERRMSG = {K.ERR_RANGE: "particle index out of range", K.ERR_SELF: "a particle in contact with itself",
@@ -208,18 +208,6 @@ def _sigma(frames: Frames, sxz: np.ndarray, have: bool) -> np.ndarray:
     return sxz[0].sum(axis=1) / float(np.prod(frames.box))
 
 
-def _sigma_total(frames: Frames) -> np.ndarray:
-    """:func:`_sigma` from the total xz stresslets alone (no (3, T, N) copy)."""
-    st = frames.stress
-    if "total" in st:
-        xz = np.ascontiguousarray(st["total"][:, :, XZ], dtype=np.float64)
-    elif "hydro" in st and "contact" in st:
-        xz = np.asarray(st["hydro"][:, :, XZ], np.float64) + np.asarray(st["contact"][:, :, XZ], np.float64)
-    else:
-        return np.full(len(frames), np.nan)
-    return xz.sum(axis=1) / float(np.prod(frames.box))
-
-
 def _meta(backend: GraphBackend, frames: Frames, lcc_only: bool, states) -> dict[str, Any]:
     return {"backend": backend.name, "source": frames.source, "coreness_scope": "lcc" if lcc_only else "network",
             "frictional_states": np.asarray(sorted(states), dtype=np.int64), "box": frames.box}
@@ -276,8 +264,7 @@ class NumbaBackend(GraphBackend):
         frames = as_frames(frames)
         use = _use_state(states)
         n, T = frames.n, len(frames)
-        pi = np.ascontiguousarray(frames.pairs[:, 0])
-        pj = np.ascontiguousarray(frames.pairs[:, 1])
+        pairs = np.ascontiguousarray(frames.pairs)
         kcap = K.coreness_cap(n, frames.offsets)
         stress_args = K.stress_arguments(frames)
         have_pos = frames.positions is not None
@@ -285,7 +272,7 @@ class NumbaBackend(GraphBackend):
         outs = K._alloc_outputs(T, n, kcap)
 
         def run(t0, t1):
-            return K.analyze_range(t0, t1, n, pi, pj, frames.state, frames.offsets, use, pos, have_pos,
+            return K.analyze_range(t0, t1, n, pairs, frames.state, frames.offsets, use, pos, have_pos,
                                    frames.box, frames.le_offset, *stress_args, lcc_only, kcap, *outs)
 
         nt = self._n_threads(T)
@@ -301,7 +288,7 @@ class NumbaBackend(GraphBackend):
             if err != K.ERR_OK:
                 _raise_graph_error(frames, err, err_frame, err_edge)
         (degree, coreness, n_active, zsum, z2sum, n_clusters, lcc_size, extent, perc, kmax, shell,
-         core_stress, ncc, lgc) = outs
+         core_stress, ncc, lgc, sigma_sum) = outs
         return NetworkResult.assemble(
             N=n, volume=float(np.prod(frames.box)), strain=frames.strain, shear_rate=_rates(frames),
             degree=degree, coreness=coreness, n_active=n_active, zsum=zsum, z2sum=z2sum,
@@ -310,7 +297,7 @@ class NumbaBackend(GraphBackend):
             largest_core_cluster=lgc, core_cluster_frame=np.concatenate([x[0] for x in tails]),
             core_cluster_k=np.concatenate([x[1] for x in tails]),
             core_cluster_size=np.concatenate([x[2] for x in tails]),
-            sigma_xz=_sigma_total(frames), meta=_meta(self, frames, lcc_only, states),
+            sigma_xz=sigma_sum / float(np.prod(frames.box)), meta=_meta(self, frames, lcc_only, states),
         )
 
 

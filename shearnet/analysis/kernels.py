@@ -164,52 +164,54 @@ def union_find_components(n, ei, ej):
 
 
 # ---------------------------------------------------------------------------------------
-# k-core decomposition (Batagelj & Zaversnik 2003, O(m))
+# k-core decomposition (peeling level by level, O(k_max n + m))
 # ---------------------------------------------------------------------------------------
 @njit(cache=True)
-def _core_numbers_csr(n, indptr, nbr, deg, vert, pos, binstart):
-    """Coreness of every node; ``deg`` (copy of the degrees) is overwritten with it.
+def _core_numbers_csr(n, indptr, nbr, deg, cur, queue):
+    """Coreness of every node; ``deg`` (the degrees) is overwritten with it; returns k_max.
 
-    ``vert``, ``pos`` (length n) and ``binstart`` (length max degree + 2) are scratch.
+    Level k = 1, 2, …: every remaining node with residual degree ≤ k is queued; removing a
+    node lowers its neighbours' residual degree, and one that drops to k joins the queue. The
+    nodes removed at level k have coreness k (what remains is the (k + 1)-core). Each edge is
+    seen twice in all and each level scans the nodes once: cheaper than the bucket sort of
+    Batagelj–Zaversnik for the small k_max of contact networks (measured: docs/analysis.md).
+    ``cur``, ``queue`` (n) are scratch.
     """
-    md = 0
+    alive = 0
     for v in range(n):
-        if deg[v] > md:
-            md = deg[v]
-    for d in range(md + 2):
-        binstart[d] = 0
-    for v in range(n):
-        binstart[deg[v]] += 1
-    start = 0
-    for d in range(md + 1):
-        num = binstart[d]
-        binstart[d] = start
-        start += num
-    for v in range(n):
-        pos[v] = binstart[deg[v]]
-        vert[pos[v]] = v
-        binstart[deg[v]] += 1
-    for d in range(md, 0, -1):
-        binstart[d] = binstart[d - 1]
-    binstart[0] = 0
-    for i in range(n):
-        v = vert[i]
-        dv = deg[v]
-        for p in range(indptr[v], indptr[v + 1]):
-            u = nbr[p]
-            du = deg[u]
-            if du > dv:
-                pu = pos[u]
-                pw = binstart[du]
-                w = vert[pw]
-                if u != w:
-                    pos[u] = pw
-                    vert[pu] = w
-                    pos[w] = pu
-                    vert[pw] = u
-                binstart[du] += 1
-                deg[u] = du - 1
-    return md
+        if deg[v] > 0:
+            cur[v] = deg[v]
+            alive += 1
+        else:
+            cur[v] = -1  # removed
+    km = 0
+    k = 0
+    while alive > 0:
+        k += 1
+        tail = 0
+        for v in range(n):
+            c = cur[v]
+            if c >= 0 and c <= k:
+                queue[tail] = v
+                tail += 1
+        head = 0
+        while head < tail:
+            v = queue[head]
+            head += 1
+            deg[v] = k
+            cur[v] = -1
+            for p in range(indptr[v], indptr[v + 1]):
+                w = nbr[p]
+                c = cur[w]
+                if c > k:
+                    cur[w] = c - 1
+                    if c - 1 == k:
+                        queue[tail] = w
+                        tail += 1
+        alive -= tail
+        if tail > 0:
+            km = k
+    return km
 
 
 @njit(cache=True)
@@ -222,14 +224,7 @@ def core_numbers(n, ei, ej):
         return core
     for v in range(n):
         core[v] = indptr[v + 1] - indptr[v]
-    md = 0
-    for v in range(n):
-        if core[v] > md:
-            md = core[v]
-    vert = np.empty(n, dtype=np.int64)
-    pos = np.empty(n, dtype=np.int64)
-    binstart = np.empty(md + 2, dtype=np.int64)
-    _core_numbers_csr(n, indptr, nbr, core, vert, pos, binstart)
+    _core_numbers_csr(n, indptr, nbr, core, np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64))
     return core
 
 
@@ -312,37 +307,6 @@ def unwrap_tree(order, parent, pos, box, offset):
         for c in range(3):
             u[v, c] = u[w, c] + d[c]
     return u
-
-
-@njit(cache=True)
-def unwrap_bfs(indptr, nbr, slot, ei, sep, pos, root, u, order):
-    """Unwrap the component of ``root`` by BFS: ``u[v] = u[w] ± sep[edge]`` (in place).
-
-    ``order`` (scratch, length n) receives the BFS order; returns the component size.
-    Rows of ``u`` of other nodes must hold NaN on entry (they mark "not visited").
-    """
-    for c in range(3):
-        u[root, c] = pos[root, c]
-    order[0] = root
-    head = 0
-    tail = 1
-    while head < tail:
-        v = order[head]
-        head += 1
-        for p in range(indptr[v], indptr[v + 1]):
-            w = nbr[p]
-            if u[w, 0] == u[w, 0]:  # not NaN: visited
-                continue
-            e = slot[p]
-            if ei[e] == v:
-                for c in range(3):
-                    u[w, c] = u[v, c] + sep[e, c]
-            else:
-                for c in range(3):
-                    u[w, c] = u[v, c] - sep[e, c]
-            order[tail] = w
-            tail += 1
-    return tail
 
 
 @njit(cache=True)
@@ -528,17 +492,69 @@ def _build_csr_into(n, m, ei, ej, indptr, nbr, slot, fill):
 
 
 @njit(cache=True)
-def lcc_geometry(indptr, nbr, slot, ei, ej, pos, box, offset, root, u, order, rank, mark, stamp,
-                 d, extent_t, perc_t):
-    """:func:`edge_separations` (on the LCC) + :func:`unwrap_bfs` + :func:`cluster_geometry_sep` of the
-    component of ``root`` in one BFS (same spanning tree, same results).
+def _components_unwrap(n, indptr, nbr, slot, ei, allowed, labels, queue, pos, box, offset, u, d):
+    """:func:`_components_csr` that also unwraps every component through the Lees–Edwards
+    images on its BFS tree: ``u[root] = x_root``, ``u[w] = u[v] + s`` for the tree edge (v, w)
+    with ``s`` its minimum-image separation (the tree and ``u`` are those of :func:`bfs_tree`
+    + :func:`unwrap_tree`: root = smallest node, neighbours in CSR order). ``d`` is (3) scratch.
+    """
+    hx = 0.5 * box[0]
+    hy = 0.5 * box[1]
+    hz = 0.5 * box[2]
+    for v in range(n):
+        labels[v] = -1
+    nc = 0
+    for r in range(n):
+        if not allowed[r] or labels[r] >= 0:
+            continue
+        labels[r] = nc
+        u[r, 0] = pos[r, 0]
+        u[r, 1] = pos[r, 1]
+        u[r, 2] = pos[r, 2]
+        head = 0
+        tail = 1
+        queue[0] = r
+        while head < tail:
+            v = queue[head]
+            head += 1
+            for p in range(indptr[v], indptr[v + 1]):
+                w = nbr[p]
+                if not allowed[w] or labels[w] >= 0:
+                    continue
+                labels[w] = nc
+                queue[tail] = w
+                tail += 1
+                a = ei[slot[p]]
+                b = v if a != v else w  # the edge is (a, b) as listed
+                sx = pos[b, 0] - pos[a, 0]
+                sy = pos[b, 1] - pos[a, 1]
+                sz = pos[b, 2] - pos[a, 2]
+                if abs(sx) >= hx or abs(sy) >= hy or abs(sz) >= hz:
+                    d[0] = sx
+                    d[1] = sy
+                    d[2] = sz
+                    minimum_image(d, box, offset)
+                    sx = d[0]
+                    sy = d[1]
+                    sz = d[2]
+                if a == v:
+                    u[w, 0] = u[v, 0] + sx
+                    u[w, 1] = u[v, 1] + sy
+                    u[w, 2] = u[v, 2] + sz
+                else:
+                    u[w, 0] = u[v, 0] - sx
+                    u[w, 1] = u[v, 1] - sy
+                    u[w, 2] = u[v, 2] - sz
+        nc += 1
+    return nc
 
-    Every edge is handled once, when first met: a tree edge unwraps its child, any other edge
-    (both ends already queued) contributes its winding vector. The winding group, and so the
-    percolation flags and the pivot, do not depend on the order edges are met in (see
-    :func:`cluster_geometry_sep`). Scratch: ``u`` (n, 3), ``order``/``rank``/``mark`` (n),
-    ``d`` (3); a node is visited iff ``mark[v] == stamp``. Writes ``extent_t``, ``perc_t``
-    (3 each) and returns the component size.
+
+@njit(cache=True)
+def component_geometry(n, m, ei, ej, labels, c, u, pos, box, offset, d, extent_t, perc_t):
+    """Extent and percolation flags of component ``c`` unwrapped by :func:`_components_unwrap`
+    (the single-pass form of :func:`cluster_geometry_sep`, same results): every edge of the
+    component adds its winding vector ``u_a + s - u_b`` to the group of images it reaches.
+    Writes ``extent_t``, ``perc_t`` (3 each); ``d`` is (3) scratch.
     """
     hx = 0.5 * box[0]
     hy = 0.5 * box[1]
@@ -556,115 +572,85 @@ def lcc_geometry(indptr, nbr, slot, ei, ej, pos, box, offset, root, u, order, ra
     px = 0
     pz = 0
     cnt = 0
-    lo0 = hi0 = u[root, 0] = pos[root, 0]
-    lo1 = hi1 = u[root, 1] = pos[root, 1]
-    lo2 = hi2 = u[root, 2] = pos[root, 2]
-    mark[root] = stamp
-    rank[root] = 0
-    order[0] = root
-    head = 0
-    tail = 1
-    while head < tail:
-        v = order[head]
-        head += 1
-        for p in range(indptr[v], indptr[v + 1]):
-            w = nbr[p]
-            tree = mark[w] != stamp
-            if not tree and rank[w] < head - 1:
-                continue  # met before, from w
-            e = slot[p]
-            a = ei[e]
-            b = ej[e]
-            cnt += 1
-            sx = pos[b, 0] - pos[a, 0]
-            sy = pos[b, 1] - pos[a, 1]
-            sz = pos[b, 2] - pos[a, 2]
-            if abs(sx) >= hx or abs(sy) >= hy or abs(sz) >= hz:
-                d[0] = sx
-                d[1] = sy
-                d[2] = sz
-                minimum_image(d, box, offset)
-                sx = d[0]
-                sy = d[1]
-                sz = d[2]
-            if tree:
-                if a == v:
-                    x = u[v, 0] + sx
-                    y = u[v, 1] + sy
-                    z = u[v, 2] + sz
-                else:
-                    x = u[v, 0] - sx
-                    y = u[v, 1] - sy
-                    z = u[v, 2] - sz
-                u[w, 0] = x
-                u[w, 1] = y
-                u[w, 2] = z
-                if x < lo0:
-                    lo0 = x
-                if x > hi0:
-                    hi0 = x
-                if y < lo1:
-                    lo1 = y
-                if y > hi1:
-                    hi1 = y
-                if z < lo2:
-                    lo2 = z
-                if z > hi2:
-                    hi2 = z
-                mark[w] = stamp
-                rank[w] = tail
-                order[tail] = w
-                tail += 1
-                continue
-            dz = u[a, 2] + sz - u[b, 2]
-            dy = u[a, 1] + sy - u[b, 1]
-            dx = u[a, 0] + sx - u[b, 0]
-            if abs(dz) < qz and abs(dy) < qy and abs(dx) < qx:
-                continue
-            gz = np.int64(np.floor(dz * ilz + 0.5))
-            gy = np.int64(np.floor(dy * ily + 0.5))
-            gx = np.int64(np.floor((dx - gz * offset) * ilx + 0.5))
-            if gy != 0:
-                p1 = True
-            if gz == 0:
-                if gx != 0:
-                    p0 = True
-                continue
-            p2 = True
-            if not have_pivot:
-                have_pivot = True
-                if gz < 0:
-                    gx, gz = -gx, -gz
-                px, pz = gx, gz
-                continue
-            g, ca, cb = _egcd(pz, gz)
-            kx = (gz // g) * px - (pz // g) * gx
-            if kx != 0:
+    for e in range(m):
+        a = ei[e]
+        if labels[a] != c:
+            continue
+        b = ej[e]
+        cnt += 1
+        sx = pos[b, 0] - pos[a, 0]
+        sy = pos[b, 1] - pos[a, 1]
+        sz = pos[b, 2] - pos[a, 2]
+        if abs(sx) >= hx or abs(sy) >= hy or abs(sz) >= hz:
+            d[0] = sx
+            d[1] = sy
+            d[2] = sz
+            minimum_image(d, box, offset)
+            sx = d[0]
+            sy = d[1]
+            sz = d[2]
+        dz = u[a, 2] + sz - u[b, 2]
+        dy = u[a, 1] + sy - u[b, 1]
+        dx = u[a, 0] + sx - u[b, 0]
+        if abs(dz) < qz and abs(dy) < qy and abs(dx) < qx:
+            continue  # w = 0 (tree edges, and every loop that closes within the cell)
+        gz = np.int64(np.floor(dz * ilz + 0.5))
+        gy = np.int64(np.floor(dy * ily + 0.5))
+        gx = np.int64(np.floor((dx - gz * offset) * ilx + 0.5))
+        if gy != 0:
+            p1 = True
+        if gz == 0:
+            if gx != 0:
                 p0 = True
-            px, pz = ca * px + cb * gx, g
-    for c in range(3):
-        extent_t[c] = 0.0
+            continue
+        p2 = True
+        if not have_pivot:
+            have_pivot = True
+            if gz < 0:
+                gx, gz = -gx, -gz
+            px, pz = gx, gz
+            continue
+        g, ca, cb = _egcd(pz, gz)
+        kx = (gz // g) * px - (pz // g) * gx
+        if kx != 0:
+            p0 = True
+        px, pz = ca * px + cb * gx, g
+    for k in range(3):
+        extent_t[k] = 0.0
+        perc_t[k] = False
+    if cnt == 0:
+        return
     perc_t[0] = p0
     perc_t[1] = p1
     perc_t[2] = p2
-    if cnt == 0:
-        perc_t[0] = False
-        perc_t[1] = False
-        perc_t[2] = False
-        return tail
-    lo3 = np.inf
-    hi3 = -np.inf
-    if p2 and not p0:
-        slope = 0.0
-        if have_pivot:
-            slope = (px * box[0] + pz * offset) / (pz * box[2])
-        for i in range(tail):
-            v = order[i]
-            xs = u[v, 0] - slope * u[v, 2]
-            if xs < lo3:
-                lo3 = xs
-            if xs > hi3:
-                hi3 = xs
+    slope = 0.0
+    if p2 and not p0 and have_pivot:
+        slope = (px * box[0] + pz * offset) / (pz * box[2])
+    lo0 = lo1 = lo2 = lo3 = np.inf
+    hi0 = hi1 = hi2 = hi3 = -np.inf
+    for v in range(n):
+        if labels[v] != c:
+            continue
+        x = u[v, 0]
+        y = u[v, 1]
+        z = u[v, 2]
+        xs = x - slope * z
+        if x < lo0:
+            lo0 = x
+        if x > hi0:
+            hi0 = x
+        if y < lo1:
+            lo1 = y
+        if y > hi1:
+            hi1 = y
+        if z < lo2:
+            lo2 = z
+        if z > hi2:
+            hi2 = z
+        if xs < lo3:
+            lo3 = xs
+        if xs > hi3:
+            hi3 = xs
     if p0:
         extent_t[0] = 1.0
     else:
@@ -680,34 +666,23 @@ def lcc_geometry(indptr, nbr, slot, ei, ej, pos, box, offset, root, u, order, ra
     else:
         span = (hi2 - lo2) / box[2]
         extent_t[2] = span if span < 1.0 else 1.0
-    return tail
 
 
 @njit(cache=True)
-def max_frame_degree(n, pi, pj, state, offsets, use_state):
-    """Largest degree over all frames (edges with ``use_state[state]``)."""
-    deg = np.zeros(n, dtype=np.int64)
+def degree_histogram(degree, sel):
+    """Counts of every degree value over the frames with ``sel[t]`` (``degree``: (T, N))."""
     md = 0
-    for t in range(offsets.shape[0] - 1):
-        for e in range(offsets[t], offsets[t + 1]):
-            s = state[e]
-            if s >= 0 and s < use_state.shape[0] and use_state[s]:
-                deg[pi[e]] += 1
-                deg[pj[e]] += 1
-        for e in range(offsets[t], offsets[t + 1]):
-            s = state[e]
-            if s >= 0 and s < use_state.shape[0] and use_state[s]:
-                a = pi[e]
-                b = pj[e]
-                if a >= 0 and a < n and deg[a] > md:
-                    md = deg[a]
-                if b >= 0 and b < n and deg[b] > md:
-                    md = deg[b]
-                if a >= 0 and a < n:
-                    deg[a] = 0
-                if b >= 0 and b < n:
-                    deg[b] = 0
-    return md
+    for t in range(degree.shape[0]):
+        if sel[t]:
+            for v in range(degree.shape[1]):
+                if degree[t, v] > md:
+                    md = degree[t, v]
+    h = np.zeros(md + 1, dtype=np.int64)
+    for t in range(degree.shape[0]):
+        if sel[t]:
+            for v in range(degree.shape[1]):
+                h[degree[t, v]] += 1
+    return h
 
 
 @njit(cache=True)
@@ -745,24 +720,27 @@ def _alloc_outputs(T, n, kcap):
         np.full((3, T, kcap), np.nan),               # core_stress
         np.zeros((T, kcap), dtype=np.int64),         # n_core_clusters
         np.zeros((T, kcap), dtype=np.int64),         # largest_core_cluster
+        np.full(T, np.nan),                          # sigma_sum
     )
 
 
 @njit(cache=True, nogil=True)
-def analyze_range(t0, t1, n, pi, pj, state, offsets, use_state, positions, has_pos, box, le_offset,
+def analyze_range(t0, t1, n, pairs, state, offsets, use_state, positions, has_pos, box, le_offset,
                   s_tot, s_hyd, s_con, smode, scol, lcc_only, kcap, degree, coreness, n_active, zsum,
                   z2sum, n_clusters, lcc_size, extent, perc, kmax, shell, core_stress, n_core_clusters,
-                  largest_core_cluster):
+                  largest_core_cluster, sigma_sum):
     """Every per-frame measure of frames ``t0 <= t < t1``, written into the output arrays.
 
+    ``pairs`` (E, 2) are the contacts of all frames, frame t owning ``offsets[t]:offsets[t+1]``.
     ``positions`` is (T, N, 3) (ignored unless ``has_pos``). Stress: ``s_tot``, ``s_hyd``,
     ``s_con`` are the (T, N, ·) per-particle stresslets (total, hydro, contact), of which column
     ``scol`` (xz) is used; ``smode[g]`` says how part ``g`` is obtained: 0 missing (its core
     stress stays NaN), 1 from its own array, 2 (total only) as hydro + contact — as
     :meth:`Frames.stress_xz`, without copying. ``kcap`` bounds the coreness + 1 (e.g. max degree
     + 1). With ``lcc_only`` coreness is computed within the largest connected component (paper
-    §IV), otherwise within the whole network. Releases the GIL, so disjoint frame ranges can
-    run in parallel threads. Scratch is allocated once per call.
+    §IV), otherwise within the whole network. ``sigma_sum[t]`` receives Σ_i σ_i^xz of the total
+    (NaN without it). Releases the GIL, so disjoint frame ranges can run in parallel threads.
+    Scratch is allocated once per call.
 
     Returns ``(cl_frame, cl_k, cl_size, err, err_frame, err_edge)``: the k-core clusters of
     the range (frame, k, size) and the first invalid contact list found (``ERR_*`` code).
@@ -784,16 +762,13 @@ def analyze_range(t0, t1, n, pi, pj, state, offsets, use_state, positions, has_p
     slot = np.empty(2 * mmax, dtype=np.int64)
     fill = np.empty(n, dtype=np.int64)
     labels = np.empty(n, dtype=np.int64)
-    klabels = np.empty(n, dtype=np.int64)
     queue = np.empty(n, dtype=np.int64)
-    rank = np.empty(n, dtype=np.int64)
-    mark = np.zeros(n, dtype=np.int64)
     allowed = np.empty(n, dtype=np.bool_)
     deg = np.empty(n, dtype=np.int64)
-    vert = np.empty(n, dtype=np.int64)
-    posi = np.empty(n, dtype=np.int64)
-    binstart = np.empty(n + 2, dtype=np.int64)
+    cur = np.empty(n, dtype=np.int64)
+    klabels = np.empty(n, dtype=np.int64)
     csize = np.empty(n + 1, dtype=np.int64)
+    lmap = np.empty(n + 1, dtype=np.int64)
     u = np.empty((n, 3))
     pbuf = np.empty((n, 3))
     dsc = np.empty(3)
@@ -808,8 +783,8 @@ def analyze_range(t0, t1, n, pi, pj, state, offsets, use_state, positions, has_p
         for e in range(offsets[t], offsets[t + 1]):
             st = state[e]
             if st >= 0 and st < nus and use_state[st]:
-                ei[m] = pi[e]
-                ej[m] = pj[e]
+                ei[m] = pairs[e, 0]
+                ej[m] = pairs[e, 1]
                 eid[m] = e
                 m += 1
         code, bad = _build_csr_into(n, m, ei, ej, indptr, nbr, slot, fill)
@@ -834,8 +809,17 @@ def analyze_range(t0, t1, n, pi, pj, state, offsets, use_state, positions, has_p
         n_active[t] = na
         zsum[t] = s1
         z2sum[t] = s2
-        # components of the network (particles with Z_i > 0)
-        nc = _components_csr(n, indptr, nbr, allowed, labels, queue)
+        # components of the network (particles with Z_i > 0), unwrapped on their BFS trees
+        if has_pos:
+            # a sequential copy streams the frame's positions into cache (the BFS reads them
+            # in random order)
+            for v in range(n):
+                for c in range(3):
+                    pbuf[v, c] = positions[t, v, c]
+            nc = _components_unwrap(n, indptr, nbr, slot, ei, allowed, labels, queue, pbuf, box, le_offset[t],
+                                    u, dsc)
+        else:
+            nc = _components_csr(n, indptr, nbr, allowed, labels, queue)
         n_clusters[t] = nc
         for c in range(nc):
             csize[c] = 0
@@ -851,7 +835,7 @@ def analyze_range(t0, t1, n, pi, pj, state, offsets, use_state, positions, has_p
         lcc_size[t] = bsize
         # coreness (deg is overwritten with it), restricted to the scope
         if m > 0:
-            _core_numbers_csr(n, indptr, nbr, deg, vert, posi, binstart)
+            _core_numbers_csr(n, indptr, nbr, deg, cur, queue)
         km = 0
         for v in range(n):
             if lcc_only and labels[v] != best:
@@ -868,13 +852,20 @@ def analyze_range(t0, t1, n, pi, pj, state, offsets, use_state, positions, has_p
                     continue  # NaN, as the missing part's stresslets
                 for k in range(km + 1):
                     core_stress[g, t, k] = 0.0
+                tot = 0.0
                 if mode == 2:
                     for v in range(n):
-                        core_stress[g, t, deg[v]] += s_hyd[t, v, scol] + s_con[t, v, scol]
+                        x = s_hyd[t, v, scol] + s_con[t, v, scol]
+                        core_stress[g, t, deg[v]] += x
+                        tot += x
                 else:
                     sg = s_tot if g == 0 else (s_hyd if g == 1 else s_con)
                     for v in range(n):
-                        core_stress[g, t, deg[v]] += sg[t, v, scol]
+                        x = sg[t, v, scol]
+                        core_stress[g, t, deg[v]] += x
+                        tot += x
+                if g == 0:
+                    sigma_sum[t] = tot
                 for k in range(km + 1):
                     if shell[t, k] > 0:
                         core_stress[g, t, k] *= n / shell[t, k]
@@ -893,10 +884,31 @@ def analyze_range(t0, t1, n, pi, pj, state, offsets, use_state, positions, has_p
                 largest_core_cluster[t, k] = bsize
                 for c in range(nc):
                     cl_frame, cl_k, cl_size, ncl = _push_cluster(cl_frame, cl_k, cl_size, ncl, t, k, csize[c])
-        for k in range(2, km + 1):
+        # k = 2: peeling leaves keeps a graph connected, so the 2-core clusters are the scope's
+        # components restricted to coreness >= 2 (numbered by their smallest 2-core node)
+        if km >= 2:
+            for c in range(nc + 1):
+                lmap[c] = -1
+            n2 = 0
+            for v in range(n):
+                if deg[v] >= 2:
+                    c = labels[v]
+                    if lmap[c] < 0:
+                        lmap[c] = n2
+                        csize[n2] = 0
+                        n2 += 1
+                    csize[lmap[c]] += 1
+            n_core_clusters[t, 2] = n2
+            lg = 0
+            for c in range(n2):
+                if csize[c] > lg:
+                    lg = csize[c]
+                cl_frame, cl_k, cl_size, ncl = _push_cluster(cl_frame, cl_k, cl_size, ncl, t, 2, csize[c])
+            largest_core_cluster[t, 2] = lg
+        for k in range(3, km + 1):
             for v in range(n):
                 allowed[v] = deg[v] >= k
-            nk = _components_csr(n, indptr, nbr, allowed, klabels, queue)
+            nk = _components_csr(n, indptr, nbr, allowed, klabels, cur)  # cur: free scratch by now
             for c in range(nk):
                 csize[c] = 0
             for v in range(n):
@@ -909,21 +921,9 @@ def analyze_range(t0, t1, n, pi, pj, state, offsets, use_state, positions, has_p
                     lg = csize[c]
                 cl_frame, cl_k, cl_size, ncl = _push_cluster(cl_frame, cl_k, cl_size, ncl, t, k, csize[c])
             largest_core_cluster[t, k] = lg
-        # geometry of the LCC (its smallest node is the root, as in unwrap_bfs)
-        if has_pos and best >= 0:
-            root = 0
-            while labels[root] != best:
-                root += 1
-            # a sequential copy streams the frame's positions into cache (the BFS reads them
-            # in random order)
-            for v in range(n):
-                for c in range(3):
-                    pbuf[v, c] = positions[t, v, c]
-            lcc_geometry(indptr, nbr, slot, ei, ej, pbuf, box, le_offset[t], root, u, queue,
-                         rank, mark, t + 1, dsc, extent[t], perc[t])
-        elif has_pos:
-            for c in range(3):
-                extent[t, c] = 0.0
+        # geometry of the LCC, unwrapped by the component search above
+        if has_pos:
+            component_geometry(n, m, ei, ej, labels, best, u, pbuf, box, le_offset[t], dsc, extent[t], perc[t])
     return cl_frame[:ncl], cl_k[:ncl], cl_size[:ncl], err, err_frame, err_edge
 
 
@@ -955,14 +955,3 @@ def coreness_cap(n, offsets):
     while k * (k + 1) // 2 > mmax:
         k -= 1
     return max(0, min(k, n - 1)) + 1
-
-
-def analyze_batch(n, pi, pj, state, offsets, use_state, positions, has_pos, box, le_offset,
-                  s_tot, s_hyd, s_con, smode, scol, lcc_only, kcap):
-    """All frames serially in one compiled call; returns the outputs followed by
-    ``(cl_frame, cl_k, cl_size, err, err_frame, err_edge)``."""
-    T = offsets.shape[0] - 1
-    outs = _alloc_outputs(T, n, kcap)
-    tail = analyze_range(0, T, n, pi, pj, state, offsets, use_state, positions, has_pos, box, le_offset,
-                         s_tot, s_hyd, s_con, smode, scol, lcc_only, kcap, *outs)
-    return outs + tail

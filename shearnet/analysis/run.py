@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, NotComputedError
+from .kernels import degree_histogram
 from .results import NetworkResult
 
 #: scalar per-frame series averaged over time
@@ -97,8 +98,8 @@ class RunStatistics:
     def degree_distribution(self) -> np.ndarray:
         """P(Z_i), normalised by N·T (paper §III A)."""
         res, sel = self._need()
-        d = res.degree[sel]
-        return np.bincount(d.ravel(), minlength=1) / d.size
+        counts = degree_histogram(np.ascontiguousarray(res.degree), np.ascontiguousarray(sel))
+        return counts / (int(sel.sum()) * res.N)
 
     def distribution(self, name: str, k: int | None = None, bins: int | np.ndarray = 50,
                      range: tuple[float, float] | None = None) -> tuple[np.ndarray, np.ndarray]:

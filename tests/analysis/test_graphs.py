@@ -68,6 +68,18 @@ def test_nested_cores_whole_network(backend):
     assert sorted(r.core_cluster_sizes(0, 2).tolist()) == [3, 7]
 
 
+def test_two_core_clusters_numbered_by_their_smallest_member(backend):
+    # component A: tail 0-4 onto the 4-cycle 4-5-6-7 (2-core {4..7}); component B: triangle 1-2-3.
+    # A holds the smallest node but B the smallest 2-core node, so B's 2-core cluster comes first.
+    edges = [(0, 4), (4, 5), (5, 6), (6, 7), (7, 4), (1, 2), (2, 3), (3, 1)]
+    r = backend.analyze(graph_frame(8, edges), lcc_only=False)
+    assert r.coreness[0].tolist() == [1, 2, 2, 2, 2, 2, 2, 2]
+    assert r.core_cluster_sizes(0, 2).tolist() == [3, 4]
+    assert r.core_cluster_sizes(0, 1).tolist() == [5, 3]
+    lcc = backend.analyze(graph_frame(8, edges))
+    assert lcc.core_cluster_sizes(0, 2).tolist() == [4] and lcc.coreness[0].tolist() == [1, 0, 0, 0, 2, 2, 2, 2]
+
+
 def test_two_three_cores_joined_by_a_path(backend):
     k4a = [(a, b) for a in range(4) for b in range(a + 1, 4)]
     k4b = [(a + 6, b + 6) for a, b in k4a]

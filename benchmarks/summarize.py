@@ -26,6 +26,9 @@ TIMERS = ("search", "geometry", "contacts", "assembly", "solve", "stress", "outp
 SKIPS = {
     "full": "— (the paper's scene: critical load μ = 1, tangential lubrication, no repulsion)",
     "frictionless": "slip/stretch kernel, tangential springs, Coulomb bookkeeping; slip speed in the step control",
+    "frictionless_normal": "as frictionless, with normal lubrication: rotations decouple, the 3N translational "
+                           "system (3×3 blocks) replaces the 6N one, ω = 0",
+    "frictionless_normal_6n": "as frictionless_normal but forced through the full 6N system (the reduction off)",
     "lubrication_normal": "tangential and rotational lubrication blocks (squeeze only)",
     "lubrication_none": "all lubrication: R is Stokes drag + contact dashpots only",
     "with_repulsion": "(adds) the repulsive force kernel and its right-hand side",

@@ -1,4 +1,4 @@
-"""Skip what a scene doesn't need, measured (issue 6; issue 4 item 4).
+"""Skip what a scene doesn't need, measured (issue 6; issue 4 item 4: the frictionless scene).
 
 All variants start from the same thickened N = 500 checkpoint (γ = 0.6 at 0.1 cl; frictional
 contact network present, so friction and contacts matter) and take the same number of
@@ -25,6 +25,9 @@ CONTACT = {"kn": "50000h", "kt": "25000h", "contact_relaxation_time": "-1h", "co
 VARIANTS = {
     "full": {},
     "frictionless": {"contact": {"model": "frictionless", **CONTACT}},
+    # the frictionless scene as LF_DEM runs it (normal lubrication): the engine solves 3N, not 6N
+    "frictionless_normal": {"contact": {"model": "frictionless", **CONTACT}, "hydro": {"lubrication": "normal"}},
+    "frictionless_normal_6n": {"contact": {"model": "frictionless", **CONTACT}, "hydro": {"lubrication": "normal"}},
     "lubrication_normal": {"hydro": {"lubrication": "normal"}},
     "lubrication_none": {"hydro": {"lubrication": "none"},
                          "contact": {"model": "critical_load", "mu": 1.0, "critical_load": "1cl", "kn": "50000h",
@@ -45,6 +48,9 @@ def test_step_cost_by_variant(benchmark):
     for v, sec in VARIANTS.items():
         sim, _ = S.thickened_sim("0.1cl", **sec)
         counter = S.use_counting_solver(sim)
+        if v == "frictionless_normal_6n":
+            sim.translational = False
+        assert sim.translational == (v == "frictionless_normal")
         S.measure_window(sim, 0.0, steps=2)  # warm-up (and first update of the variant's contact law)
         sims[v] = (sim, counter, [])
 
@@ -69,7 +75,7 @@ def test_step_cost_by_variant(benchmark):
                   "timers_ms_per_step_min": {k: min(1e3 * r["timers"][k] / r["steps"] for r in out)
                                              for k in out[0]["timers"]},
                   "steps_per_strain": sum(r["steps"] for r in out) / sum(r["strain"] for r in out),
-                  "tangential": bool(sim.tangential)}
+                  "tangential": bool(sim.tangential), "translational": bool(sim.translational)}
     benchmark.extra_info.update(variants=res, rounds=ROUNDS, steps_per_round=STEPS, n=500,
                                 loadavg=S.provenance()["loadavg_1min"])
 
@@ -93,6 +99,9 @@ def test_sample_operations_vs_step(benchmark, tmp_path):
 
     def sample():
         sim._invalidate()  # force the component solves, as at a real sample instant
+        # from a cold start: repeated on one state, the warm start would be the exact answer
+        # (a real sample starts from the previous sample's solutions, 0.01 strain earlier)
+        sim._last_components = None
         return sim.sample(per_particle=True)
 
     out = {}

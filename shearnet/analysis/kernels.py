@@ -324,128 +324,18 @@ def _egcd(a, b):
 
 
 @njit(cache=True)
-def cluster_geometry_sep(ei, ej, sep, members, u, box, offset):
-    """Extent (fraction of box side, x y z) and percolation flags of an unwrapped cluster.
-
-    ``sep[e]`` is the minimum-image separation ``x_j - x_i`` of edge ``e`` (rows of edges
-    outside the cluster are not read). Every edge inside the cluster is checked:
-    ``w = u_i + sep - u_j`` must be a
-    lattice vector of the sheared cell, ``(n_x L_x + n_z δ, n_y L_y, n_z L_z)``; these
-    winding vectors generate the group G of images the cluster is connected to, so what
-    follows does not depend on the spanning tree used for unwrapping:
-
-    * z, y: the cluster percolates if some element of G has ``n_z ≠ 0`` (``n_y ≠ 0``);
-    * x: if G holds an image in the *same layer of cells* (``n_z = 0``) with ``n_x ≠ 0``.
-      (For ``n_z ≠ 0`` the x index depends on whether δ is taken in [0, L_x) or shifted by
-      L_x, so it cannot define x percolation.) The layer part of G is found by integer
-      elimination of the z index (extended Euclid), which leaves one z pivot ``P``.
-
-    Extent: 1 along a percolating direction, else ``min(1, span/L)`` of the unwrapped
-    coordinates; for x in a cluster that percolates along z only, the span is taken of
-    ``x - (P_x/P_z) z`` (the frame sheared along the cluster's own winding vector, in which
-    the unwrapped cluster is unique).
-    """
-    perc = np.zeros(3, dtype=np.bool_)
-    extent = np.zeros(3)
-    ilx = 1.0 / box[0]
-    ily = 1.0 / box[1]
-    ilz = 1.0 / box[2]
-    cnt = 0
-    have_pivot = False
-    px = 0
-    pz = 0
-    for e in range(ei.shape[0]):
-        a = ei[e]
-        b = ej[e]
-        if not (members[a] and members[b]):
-            continue
-        cnt += 1
-        dz = u[a, 2] + sep[e, 2] - u[b, 2]
-        dy = u[a, 1] + sep[e, 1] - u[b, 1]
-        dx = u[a, 0] + sep[e, 0] - u[b, 0]
-        if abs(dz) < 0.25 * box[2] and abs(dy) < 0.25 * box[1] and abs(dx) < 0.25 * box[0]:
-            continue  # w = 0 (tree edges, and every loop that closes within the cell)
-        gz = np.int64(np.floor(dz * ilz + 0.5))
-        gy = np.int64(np.floor(dy * ily + 0.5))
-        gx = np.int64(np.floor((dx - gz * offset) * ilx + 0.5))
-        if gy != 0:
-            perc[1] = True
-        if gz == 0:
-            if gx != 0:
-                perc[0] = True
-            continue
-        perc[2] = True
-        if not have_pivot:
-            have_pivot = True
-            if gz < 0:
-                gx, gz = -gx, -gz
-            px, pz = gx, gz
-            continue
-        g, ca, cb = _egcd(pz, gz)
-        # kernel element (gz/g) P - (pz/g) w has n_z = 0
-        kx = (gz // g) * px - (pz // g) * gx
-        if kx != 0:
-            perc[0] = True
-        px, pz = ca * px + cb * gx, g
-    if cnt == 0:
-        return extent, perc
-    lo = np.full(4, np.inf)
-    hi = np.full(4, -np.inf)
-    slope = 0.0
-    if have_pivot:
-        slope = (px * box[0] + pz * offset) / (pz * box[2])
-    for v in range(members.shape[0]):
-        if not members[v]:
-            continue
-        for c in range(3):
-            if u[v, c] < lo[c]:
-                lo[c] = u[v, c]
-            if u[v, c] > hi[c]:
-                hi[c] = u[v, c]
-        xs = u[v, 0] - slope * u[v, 2]
-        if xs < lo[3]:
-            lo[3] = xs
-        if xs > hi[3]:
-            hi[3] = xs
-    for c in range(3):
-        if perc[c]:
-            extent[c] = 1.0
-        else:
-            cc = 3 if (c == 0 and perc[2]) else c
-            span = (hi[cc] - lo[cc]) / box[c]
-            extent[c] = span if span < 1.0 else 1.0
-    return extent, perc
-
-
-@njit(cache=True)
-def edge_separations(ei, ej, members, pos, box, offset):
-    """Minimum-image separations ``x_j - x_i`` of the edges with both ends in ``members``."""
-    sep = np.zeros((ei.shape[0], 3))
-    d = np.empty(3)
-    for e in range(ei.shape[0]):
-        a = ei[e]
-        b = ej[e]
-        if not (members[a] and members[b]):
-            continue
-        # contacts are short: a raw separation strictly within half a box side in every
-        # component is its own minimum image, so minimum_image is needed only across a face
-        far = False
-        for c in range(3):
-            d[c] = pos[b, c] - pos[a, c]
-            if abs(d[c]) >= 0.5 * box[c]:
-                far = True
-        if far:
-            minimum_image(d, box, offset)
-        for c in range(3):
-            sep[e, c] = d[c]
-    return sep
-
-
-@njit(cache=True)
 def cluster_geometry(ei, ej, members, u, pos, box, offset):
-    """:func:`cluster_geometry_sep` from positions (extent (3), percolating (3))."""
-    sep = edge_separations(ei, ej, members, pos, box, offset)
-    return cluster_geometry_sep(ei, ej, sep, members, u, box, offset)
+    """:func:`component_geometry` of the cluster ``members`` (bool, n) unwrapped as ``u``
+    (e.g. by :func:`unwrap_tree`); returns (extent (3), percolating (3))."""
+    n = members.shape[0]
+    labels = np.full(n, -1, dtype=np.int64)
+    for v in range(n):
+        if members[v]:
+            labels[v] = 0
+    extent = np.zeros(3)
+    perc = np.zeros(3, dtype=np.bool_)
+    component_geometry(n, ei.shape[0], ei, ej, labels, 0, u, pos, box, offset, np.empty(3), extent, perc)
+    return extent, perc
 
 
 @njit(cache=True)
@@ -491,6 +381,22 @@ def _build_csr_into(n, m, ei, ej, indptr, nbr, slot, fill):
     return ERR_OK, -1
 
 
+@njit(cache=True, inline="always")
+def _separation(pos, a, b, hx, hy, hz, box, offset, d):
+    """Minimum-image ``x_b - x_a``; contacts are short, so a raw separation strictly within half
+    a box side in every component is its own minimum image (``d``: (3) scratch)."""
+    sx = pos[b, 0] - pos[a, 0]
+    sy = pos[b, 1] - pos[a, 1]
+    sz = pos[b, 2] - pos[a, 2]
+    if abs(sx) >= hx or abs(sy) >= hy or abs(sz) >= hz:
+        d[0] = sx
+        d[1] = sy
+        d[2] = sz
+        minimum_image(d, box, offset)
+        return d[0], d[1], d[2]
+    return sx, sy, sz
+
+
 @njit(cache=True)
 def _components_unwrap(n, indptr, nbr, slot, ei, allowed, labels, queue, pos, box, offset, u, d):
     """:func:`_components_csr` that also unwraps every component through the Lees–Edwards
@@ -526,17 +432,7 @@ def _components_unwrap(n, indptr, nbr, slot, ei, allowed, labels, queue, pos, bo
                 tail += 1
                 a = ei[slot[p]]
                 b = v if a != v else w  # the edge is (a, b) as listed
-                sx = pos[b, 0] - pos[a, 0]
-                sy = pos[b, 1] - pos[a, 1]
-                sz = pos[b, 2] - pos[a, 2]
-                if abs(sx) >= hx or abs(sy) >= hy or abs(sz) >= hz:
-                    d[0] = sx
-                    d[1] = sy
-                    d[2] = sz
-                    minimum_image(d, box, offset)
-                    sx = d[0]
-                    sy = d[1]
-                    sz = d[2]
+                sx, sy, sz = _separation(pos, a, b, hx, hy, hz, box, offset, d)
                 if a == v:
                     u[w, 0] = u[v, 0] + sx
                     u[w, 1] = u[v, 1] + sy
@@ -551,10 +447,25 @@ def _components_unwrap(n, indptr, nbr, slot, ei, allowed, labels, queue, pos, bo
 
 @njit(cache=True)
 def component_geometry(n, m, ei, ej, labels, c, u, pos, box, offset, d, extent_t, perc_t):
-    """Extent and percolation flags of component ``c`` unwrapped by :func:`_components_unwrap`
-    (the single-pass form of :func:`cluster_geometry_sep`, same results): every edge of the
-    component adds its winding vector ``u_a + s - u_b`` to the group of images it reaches.
-    Writes ``extent_t``, ``perc_t`` (3 each); ``d`` is (3) scratch.
+    """Extent (fraction of box side, x y z) and percolation flags of component ``c``
+    (``labels``) of the first ``m`` edges, unwrapped as ``u`` (e.g. by :func:`_components_unwrap`).
+
+    Every edge (i, j) of the component is checked: with ``s`` its minimum-image separation
+    ``x_j - x_i``, ``w = u_i + s - u_j`` must be a
+    lattice vector of the sheared cell, ``(n_x L_x + n_z δ, n_y L_y, n_z L_z)``; these
+    winding vectors generate the group G of images the cluster is connected to, so what
+    follows does not depend on the spanning tree used for unwrapping:
+
+    * z, y: the cluster percolates if some element of G has ``n_z ≠ 0`` (``n_y ≠ 0``);
+    * x: if G holds an image in the *same layer of cells* (``n_z = 0``) with ``n_x ≠ 0``.
+      (For ``n_z ≠ 0`` the x index depends on whether δ is taken in [0, L_x) or shifted by
+      L_x, so it cannot define x percolation.) The layer part of G is found by integer
+      elimination of the z index (extended Euclid), which leaves one z pivot ``P``.
+
+    Extent: 1 along a percolating direction, else ``min(1, span/L)`` of the unwrapped
+    coordinates; for x in a cluster that percolates along z only, the span is taken of
+    ``x - (P_x/P_z) z`` (the frame sheared along the cluster's own winding vector, in which
+    the unwrapped cluster is unique). Writes ``extent_t``, ``perc_t`` (3 each); ``d`` is (3) scratch.
     """
     hx = 0.5 * box[0]
     hy = 0.5 * box[1]
@@ -578,17 +489,7 @@ def component_geometry(n, m, ei, ej, labels, c, u, pos, box, offset, d, extent_t
             continue
         b = ej[e]
         cnt += 1
-        sx = pos[b, 0] - pos[a, 0]
-        sy = pos[b, 1] - pos[a, 1]
-        sz = pos[b, 2] - pos[a, 2]
-        if abs(sx) >= hx or abs(sy) >= hy or abs(sz) >= hz:
-            d[0] = sx
-            d[1] = sy
-            d[2] = sz
-            minimum_image(d, box, offset)
-            sx = d[0]
-            sy = d[1]
-            sz = d[2]
+        sx, sy, sz = _separation(pos, a, b, hx, hy, hz, box, offset, d)
         dz = u[a, 2] + sz - u[b, 2]
         dy = u[a, 1] + sy - u[b, 1]
         dx = u[a, 0] + sx - u[b, 0]

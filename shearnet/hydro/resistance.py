@@ -199,7 +199,10 @@ def matvec_into(diag, offd, act_i, act_j, act_p, x, y):
 
 @njit(cache=True)
 def matvec3_into(diag, offd, act_i, act_j, act_p, x, y):
-    """:func:`matvec_into` for the translational system (3×3 blocks, x, y of shape (N, 3))."""
+    """:func:`matvec_into` for the translational system (3×3 blocks, x, y of shape (N, 3)).
+
+    A separate kernel on purpose: one kernel with the block size as a run-time value made the
+    6×6 product 50 % slower (numba cannot unroll the inner loops)."""
     n_part = diag.shape[0]
     for k in range(n_part):
         d = diag[k]

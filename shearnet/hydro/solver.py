@@ -58,7 +58,8 @@ def _precond_into(dinv, r, z):
 
 @njit(cache=True)
 def _precond3_into(dinv, r, z):
-    """:func:`_precond_into` for 3×3 blocks (the translational system)."""
+    """:func:`_precond_into` for 3×3 blocks (the translational system; separate for the
+    reason given at :func:`~shearnet.hydro.resistance.matvec3_into`)."""
     rz = 0.0
     for k in range(r.shape[0]):
         d = dinv[k]

@@ -74,27 +74,9 @@ def _components_csr(n, indptr, nbr, allowed, labels, queue):
     Nodes outside ``allowed`` get label -1. Labels are canonical (order of smallest node).
     Returns the number of components; ``queue`` is scratch of length n.
     """
-    for v in range(n):
-        labels[v] = -1
-    nc = 0
-    for s in range(n):
-        if not allowed[s] or labels[s] >= 0:
-            continue
-        labels[s] = nc
-        head = 0
-        tail = 1
-        queue[0] = s
-        while head < tail:
-            v = queue[head]
-            head += 1
-            for p in range(indptr[v], indptr[v + 1]):
-                u = nbr[p]
-                if allowed[u] and labels[u] < 0:
-                    labels[u] = nc
-                    queue[tail] = u
-                    tail += 1
-        nc += 1
-    return nc
+    none = np.empty(0, dtype=np.int64)
+    xyz = np.empty((0, 3))
+    return _components_bfs(n, indptr, nbr, allowed, labels, queue, False, none, none, xyz, xyz, xyz)
 
 
 @njit(cache=True)
@@ -332,9 +314,12 @@ def cluster_geometry(ei, ej, members, u, pos, box, offset):
     for v in range(n):
         if members[v]:
             labels[v] = 0
+    m = ei.shape[0]
+    sep = np.empty((m, 3))
+    edge_separations(m, ei, ej, pos, box, offset, sep)
     extent = np.zeros(3)
     perc = np.zeros(3, dtype=np.bool_)
-    component_geometry(n, ei.shape[0], ei, ej, labels, 0, u, pos, box, offset, np.empty(3), extent, perc)
+    component_geometry(n, m, ei, ej, labels, 0, u, sep, box, offset, extent, perc)
     return extent, perc
 
 
@@ -381,32 +366,42 @@ def _build_csr_into(n, m, ei, ej, indptr, nbr, slot, fill):
     return ERR_OK, -1
 
 
-@njit(cache=True, inline="always")
-def _separation(pos, a, b, hx, hy, hz, box, offset, d):
-    """Minimum-image ``x_b - x_a``; contacts are short, so a raw separation strictly within half
-    a box side in every component is its own minimum image (``d``: (3) scratch)."""
-    sx = pos[b, 0] - pos[a, 0]
-    sy = pos[b, 1] - pos[a, 1]
-    sz = pos[b, 2] - pos[a, 2]
-    if abs(sx) >= hx or abs(sy) >= hy or abs(sz) >= hz:
-        d[0] = sx
-        d[1] = sy
-        d[2] = sz
-        minimum_image(d, box, offset)
-        return d[0], d[1], d[2]
-    return sx, sy, sz
-
-
 @njit(cache=True)
-def _components_unwrap(n, indptr, nbr, slot, ei, allowed, labels, queue, pos, box, offset, u, d):
-    """:func:`_components_csr` that also unwraps every component through the Lees–Edwards
-    images on its BFS tree: ``u[root] = x_root``, ``u[w] = u[v] + s`` for the tree edge (v, w)
-    with ``s`` its minimum-image separation (the tree and ``u`` are those of :func:`bfs_tree`
-    + :func:`unwrap_tree`: root = smallest node, neighbours in CSR order). ``d`` is (3) scratch.
-    """
+def edge_separations(m, ei, ej, pos, box, offset, sep):
+    """``sep[e]`` = minimum-image ``x_j - x_i`` of the first ``m`` edges (``sep``: (≥ m, 3))."""
     hx = 0.5 * box[0]
     hy = 0.5 * box[1]
     hz = 0.5 * box[2]
+    d = np.empty(3)
+    for e in range(m):
+        a = ei[e]
+        b = ej[e]
+        sx = pos[b, 0] - pos[a, 0]
+        sy = pos[b, 1] - pos[a, 1]
+        sz = pos[b, 2] - pos[a, 2]
+        # contacts are short: a raw separation strictly within half a box side in every
+        # component is its own minimum image, so minimum_image is needed only across a face
+        if abs(sx) >= hx or abs(sy) >= hy or abs(sz) >= hz:
+            d[0] = sx
+            d[1] = sy
+            d[2] = sz
+            minimum_image(d, box, offset)
+            sx = d[0]
+            sy = d[1]
+            sz = d[2]
+        sep[e, 0] = sx
+        sep[e, 1] = sy
+        sep[e, 2] = sz
+
+
+@njit(cache=True)
+def _components_bfs(n, indptr, nbr, allowed, labels, queue, unwrap, slot, ei, sep, pos, u):
+    """:func:`_components_csr`; with ``unwrap`` it also unwraps every component through the
+    Lees–Edwards images on its BFS tree: ``u[root] = x_root``, ``u[w] = u[v] + s`` for the tree
+    edge (v, w) with ``s`` its minimum-image separation ``sep`` (:func:`edge_separations`; the
+    tree and ``u`` are those of :func:`bfs_tree` + :func:`unwrap_tree`: root = smallest node,
+    neighbours in CSR order). ``slot`` maps adjacency entries to edges of ``ei``.
+    """
     for v in range(n):
         labels[v] = -1
     nc = 0
@@ -414,9 +409,10 @@ def _components_unwrap(n, indptr, nbr, slot, ei, allowed, labels, queue, pos, bo
         if not allowed[r] or labels[r] >= 0:
             continue
         labels[r] = nc
-        u[r, 0] = pos[r, 0]
-        u[r, 1] = pos[r, 1]
-        u[r, 2] = pos[r, 2]
+        if unwrap:
+            u[r, 0] = pos[r, 0]
+            u[r, 1] = pos[r, 1]
+            u[r, 2] = pos[r, 2]
         head = 0
         tail = 1
         queue[0] = r
@@ -430,28 +426,28 @@ def _components_unwrap(n, indptr, nbr, slot, ei, allowed, labels, queue, pos, bo
                 labels[w] = nc
                 queue[tail] = w
                 tail += 1
-                a = ei[slot[p]]
-                b = v if a != v else w  # the edge is (a, b) as listed
-                sx, sy, sz = _separation(pos, a, b, hx, hy, hz, box, offset, d)
-                if a == v:
-                    u[w, 0] = u[v, 0] + sx
-                    u[w, 1] = u[v, 1] + sy
-                    u[w, 2] = u[v, 2] + sz
+                if not unwrap:
+                    continue
+                e = slot[p]
+                if ei[e] == v:  # the edge is listed as (v, w)
+                    u[w, 0] = u[v, 0] + sep[e, 0]
+                    u[w, 1] = u[v, 1] + sep[e, 1]
+                    u[w, 2] = u[v, 2] + sep[e, 2]
                 else:
-                    u[w, 0] = u[v, 0] - sx
-                    u[w, 1] = u[v, 1] - sy
-                    u[w, 2] = u[v, 2] - sz
+                    u[w, 0] = u[v, 0] - sep[e, 0]
+                    u[w, 1] = u[v, 1] - sep[e, 1]
+                    u[w, 2] = u[v, 2] - sep[e, 2]
         nc += 1
     return nc
 
 
 @njit(cache=True)
-def component_geometry(n, m, ei, ej, labels, c, u, pos, box, offset, d, extent_t, perc_t):
+def component_geometry(n, m, ei, ej, labels, c, u, sep, box, offset, extent_t, perc_t):
     """Extent (fraction of box side, x y z) and percolation flags of component ``c``
-    (``labels``) of the first ``m`` edges, unwrapped as ``u`` (e.g. by :func:`_components_unwrap`).
+    (``labels``) of the first ``m`` edges, unwrapped as ``u`` (e.g. by :func:`_components_bfs`).
 
     Every edge (i, j) of the component is checked: with ``s`` its minimum-image separation
-    ``x_j - x_i``, ``w = u_i + s - u_j`` must be a
+    ``x_j - x_i`` (``sep``, :func:`edge_separations`), ``w = u_i + s - u_j`` must be a
     lattice vector of the sheared cell, ``(n_x L_x + n_z δ, n_y L_y, n_z L_z)``; these
     winding vectors generate the group G of images the cluster is connected to, so what
     follows does not depend on the spanning tree used for unwrapping:
@@ -465,11 +461,8 @@ def component_geometry(n, m, ei, ej, labels, c, u, pos, box, offset, d, extent_t
     Extent: 1 along a percolating direction, else ``min(1, span/L)`` of the unwrapped
     coordinates; for x in a cluster that percolates along z only, the span is taken of
     ``x - (P_x/P_z) z`` (the frame sheared along the cluster's own winding vector, in which
-    the unwrapped cluster is unique). Writes ``extent_t``, ``perc_t`` (3 each); ``d`` is (3) scratch.
+    the unwrapped cluster is unique). Writes ``extent_t``, ``perc_t`` (3 each).
     """
-    hx = 0.5 * box[0]
-    hy = 0.5 * box[1]
-    hz = 0.5 * box[2]
     qx = 0.25 * box[0]
     qy = 0.25 * box[1]
     qz = 0.25 * box[2]
@@ -489,10 +482,9 @@ def component_geometry(n, m, ei, ej, labels, c, u, pos, box, offset, d, extent_t
             continue
         b = ej[e]
         cnt += 1
-        sx, sy, sz = _separation(pos, a, b, hx, hy, hz, box, offset, d)
-        dz = u[a, 2] + sz - u[b, 2]
-        dy = u[a, 1] + sy - u[b, 1]
-        dx = u[a, 0] + sx - u[b, 0]
+        dz = u[a, 2] + sep[e, 2] - u[b, 2]
+        dy = u[a, 1] + sep[e, 1] - u[b, 1]
+        dx = u[a, 0] + sep[e, 0] - u[b, 0]
         if abs(dz) < qz and abs(dy) < qy and abs(dx) < qx:
             continue  # w = 0 (tree edges, and every loop that closes within the cell)
         gz = np.int64(np.floor(dz * ilz + 0.5))
@@ -536,22 +528,10 @@ def component_geometry(n, m, ei, ej, labels, c, u, pos, box, offset, d, extent_t
         y = u[v, 1]
         z = u[v, 2]
         xs = x - slope * z
-        if x < lo0:
-            lo0 = x
-        if x > hi0:
-            hi0 = x
-        if y < lo1:
-            lo1 = y
-        if y > hi1:
-            hi1 = y
-        if z < lo2:
-            lo2 = z
-        if z > hi2:
-            hi2 = z
-        if xs < lo3:
-            lo3 = xs
-        if xs > hi3:
-            hi3 = xs
+        lo0, hi0 = min(lo0, x), max(hi0, x)
+        lo1, hi1 = min(lo1, y), max(hi1, y)
+        lo2, hi2 = min(lo2, z), max(hi2, z)
+        lo3, hi3 = min(lo3, xs), max(hi3, xs)
     if p0:
         extent_t[0] = 1.0
     else:
@@ -672,7 +652,7 @@ def analyze_range(t0, t1, n, pairs, state, offsets, use_state, positions, has_po
     lmap = np.empty(n + 1, dtype=np.int64)
     u = np.empty((n, 3))
     pbuf = np.empty((n, 3))
-    dsc = np.empty(3)
+    sep = np.empty((mmax, 3))
     nus = use_state.shape[0]
     has_stress = smode[0] != 0 or smode[1] != 0 or smode[2] != 0
     err = ERR_OK
@@ -717,8 +697,8 @@ def analyze_range(t0, t1, n, pairs, state, offsets, use_state, positions, has_po
             for v in range(n):
                 for c in range(3):
                     pbuf[v, c] = positions[t, v, c]
-            nc = _components_unwrap(n, indptr, nbr, slot, ei, allowed, labels, queue, pbuf, box, le_offset[t],
-                                    u, dsc)
+            edge_separations(m, ei, ej, pbuf, box, le_offset[t], sep)
+            nc = _components_bfs(n, indptr, nbr, allowed, labels, queue, True, slot, ei, sep, pbuf, u)
         else:
             nc = _components_csr(n, indptr, nbr, allowed, labels, queue)
         n_clusters[t] = nc
@@ -824,7 +804,7 @@ def analyze_range(t0, t1, n, pairs, state, offsets, use_state, positions, has_po
             largest_core_cluster[t, k] = lg
         # geometry of the LCC, unwrapped by the component search above
         if has_pos:
-            component_geometry(n, m, ei, ej, labels, best, u, pbuf, box, le_offset[t], dsc, extent[t], perc[t])
+            component_geometry(n, m, ei, ej, labels, best, u, sep, box, le_offset[t], extent[t], perc[t])
     return cl_frame[:ncl], cl_k[:ncl], cl_size[:ncl], err, err_frame, err_edge
 
 

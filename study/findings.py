@@ -4,7 +4,6 @@
 """
 from __future__ import annotations
 
-import math
 import sys
 from pathlib import Path
 
@@ -35,9 +34,9 @@ def main() -> int:
     zs = D.z_vs_stress(sd)
     for phi, d in zs.items():
         print(f"φ={phi:g}: Z(σ) non-decreasing in {D.monotonic_fraction(d['stress'], d['Z']):.2f} of stress bins")
-    lz = D.lcc_vs_Z(sd)
-    for phi, d in lz.items():
-        print(f"φ={phi:g}: Z_c estimate (onset of steep f(Z)) = {D.z_c_estimate(d['Z'], d['f'], d['count']):.3g}")
+    for phi, d in D.z_c_estimates(sd).items():
+        print(f"φ={phi:g}: Z_c from the divergence of s = {d['molloy_reed']:.3g}; "
+              f"Z at the maximum of f_1 (2-core birth) = {d['f1_max']:.3g}")
     cd = D.chi_and_f3(sd)
     for phi, d in cd.items():
         print(f"φ={phi:g}: rates {list(d['rate'])}; first 3-core at {d['rate_first_3core']}, max chi at {d['rate_max_chi']}")

@@ -234,20 +234,38 @@ def lcc_vs_Z(sd: SweepData, bins: int = 30, z_max: float | None = None) -> dict[
     return out
 
 
-def z_c_estimate(Z: np.ndarray, f: np.ndarray, count: np.ndarray | None = None) -> float:
-    """Z_c: where the LCC fraction f(Z) first exceeds 2 × its initial linear trend + 0.05
-    (the onset of the steep GCC growth; paper ≈ 0.28)."""
-    Z, f = np.asarray(Z, float), np.asarray(f, float)
-    ok = np.isfinite(f) & (Z > 0)
-    if count is not None:
-        ok &= np.asarray(count) >= 3
-    Z, f = Z[ok], f[ok]
-    if len(Z) < 3:
-        return math.nan
-    lo = Z <= max(0.1, Z[min(2, len(Z) - 1)])
-    slope = float(np.sum(f[lo] * Z[lo]) / np.sum(Z[lo] ** 2)) if np.any(lo) else 0.0
-    above = np.nonzero(f > 2 * slope * Z + 0.05)[0]
-    return float(Z[above[0]]) if len(above) else math.nan
+def molloy_reed_crossing(Z: np.ndarray, denom: np.ndarray, dz: float = 0.05, z_max: float = 2.0,
+                         min_count: int = 3) -> float:
+    """Z_c as the divergence of the Molloy–Reed susceptibility (paper §III B): frames binned by
+    their mean degree Z (bins of ``dz`` up to ``z_max``, at least ``min_count`` frames), the
+    first Z where the binned denominator 2Z − ⟨Z_i²⟩ of s turns from positive to negative,
+    interpolated linearly. NaN if it never does (no giant component, or too few frames)."""
+    edges = np.arange(0.0, z_max + dz / 2, dz)
+    c, m, cnt = binned_mean(Z, denom, edges)
+    ok = (cnt >= min_count) & np.isfinite(m)
+    c, m = c[ok], m[ok]
+    for i in range(1, len(c)):
+        if m[i - 1] > 0 >= m[i]:
+            return float(c[i - 1] + (c[i] - c[i - 1]) * m[i - 1] / (m[i - 1] - m[i]))
+    return math.nan
+
+
+def z_c_estimates(sd: SweepData, dz: float = 0.05) -> dict[float, dict[str, float]]:
+    """Per φ, the GCC / 2-core emergence (paper ≈ 0.28) from all frames of all rates:
+    ``molloy_reed`` (divergence of s, :func:`molloy_reed_crossing`) and ``f1_max`` (the Z of the
+    maximum of the Z-binned 1-shell fraction f_1, where the paper finds the 2-core born)."""
+    out = {}
+    for phi, items in sd.by_phi().items():
+        Z = np.concatenate([p.net.Z[p.fsel] for p, _, _ in items])
+        z2 = np.concatenate([p.net.z2sum[p.fsel] / p.net.N for p, _, _ in items])
+        f1 = np.concatenate([p.net.f_k[p.fsel][:, 1] if p.net.kmax >= 1 else np.zeros(p.fsel.sum())
+                             for p, _, _ in items])
+        edges = np.arange(0.0, 2.0 + dz / 2, dz)
+        c, mf1, cnt = binned_mean(Z, f1, edges)
+        ok = (cnt >= 3) & np.isfinite(mf1)
+        out[phi] = {"molloy_reed": molloy_reed_crossing(Z, 2.0 * Z - z2, dz),
+                    "f1_max": float(c[ok][np.argmax(mf1[ok])]) if ok.any() else math.nan}
+    return out
 
 
 # ------------------------------------------------------------------ Fig. 13

@@ -198,6 +198,7 @@ def fig08_lcc_extent(sd):
 
 def fig09_f_s_vs_Z(sd):
     lz = D.lcc_vs_Z(sd)
+    zc_all = D.z_c_estimates(sd)
     fig, axes = plt.subplots(3, 1, figsize=(4.0, 7.0), sharex=True)
     for phi, d in lz.items():
         c = phi_color(phi)
@@ -205,9 +206,10 @@ def fig09_f_s_vs_Z(sd):
         axes[0].plot(d["Z"][ok], d["f"][ok], "o-", color=c, label=f"φ = {phi:g}")
         axes[1].plot(d["Z"][ok], d["s"][ok], "o-", color=c)
         axes[2].plot(d["Z"][ok], d["rate"][ok], "o-", color=c, mfc="white")
-        zc = D.z_c_estimate(d["Z"], d["f"], d["count"])
+        zc = zc_all[phi]["molloy_reed"]
         if math.isfinite(zc):
-            axes[0].axvline(zc, color=c, ls=":", lw=1)
+            for ax in axes[:2]:
+                ax.axvline(zc, color=c, ls=":", lw=1)
     for ax in axes:
         ax.axvline(0.28, color="0.5", ls="--", lw=0.8)
     axes[0].set_ylabel(r"$f$ (LCC / N)")
@@ -215,7 +217,7 @@ def fig09_f_s_vs_Z(sd):
     axes[1].set_yscale("symlog", linthresh=1.0)
     axes[2].set_ylabel(r"$\dot\gamma$ (Z-averaged)")
     axes[2].set_yscale("log")
-    axes[2].set_xlabel(r"$Z$ (instantaneous mean degree); dashed: paper $Z_c$ = 0.28, dotted: estimate")
+    axes[2].set_xlabel(r"$Z$ (instantaneous mean degree); dashed: paper $Z_c$ = 0.28, dotted: divergence of $s$")
     axes[0].legend()
     _label(fig, sd)
     return fig
@@ -270,7 +272,8 @@ def fig14_fk_vs_Z(sd):
                     mfc=phi_color(phi), ms=3.5, alpha=0.8, label=f"k = {k}, φ = {phi:g}")
     ax.set_xlabel(r"$Z$ (instantaneous mean degree)")
     ax.set_ylabel(r"$f_k^Z$ (Z-averaged shell occupancy)")
-    ax.legend(fontsize=6, ncol=2)
+    if ax.get_legend_handles_labels()[0]:  # a sweep without any k ≥ 1 frame has nothing to label
+        ax.legend(fontsize=6, ncol=2)
     _label(fig, sd)
     return fig
 

@@ -68,3 +68,23 @@ def test_igraph_and_networkx_agree_at_1e5():
     ref = er(3.40, 11)
     er(3.40, 11, "igraph").assert_equal(ref)
     er(3.40, 11, "networkx").assert_equal(ref)
+
+
+def test_molloy_reed_crossing_finds_the_er_threshold():
+    """Z_c estimator of the study (divergence of s, plots/data.py) on ER frames of mean degree
+    0.5 … 1.5: 2Z − ⟨Z_i²⟩ = c(1 − c) changes sign at c = 1 (Molloy–Reed)."""
+    from shearnet.plots.data import molloy_reed_crossing
+
+    n = 20_000
+    cs = np.repeat(np.linspace(0.5, 1.5, 21), 3)
+    Z, den = [], []
+    for k, c in enumerate(cs):
+        ei, ej = er_edges(n, c, 100 + k)
+        r = get_backend("numba").analyze(graph_frame(n, np.column_stack([ei, ej])))
+        Z.append(r.Z[0])
+        den.append(2 * r.Z[0] - r.z2sum[0] / n)
+    zc = molloy_reed_crossing(np.array(Z), np.array(den), dz=0.05)
+    assert zc == pytest.approx(1.0, abs=0.03)
+    # no crossing in a subcritical set
+    sub = np.array(Z) < 0.9
+    assert np.isnan(molloy_reed_crossing(np.array(Z)[sub], np.array(den)[sub], dz=0.05))

@@ -217,7 +217,8 @@ def fig09_f_s_vs_Z(sd):
     axes[1].set_yscale("symlog", linthresh=1.0)
     axes[2].set_ylabel(r"$\dot\gamma$ (Z-averaged)")
     axes[2].set_yscale("log")
-    axes[2].set_xlabel(r"$Z$ (instantaneous mean degree); dashed: paper $Z_c$ = 0.28, dotted: divergence of $s$")
+    axes[2].set_xlabel("$Z$ (instantaneous mean degree)\n"
+                       r"dashed: paper $Z_c$ = 0.28; dotted: divergence of $s$", fontsize=8)
     axes[0].legend()
     _label(fig, sd)
     return fig

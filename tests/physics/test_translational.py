@@ -117,3 +117,19 @@ def test_repulsion_keeps_the_reduction(packing):
     full.translational = False
     full.run(0.02)
     np.testing.assert_allclose(sim.state.pos, full.state.pos, atol=1e-9)
+
+
+def test_solver_without_3x3_support_gets_the_full_system(packing):
+    calls = []
+
+    class SixOnly(CGSolver):
+        block_sizes = (6,)
+
+        def solve_blocks(self, diag, offd, pi, pj, kind, rhs, x0=None):
+            calls.append(diag.shape[1])
+            return super().solve_blocks(diag, offd, pi, pj, kind, rhs, x0)
+
+    sim = _sim(packing, solver=SixOnly())
+    assert not sim.translational
+    sim.run(0.01)
+    assert calls and set(calls) == {6}

@@ -289,15 +289,16 @@ class NumbaBackend(GraphBackend):
                 _raise_graph_error(frames, err, err_frame, err_edge)
         (degree, coreness, n_active, zsum, z2sum, n_clusters, lcc_size, extent, perc, kmax, shell,
          core_stress, ncc, lgc, sigma_sum) = outs
+        volume = float(np.prod(frames.box))
         return NetworkResult.assemble(
-            N=n, volume=float(np.prod(frames.box)), strain=frames.strain, shear_rate=_rates(frames),
+            N=n, volume=volume, strain=frames.strain, shear_rate=_rates(frames),
             degree=degree, coreness=coreness, n_active=n_active, zsum=zsum, z2sum=z2sum,
             n_clusters=n_clusters, lcc_size=lcc_size, lcc_extent=extent, percolating=perc,
             max_coreness=kmax, shell_size=shell, core_stress=core_stress, n_core_clusters=ncc,
             largest_core_cluster=lgc, core_cluster_frame=np.concatenate([x[0] for x in tails]),
             core_cluster_k=np.concatenate([x[1] for x in tails]),
             core_cluster_size=np.concatenate([x[2] for x in tails]),
-            sigma_xz=sigma_sum / float(np.prod(frames.box)), meta=_meta(self, frames, lcc_only, states),
+            sigma_xz=sigma_sum / volume, meta=_meta(self, frames, lcc_only, states),
         )
 
 

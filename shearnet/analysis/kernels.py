@@ -29,20 +29,6 @@ ERR_DUP = 3
 # graph construction
 # ---------------------------------------------------------------------------------------
 @njit(cache=True)
-def build_csr_e(n, ei, ej):
-    """:func:`build_csr` plus ``slot``: the edge index of every adjacency entry."""
-    m = ei.shape[0]
-    indptr = np.zeros(n + 1, dtype=np.int64)
-    nbr = np.empty(2 * m, dtype=np.int64)
-    slot = np.empty(2 * m, dtype=np.int64)
-    fill = np.empty(n, dtype=np.int64)
-    err, bad = _build_csr_into(n, m, ei, ej, indptr, nbr, slot, fill)
-    if err == ERR_RANGE or err == ERR_SELF:
-        return indptr, nbr[:0], slot[:0], err, bad
-    return indptr, nbr, slot, err, bad
-
-
-@njit(cache=True)
 def build_csr(n, ei, ej):
     """Compressed adjacency of an undirected graph.
 
@@ -50,18 +36,14 @@ def build_csr(n, ei, ej):
     ``v`` in the order the edges are listed; ``err`` is one of the ``ERR_*`` codes and ``bad``
     the index of the offending edge (-1 if none; for a duplicate, the later copy).
     """
-    indptr, nbr, slot, err, bad = build_csr_e(n, ei, ej)
+    m = ei.shape[0]
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    nbr = np.empty(2 * m, dtype=np.int64)
+    slot = np.empty(2 * m, dtype=np.int64)
+    err, bad = _build_csr_into(n, m, ei, ej, indptr, nbr, slot, np.empty(n, dtype=np.int64))
+    if err == ERR_RANGE or err == ERR_SELF:
+        return indptr, nbr[:0], err, bad
     return indptr, nbr, err, bad
-
-
-@njit(cache=True)
-def degrees(n, ei, ej):
-    """Degree of every node."""
-    deg = np.zeros(n, dtype=np.int64)
-    for e in range(ei.shape[0]):
-        deg[ei[e]] += 1
-        deg[ej[e]] += 1
-    return deg
 
 
 # ---------------------------------------------------------------------------------------
@@ -325,8 +307,9 @@ def cluster_geometry(ei, ej, members, u, pos, box, offset):
 
 @njit(cache=True)
 def _build_csr_into(n, m, ei, ej, indptr, nbr, slot, fill):
-    """:func:`build_csr_e` of the first ``m`` edges into preallocated arrays
-    (``indptr``: n + 1, ``nbr``/``slot``: >= 2 m, ``fill``: n); returns ``(err, bad)``."""
+    """:func:`build_csr` of the first ``m`` edges into preallocated arrays, plus ``slot``, the
+    edge index of every adjacency entry (``indptr``: n + 1, ``nbr``/``slot``: >= 2 m, ``fill``:
+    n); returns ``(err, bad)``."""
     for v in range(n + 1):
         indptr[v] = 0
     for e in range(m):

@@ -535,8 +535,8 @@ class Simulation:
         self.pairs.active[:] = True
         ov = self.max_overlap_fraction()
         if ov > self.max_overlap:
-            pl, rad = self.pairs, self.state.radius
-            k = int(np.argmax(-(pl.r - rad[pl.i] - rad[pl.j]) / np.minimum(rad[pl.i], rad[pl.j])))
+            pl = self.pairs
+            k = int(np.argmax(self._overlap_fractions()))
             raise ConfigError(
                 f"the initial configuration overlaps: particles {pl.i[k]} and {pl.j[k]} overlap by {100 * ov:.1f} % "
                 f"of a radius (limit {100 * self.max_overlap:.0f} %, [run] max_overlap); relax the configuration "
@@ -576,14 +576,17 @@ class Simulation:
             if progress is not None:
                 progress(self)
 
+    def _overlap_fractions(self) -> np.ndarray:
+        """Overlap of every pair as a fraction of its smaller radius (negative: a gap)."""
+        pl, rad = self.pairs, self.state.radius
+        h = pl.r - rad[pl.i] - rad[pl.j]
+        return -h / np.minimum(rad[pl.i], rad[pl.j])
+
     def max_overlap_fraction(self) -> float:
         """Largest overlap as a fraction of the smaller radius of the pair."""
-        pl = self.pairs
-        if not len(pl):
+        if not len(self.pairs):
             return 0.0
-        rad = self.state.radius
-        h = pl.r - rad[pl.i] - rad[pl.j]
-        return float(max(0.0, np.max(-h / np.minimum(rad[pl.i], rad[pl.j]))))
+        return float(max(0.0, np.max(self._overlap_fractions())))
 
     def _check_health(self) -> None:
         st = self.state

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .boundary.lees_edwards import pair_separations
+from .errors import InstabilityError
 
 PAIR_ARRAYS = ("i", "j", "d", "sz", "r", "n", "xi", "state", "xt", "xt_old", "xr", "xr_old", "fn", "vslip", "active")
 
@@ -74,8 +75,6 @@ class PairList:
         self.d, self.sz = pair_separations(st.pos, self.i, self.j, st.box, st.offset)
         self.r = np.sqrt(np.einsum("ij,ij->i", self.d, self.d))
         if len(self.r) and not self.r.min() > 0.0:
-            from .errors import InstabilityError
-
             k = int(np.argmin(np.where(np.isfinite(self.r), self.r, -1.0)))
             raise InstabilityError(
                 f"particles {self.i[k]} and {self.j[k]} coincide (centre distance {self.r[k]:.3g}) at strain "

@@ -59,11 +59,8 @@ class Units:
         """F_X / F_(internal) for suffix X (the internal value of one unit of force X)."""
         if suffix in ("", None):
             suffix = self.scale
-        if self.stress_control:
-            if suffix == self.scale:
-                return 1.0
-            if suffix == "h":
-                raise ConfigError("a value in hydrodynamic units ('h') is undefined under stress control")
+        if self.stress_control and suffix == "h":  # (the rate is 1: the run's own scale is the unit)
+            raise ConfigError("a value in hydrodynamic units ('h') is undefined under stress control")
         if suffix == "h":
             return 1.0
         if suffix == self.scale:

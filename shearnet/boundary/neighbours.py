@@ -126,11 +126,16 @@ def _cells(pos, radius, box, offset, range_factor, ximax, ncell, skin):
     return pi[o].copy(), pj[o].copy()
 
 
+def _rc_max(radius: np.ndarray, ximax: float, range_factor: float) -> float:
+    """The largest interaction range r_c over all pairs (that of two largest particles)."""
+    rmax = float(radius.max())
+    return range_factor * rmax if range_factor > 0 else (2.0 + ximax) * rmax
+
+
 def find_pairs(pos: np.ndarray, radius: np.ndarray, box: np.ndarray, offset: float,
                ximax: float = 0.5, range_factor: float = -1.0, skin: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """All pairs with centre distance below the interaction range r_c (spec §3.2), plus ``skin``."""
-    rmax = float(radius.max())
-    rc_max = (range_factor * rmax if range_factor > 0 else (2.0 + ximax) * rmax) + skin
+    rc_max = _rc_max(radius, ximax, range_factor) + skin
     ncell = np.floor(box / rc_max).astype(np.int64)
     if (ncell < 3).any():
         pi, pj = _brute(pos, radius, box, float(offset), float(range_factor), float(ximax), float(skin))
@@ -177,7 +182,6 @@ class VerletList:
             self.ci, self.cj = find_pairs(pos, radius, box, offset, ximax, range_factor, self.skin)
             self.disp = np.zeros((len(radius), 3))
             self.strain0 = strain
-            rmax = float(radius.max())
-            self.rc_max = range_factor * rmax if range_factor > 0 else (2.0 + ximax) * rmax
+            self.rc_max = _rc_max(radius, ximax, range_factor)
             self.builds += 1
         return filter_pairs(pos, radius, box, float(offset), self.ci, self.cj, float(range_factor), float(ximax))

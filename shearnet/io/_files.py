@@ -4,11 +4,12 @@ from __future__ import annotations
 from ..errors import InputFileError
 
 
-def read_bytes(name: str, what: str) -> bytes:
-    """The contents of ``name``, or one InputFileError saying why it cannot be read."""
+def read_bytes(name: str, what: str, size: int = -1) -> bytes:
+    """The contents of ``name`` (its first ``size`` bytes when ``size >= 0``), or one
+    InputFileError saying why it cannot be read."""
     try:
         with open(name, "rb") as fh:
-            return fh.read()
+            return fh.read(size)
     except FileNotFoundError:
         raise InputFileError(f"{name}: {what} not found") from None
     except IsADirectoryError:

@@ -478,15 +478,15 @@ class RunWriter:
             fr.create_dataset(name, (0,), dtype="f8", maxshape=(None,), chunks=(RHEOLOGY_CHUNK,),
                               dcpl=_early())
         N = self.N
-        per_frame = (dict(compression="gzip", compression_opts=1) if self._gzip
-                     else dict(dcpl=_early()))
+
+        def per_frame() -> dict:  # a fresh creation list per dataset (h5py fills it in)
+            return dict(compression="gzip", compression_opts=1) if self._gzip else dict(dcpl=_early())
+
         fr.create_dataset("positions", (0, N, 3), dtype="f8", maxshape=(None, N, 3),
-                          chunks=(1, N, 3), **per_frame)
+                          chunks=(1, N, 3), **per_frame())
         for name in self._ps_names():
-            per_frame = (dict(compression="gzip", compression_opts=1) if self._gzip
-                         else dict(dcpl=_early()))
             fr.create_dataset(name, (0, N, 6), dtype="f8", maxshape=(None, N, 6),
-                              chunks=(1, N, 6), **per_frame)
+                              chunks=(1, N, 6), **per_frame())
         fr.attrs[COMMITTED] = 0
         ct = fr.create_group("contacts")
         for name, dt, tail in CONTACT_FIELDS:

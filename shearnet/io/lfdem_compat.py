@@ -19,10 +19,6 @@ from .lfdem_params import UnitSystem, check_supported, convert_units, read_lfdem
 FRICTION_MODELS = {0: "frictionless", 1: "coulomb", 2: "critical_load", 3: "critical_load"}
 
 
-def _q(x: float, unit: str) -> str:
-    return f"{x!r}{unit}"
-
-
 def lfdem_to_config(param_file: str | Path, configuration: str | Path, *, rate: str | None = None,
                     stress: str | None = None) -> dict[str, Any]:
     """shearnet config equivalent to ``LF_DEM [-r RATE | -s STRESS] CONFIGURATION PARAMETERS``."""
@@ -38,8 +34,9 @@ def lfdem_to_config(param_file: str | Path, configuration: str | Path, *, rate: 
     # stress's own force scale under stress control (spec §1.5)
     iu = units.internal_unit
 
-    def _h(x: float) -> str:
-        return _q(x, iu)
+    def _q(x: float) -> str:
+        """``x`` as a quantity in the internal unit."""
+        return f"{x!r}{iu}"
 
     for key in ("time_end", "time_interval_output_data", "time_interval_output_config"):
         if key not in res.strain_keys:
@@ -54,22 +51,22 @@ def lfdem_to_config(param_file: str | Path, configuration: str | Path, *, rate: 
     if fm not in FRICTION_MODELS:
         raise InputFileError(f"{param_file}: friction_model = {fm} is not supported (0, 1, 2 or 3)")
     contact: dict[str, Any] = {
-        "model": FRICTION_MODELS[fm], "kn": _h(v["kn"]), "kt": _h(v["kt"]),
-        "contact_relaxation_time": _h(v["contact_relaxation_time"]),
-        "contact_relaxation_time_tan": _h(v["contact_relaxation_time_tan"]),
+        "model": FRICTION_MODELS[fm], "kn": _q(v["kn"]), "kt": _q(v["kt"]),
+        "contact_relaxation_time": _q(v["contact_relaxation_time"]),
+        "contact_relaxation_time_tan": _q(v["contact_relaxation_time_tan"]),
     }
     if fm == 1:
         contact.update(mu=v["mu_static"], mu_dynamic=v["mu_dynamic"])
         if v.get("mu_rolling", 0) > 0:
-            contact.update(mu_rolling=v["mu_rolling"], kr=_h(v["kr"]))
+            contact.update(mu_rolling=v["mu_rolling"], kr=_q(v["kr"]))
     elif fm in (2, 3):
         if not v.get("critical_load", 0) > 0:
             raise InputFileError(f"{param_file}: friction_model = {fm} (critical load) needs a critical load: "
                                  "run with -r X cl or set critical_load")
-        contact.update(mu=math.inf if fm == 3 else v["mu_static"], critical_load=_h(v["critical_load"]))
+        contact.update(mu=math.inf if fm == 3 else v["mu_static"], critical_load=_q(v["critical_load"]))
     forces = []
     if v.get("repulsion", 0) > 0:
-        forces.append({"model": "repulsion", "amplitude": _h(v["repulsion"]), "length": v["repulsive_length"],
+        forces.append({"model": "repulsion", "amplitude": _q(v["repulsion"]), "length": v["repulsive_length"],
                        "max_length": v["repulsive_max_length"]})
     integ = {"method": "euler" if int(v["integration_method"]) == 0 else "predictor_corrector",
              "disp_max": v["disp_max"], "fixed_dt": bool(v["fixed_dt"]), "dt": v["dt"],

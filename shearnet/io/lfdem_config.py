@@ -591,15 +591,7 @@ def write_bin(cfg: Configuration, path: str | os.PathLike, *, version: int = 2) 
 def read_configuration(path: str | os.PathLike, **kw) -> Configuration:
     """Read a text or binary LF_DEM configuration, chosen by content (text starts with '#')."""
     name = os.fspath(path)
-    try:
-        with open(name, "rb") as fh:
-            head = fh.read(1)
-    except FileNotFoundError:
-        raise InputFileError(f"{name}: configuration file not found") from None
-    except IsADirectoryError:
-        raise InputFileError(f"{name}: is a directory, not a configuration file") from None
-    except OSError as exc:
-        raise InputFileError(f"{name}: cannot read configuration file ({exc.strerror})") from None
+    head = read_bytes(name, "configuration file", 1)
     if head == b"":
         raise InputFileError(f"{name}: empty configuration file")
     if head in (b"#", b" ", b"\t"):

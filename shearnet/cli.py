@@ -21,6 +21,16 @@ SUBCOMMANDS = (
 )
 
 
+def run_subcommand(name: str, body, args) -> int:
+    """Run a subcommand's ``body(args)``; a :class:`ShearnetError` becomes one line
+    ``shearnet NAME: error: ...`` on stderr and the error's exit status."""
+    try:
+        return body(args)
+    except ShearnetError as exc:
+        print(f"shearnet {name}: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+
+
 def _add_run(sub) -> None:
     p = sub.add_parser("run", help="run a simulation from a TOML configuration")
     p.add_argument("config", nargs="?", help="TOML configuration (omit with --resume)")

@@ -64,16 +64,21 @@ def default_config() -> dict[str, Any]:
     return cfg
 
 
-def load_toml(path: str | Path) -> dict[str, Any]:
+def read_toml(path: str | Path, what: str = "configuration file") -> dict[str, Any]:
+    """The parsed TOML file ``path`` (:class:`InputFileError` if missing or not TOML)."""
     p = Path(path)
     if not p.is_file():
-        raise InputFileError(f"configuration file {p} does not exist")
+        raise InputFileError(f"{what} {p} does not exist")
     try:
         with p.open("rb") as fh:
-            raw = tomllib.load(fh)
+            return tomllib.load(fh)
     except tomllib.TOMLDecodeError as exc:
         raise InputFileError(f"{p}: not valid TOML: {exc}") from None
-    cfg = merge(default_config(), raw, source=str(p))
+
+
+def load_toml(path: str | Path) -> dict[str, Any]:
+    p = Path(path)
+    cfg = merge(default_config(), read_toml(p), source=str(p))
     sysc = cfg["system"]
     if sysc["configuration"] and not Path(sysc["configuration"]).is_absolute():
         sysc["configuration"] = str((p.parent / sysc["configuration"]).resolve())

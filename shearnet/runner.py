@@ -309,32 +309,32 @@ def summarize(path: str | Path, transient: float = 1.0) -> dict[str, float]:
         strain = np.asarray(rd.rheology("strain"))
         eta = np.asarray(rd.rheology("viscosity"))
         zf = np.asarray(rd.rheology("frictional_contacts_per_particle"))
-    keep = strain >= min(transient, strain.max() / 2 if len(strain) else 0.0)
-    out = {"samples": int(len(strain)), "strain_end": float(strain.max()) if len(strain) else 0.0,
+        strain_end = float(strain.max()) if len(strain) else 0.0
+        cut = min(transient, strain_end / 2)
+        network = _network_summary(rd.file, cut)
+    keep = strain >= cut
+    out = {"samples": int(len(strain)), "strain_end": strain_end,
            "averaged_from": float(strain[keep].min()) if keep.any() else math.nan}
     for name, x in (("viscosity", eta[keep]), ("frictional_Z", zf[keep])):
         out[name] = float(np.mean(x)) if len(x) else math.nan
         out[name + "_err"] = block_error(x)
-    out.update(_network_summary(path, min(transient, out["strain_end"] / 2)))
+    out.update(network)
     return out
 
 
-def _network_summary(path: str | Path, transient: float) -> dict[str, float]:
-    """Time averages of the /analysis group (if the run has one) after the transient."""
-    import h5py
-
-    with h5py.File(path, "r") as f:
-        if "analysis" not in f or "strain" not in f["analysis"]:
-            return {}
-        g = f["analysis"]
-        keep = g["strain"][:] >= transient
-        if not keep.any():
-            return {}
-        fk = g["f_k"][:][keep]
-        return {"n": float(g["n"][:][keep].mean()), "Z_network": float(g["Z"][:][keep].mean()),
-                "lcc_fraction": float(g["lcc_fraction"][:][keep].mean()),
-                "max_coreness": int(g["coreness"][:][keep].max()),
-                "f3": float(fk[:, 3].mean()) if fk.shape[1] > 3 else 0.0}
+def _network_summary(f, transient: float) -> dict[str, float]:
+    """Time averages of the /analysis group of the open run file ``f`` (if it has one) after the transient."""
+    if "analysis" not in f or "strain" not in f["analysis"]:
+        return {}
+    g = f["analysis"]
+    keep = g["strain"][:] >= transient
+    if not keep.any():
+        return {}
+    fk = g["f_k"][:][keep]
+    return {"n": float(g["n"][:][keep].mean()), "Z_network": float(g["Z"][:][keep].mean()),
+            "lcc_fraction": float(g["lcc_fraction"][:][keep].mean()),
+            "max_coreness": int(g["coreness"][:][keep].max()),
+            "f3": float(fk[:, 3].mean()) if fk.shape[1] > 3 else 0.0}
 
 
 def block_error(x: np.ndarray, blocks: int = 10) -> float:

@@ -6,10 +6,11 @@ Reads finished points and the flushed data of running ones (labelled partial in 
 """
 from __future__ import annotations
 
-import json
 import sys
 import time
 from pathlib import Path
+
+from shearnet.sweep.point import paths, read_json
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -19,8 +20,9 @@ def cost_table(out: Path) -> list[dict]:
     rows = []
     for task in sorted((out / "points").glob("*.task.json")):
         pid = task.name[: -len(".task.json")]
-        res = _read(out / "points" / f"{pid}.result.json") or {}
-        prog = _read(out / "points" / f"{pid}.progress.json") or {}
+        p = paths(out, pid)
+        res = read_json(p["result"]) or {}
+        prog = read_json(p["progress"]) or {}
         if res.get("status") == "done" and res.get("sim_wall_last"):
             rows.append({"id": pid, "state": "done", "strain": res["strain_reached"],
                          "s_per_strain": res["sim_wall_last"] / max(res["sim_strain_last"], 1e-9)})
@@ -31,13 +33,6 @@ def cost_table(out: Path) -> list[dict]:
                 rows.append({"id": pid, "state": "running", "strain": prog["strain"],
                              "s_per_strain": prog["wall"] / ds, "age_s": time.time() - prog["time"]})
     return rows
-
-
-def _read(p: Path):
-    try:
-        return json.loads(p.read_text())
-    except (OSError, ValueError):
-        return None
 
 
 def main() -> int:

@@ -9,13 +9,13 @@ The lead wires :func:`add_parser` / :func:`main` into ``shearnet/cli.py``.
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import ConfigError, OutputError, ShearnetError
+from ..cli import run_subcommand
+from ..errors import ConfigError, OutputError
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -38,11 +38,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def main(args) -> int:
     """Run the command; returns the exit status (ShearnetError messages -> status 2)."""
-    try:
-        return _main(args)
-    except ShearnetError as exc:
-        print(f"shearnet analyze: error: {exc}", file=sys.stderr)
-        return exc.exit_code
+    return run_subcommand("analyze", _main, args)
 
 
 def _main(args) -> int:

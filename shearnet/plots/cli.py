@@ -2,9 +2,9 @@
 from __future__ import annotations
 
 import argparse
-import sys
 
-from ..errors import ConfigError, ShearnetError
+from ..cli import run_subcommand
+from ..errors import ConfigError
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -25,11 +25,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def main(args) -> int:
-    try:
-        return _main(args)
-    except ShearnetError as exc:
-        print(f"shearnet figures: error: {exc}", file=sys.stderr)
-        return exc.exit_code
+    return run_subcommand("figures", _main, args)
 
 
 def _main(args) -> int:

@@ -215,10 +215,15 @@ def monotonic_fraction(stress: np.ndarray, Z: np.ndarray, bins: int = 20) -> flo
     return float(np.mean(np.diff(m) >= -0.02 * max(np.nanmax(m), 1e-9)))
 
 
+def _z_max(sd: SweepData) -> float:
+    """Upper end of the Z bins: just above the largest Z of any frame after the transient."""
+    return max(float(p.net.Z[p.fsel].max()) for p in sd.points) * 1.01 + 1e-9
+
+
 # ------------------------------------------------------------------ Fig. 9
 def lcc_vs_Z(sd: SweepData, bins: int = 30, z_max: float | None = None) -> dict[float, dict[str, np.ndarray]]:
     """Per φ, Z-binned means over all frames: LCC fraction f, Molloy–Reed s (finite values) and γ̇."""
-    zmax = z_max or max(float(p.net.Z[p.fsel].max()) for p in sd.points) * 1.01 + 1e-9
+    zmax = z_max or _z_max(sd)
     edges = np.linspace(0.0, zmax, bins + 1)
     out = {}
     for phi, items in sd.by_phi().items():
@@ -254,13 +259,13 @@ def z_c_estimates(sd: SweepData, dz: float = 0.05) -> dict[float, dict[str, floa
     """Per φ, the GCC / 2-core emergence (paper ≈ 0.28) from all frames of all rates:
     ``molloy_reed`` (divergence of s, :func:`molloy_reed_crossing`) and ``f1_max`` (the Z of the
     maximum of the Z-binned 1-shell fraction f_1, where the paper finds the 2-core born)."""
+    edges = np.arange(0.0, 2.0 + dz / 2, dz)
     out = {}
     for phi, items in sd.by_phi().items():
         Z = np.concatenate([p.net.Z[p.fsel] for p, _, _ in items])
         z2 = np.concatenate([p.net.z2sum[p.fsel] / p.net.N for p, _, _ in items])
         f1 = np.concatenate([p.net.f_k[p.fsel][:, 1] if p.net.kmax >= 1 else np.zeros(p.fsel.sum())
                              for p, _, _ in items])
-        edges = np.arange(0.0, 2.0 + dz / 2, dz)
         c, mf1, cnt = binned_mean(Z, f1, edges)
         ok = (cnt >= 3) & np.isfinite(mf1)
         out[phi] = {"molloy_reed": molloy_reed_crossing(Z, 2.0 * Z - z2, dz),
@@ -285,7 +290,7 @@ def summaries(items) -> list[RunSummary]:
 
 
 def z_conditioned_by_phi(sd: SweepData, bins: int = 30) -> dict[float, dict[str, np.ndarray]]:
-    zmax = max(float(p.net.Z[p.fsel].max()) for p in sd.points) * 1.01 + 1e-9
+    zmax = _z_max(sd)
     return {phi: z_conditioned(summaries(items), bins=bins, z_range=(0.0, zmax))
             for phi, items in sd.by_phi().items()}
 

@@ -81,21 +81,32 @@ def fig01_degree_distribution(sd):
     return fig
 
 
-def fig02_growth(sd):
+def _vs_rate(sd, panels, figsize, column: bool = True, errors: bool = False):
+    """One panel per ``(key, ylabel, log_y)`` of :func:`~shearnet.plots.data.averages_by_phi`
+    against the rate, a line per φ (legend in the first panel); a column of panels sharing
+    the rate axis, or a row with the rate axis under each."""
     av = D.averages_by_phi(sd)
-    fig, axes = plt.subplots(3, 1, figsize=(4.0, 6.6), sharex=True)
+    shape = (len(panels), 1) if column else (1, len(panels))
+    fig, axes = plt.subplots(*shape, figsize=figsize, sharex=column)
     for phi, d in av.items():
-        _rate_plot(axes[0], d["rate"], d["n"], phi, d["complete"], err=d["n_err"])
-        _rate_plot(axes[1], d["rate"], d["Z"], phi, d["complete"], label=False, err=d["Z_err"])
-        _rate_plot(axes[2], d["rate"], d["viscosity"], phi, d["complete"], label=False, err=d["viscosity_err"])
-    axes[0].set_ylabel(r"$\langle n\rangle$ (fraction in the network)")
-    axes[1].set_ylabel(r"$\langle Z\rangle$ (frictional contacts / particle)")
-    axes[2].set_ylabel(r"$\eta_r$ (relative viscosity)")
-    axes[2].set_yscale("log")
-    axes[2].set_xlabel(RATE)
+        for i, (ax, (key, _, _)) in enumerate(zip(axes, panels)):
+            _rate_plot(ax, d["rate"], d[key], phi, d["complete"], label=i == 0,
+                       err=d[key + "_err"] if errors else None)
+    for ax, (_, ylabel, log_y) in zip(axes, panels):
+        ax.set_ylabel(ylabel)
+        if log_y:
+            ax.set_yscale("log")
+    for ax in axes[-1:] if column else axes:
+        ax.set_xlabel(RATE)
     axes[0].legend()
     _label(fig, sd)
     return fig
+
+
+def fig02_growth(sd):
+    return _vs_rate(sd, [("n", r"$\langle n\rangle$ (fraction in the network)", False),
+                         ("Z", r"$\langle Z\rangle$ (frictional contacts / particle)", False),
+                         ("viscosity", r"$\eta_r$ (relative viscosity)", True)], (4.0, 6.6), errors=True)
 
 
 def _temporal(sd, name, xlabel):
@@ -151,33 +162,14 @@ def fig05_Z_vs_stress(sd):
 
 
 def fig06_Z_net(sd):
-    av = D.averages_by_phi(sd)
-    fig, axes = plt.subplots(2, 1, figsize=(4.0, 5.0), sharex=True)
-    for phi, d in av.items():
-        _rate_plot(axes[0], d["rate"], d["Z_net"], phi, d["complete"])
-        _rate_plot(axes[1], d["rate"], d["viscosity"], phi, d["complete"], label=False)
-    axes[0].set_ylabel(r"$\langle Z_{net}\rangle = \langle Z/n\rangle$")
-    axes[1].set_ylabel(r"$\eta_r$")
-    axes[1].set_yscale("log")
-    axes[1].set_xlabel(RATE)
-    axes[0].legend()
-    _label(fig, sd)
-    return fig
+    return _vs_rate(sd, [("Z_net", r"$\langle Z_{net}\rangle = \langle Z/n\rangle$", False),
+                         ("viscosity", r"$\eta_r$", True)], (4.0, 5.0))
 
 
 def fig07_lcc_size(sd):
-    av = D.averages_by_phi(sd)
-    fig, axes = plt.subplots(1, 2, figsize=(7.0, 3.0))
-    for phi, d in av.items():
-        _rate_plot(axes[0], d["rate"], d["lcc_fraction"], phi, d["complete"])
-        _rate_plot(axes[1], d["rate"], d["lcc_fraction_net"], phi, d["complete"], label=False)
-    axes[0].set_ylabel(r"$\langle f\rangle$ = LCC size / N")
-    axes[1].set_ylabel(r"$\langle f_{net}\rangle$ = LCC size / (nN)")
-    for ax in axes:
-        ax.set_xlabel(RATE)
-    axes[0].legend()
-    _label(fig, sd)
-    return fig
+    return _vs_rate(sd, [("lcc_fraction", r"$\langle f\rangle$ = LCC size / N", False),
+                         ("lcc_fraction_net", r"$\langle f_{net}\rangle$ = LCC size / (nN)", False)], (7.0, 3.0),
+                    column=False)
 
 
 def fig08_lcc_extent(sd):

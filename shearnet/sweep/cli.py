@@ -3,10 +3,10 @@ from __future__ import annotations
 
 import argparse
 import signal
-import sys
 from pathlib import Path
 
-from ..errors import ConfigError, ShearnetError
+from ..cli import run_subcommand
+from ..errors import ConfigError
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -28,11 +28,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def main(args) -> int:
-    try:
-        return _main(args)
-    except ShearnetError as exc:
-        print(f"shearnet sweep: error: {exc}", file=sys.stderr)
-        return exc.exit_code
+    return run_subcommand("sweep", _main, args)
 
 
 def _main(args) -> int:

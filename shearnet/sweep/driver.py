@@ -19,7 +19,7 @@ from typing import Any, Callable
 from rich.markup import escape
 
 from ..errors import ConfigError
-from .point import THREAD_VARS, execute_point, inspect_point, paths, read_json, write_json
+from .point import execute_point, inspect_point, paths, pin_threads, read_json, write_json
 from .spec import SweepSpec
 
 #: index columns before the per-point averages
@@ -104,8 +104,7 @@ def make_client(scheduler: str | None = None, workers: int | None = None, proces
     """A Dask client: an existing scheduler, or a local cluster of single-threaded workers."""
     from distributed import Client, LocalCluster
 
-    for v in THREAD_VARS:  # inherited by local worker processes and their point processes
-        os.environ[v] = "1"
+    pin_threads()  # inherited by local worker processes and their point processes
     if scheduler:
         return Client(scheduler), None
     n = int(workers or os.cpu_count() or 1)

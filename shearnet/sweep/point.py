@@ -30,11 +30,9 @@ THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NU
 STRAIN_TOL = 1e-6
 
 
-def single_thread_env(env: dict[str, str] | None = None) -> dict[str, str]:
-    env = dict(os.environ if env is None else env)
-    for v in THREAD_VARS:
-        env[v] = "1"
-    return env
+def pin_threads() -> None:
+    """Set every ``THREAD_VARS`` to 1 in this process's environment (inherited by its children)."""
+    os.environ.update(dict.fromkeys(THREAD_VARS, "1"))
 
 
 def paths(out_dir: str | Path, pid: str) -> dict[str, Path]:
@@ -196,14 +194,13 @@ def execute_point(task: dict[str, Any]) -> dict[str, Any]:
     p = {k: Path(v) for k, v in task["paths"].items()}
     p["task"].parent.mkdir(parents=True, exist_ok=True)
     write_json(p["task"], task)
-    for v in THREAD_VARS:  # this worker too (a user-started cluster may not have set them)
-        os.environ[v] = "1"
+    pin_threads()  # this worker and the point process (a user-started cluster may not have set them)
     t0 = time.time()
     with open(p["log"], "ab") as log:
         log.write(f"\n=== {time.strftime('%Y-%m-%d %H:%M:%S')} pid {os.getpid()} point {task['id']}\n".encode())
         log.flush()
         proc = subprocess.Popen([sys.executable, "-m", "shearnet.sweep._child", str(p["task"])],
-                                stdout=log, stderr=subprocess.STDOUT, env=single_thread_env(),
+                                stdout=log, stderr=subprocess.STDOUT,
                                 preexec_fn=_pdeathsig if sys.platform.startswith("linux") else None)
         try:
             rc = proc.wait()

@@ -30,13 +30,12 @@ from __future__ import annotations
 import copy
 import itertools
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..config import default_config, load_toml, merge
-from ..errors import ConfigError, InputFileError, ShearnetError
+from ..config import default_config, load_toml, merge, read_toml
+from ..errors import ConfigError, ShearnetError
 
 SWEEP_KEYS = {"name", "base", "phi", "rate", "seed", "strain", "N", "model", "discard_strain", "out", "order"}
 
@@ -98,14 +97,7 @@ def _list(v, key: str, source: str, kind=float) -> list:
 def load_sweep(path: str | Path) -> SweepSpec:
     """Read a sweep file and expand it (see the module docstring)."""
     p = Path(path)
-    if not p.is_file():
-        raise InputFileError(f"sweep file {p} does not exist")
-    try:
-        with p.open("rb") as fh:
-            raw = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputFileError(f"{p}: not valid TOML: {exc}") from None
-    return expand(raw, base_dir=p.parent, source=str(p), default_name=p.stem)
+    return expand(read_toml(p, "sweep file"), base_dir=p.parent, source=str(p), default_name=p.stem)
 
 
 def expand(raw: dict[str, Any], base_dir: str | Path = ".", source: str = "sweep",

@@ -44,40 +44,19 @@ class _Stop(Exception):
     pass
 
 
-def _lookup(cfg: Any, dotted: str) -> Any:
-    cur = cfg
-    for part in dotted.split("."):
-        if not isinstance(cur, dict) or part not in cur:
-            return "<absent>"
-        cur = cur[part]
-    return cur
-
-
-def _first_difference(a: Any, b: Any, prefix: str) -> str | None:
-    if isinstance(a, dict) and isinstance(b, dict):
-        for k in sorted(set(a) | set(b)):
-            if k not in a or k not in b:
-                return f"{prefix}.{k}"
-            d = _first_difference(a[k], b[k], f"{prefix}.{k}")
-            if d is not None:
-                return d
-        return None
-    return None if a == b else prefix
-
-
 def check_resume_config(stored: dict[str, Any], cfg: dict[str, Any], path: Path) -> None:
     """Raise :class:`OutputError` naming the first key of ``RESUME_MUST_MATCH`` that differs."""
+    from .io.hdf5 import config_difference
+
     # compare through JSON, as the file stores it (tuples become lists, etc.)
-    new = json.loads(json.dumps(cfg, default=str))
-    for key in RESUME_MUST_MATCH:
-        old_v, new_v = _lookup(stored, key), _lookup(new, key)
-        if old_v != new_v:
-            where = _first_difference(old_v, new_v, key) or key
-            raise OutputError(
-                f"cannot resume {path}: its configuration differs in {where!r} (file: "
-                f"{_lookup(stored, where)!r}, now: {_lookup(new, where)!r}); resume with the same "
-                "configuration (omit the config file and options other than --strain) or start a new run"
-            )
+    diff = config_difference(stored, json.loads(json.dumps(cfg, default=str)), RESUME_MUST_MATCH, "<absent>")
+    if diff is not None:
+        where, old_v, new_v = diff
+        raise OutputError(
+            f"cannot resume {path}: its configuration differs in {where!r} (file: {old_v!r}, now: "
+            f"{new_v!r}); resume with the same configuration (omit the config file and options other "
+            "than --strain) or start a new run"
+        )
 
 
 def check_output_path(out: Path, *, overwrite: bool, resume: bool, make_dirs: bool = False) -> None:

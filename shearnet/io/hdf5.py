@@ -217,6 +217,22 @@ def _first_difference(a: Any, b: Any, prefix: str = "") -> str | None:
     return None if a == b else (prefix or "<root>")
 
 
+def config_difference(stored: Mapping[str, Any], new: Mapping[str, Any], keys: Iterable[str] | None = None,
+                      absent: Any = _MISSING) -> tuple[str, Any, Any] | None:
+    """The first dotted key where two configurations (in their stored JSON form) differ, with
+    both values (``absent`` where a side lacks the key): over the whole configuration, or over
+    ``keys`` only, each narrowed to its first differing sub-key. ``None`` if they agree."""
+    if keys is None:
+        key = _first_difference(stored, new)
+    else:
+        key = next((_first_difference(_lookup(stored, k), _lookup(new, k), k) or k for k in keys
+                    if _lookup(stored, k) != _lookup(new, k)), None)
+    if key is None:
+        return None
+    old_v, new_v = _lookup(stored, key), _lookup(new, key)
+    return key, absent if old_v is _MISSING else old_v, absent if new_v is _MISSING else new_v
+
+
 def _grow(ds: h5py.Dataset, start: int, block: np.ndarray) -> None:
     """Extend ``ds`` along axis 0 to ``start + len(block)`` and write ``block`` there.
 
@@ -516,15 +532,9 @@ class RunWriter:
             raise OutputError(f"cannot resume: {exc}") from None
         stored = json.loads(f.attrs["config"])
         new = json.loads(self._config_json)
-        if must_match is None:
-            key = _first_difference(stored, new)
-            if key is not None:
-                raise OutputError(self._mismatch(key, _lookup(stored, key), _lookup(new, key)))
-        else:
-            for key in must_match:
-                old_v, new_v = _lookup(stored, key), _lookup(new, key)
-                if old_v != new_v:
-                    raise OutputError(self._mismatch(key, old_v, new_v))
+        diff = config_difference(stored, new, must_match)
+        if diff is not None:
+            raise OutputError(self._mismatch(*diff))
         radius = f["particles/radius"][()]
         checks = [
             ("N", int(f.attrs["N"]), self.N),

@@ -290,11 +290,8 @@ class Simulation:
         """(kind, diag, offd) of R; of its translational 3N block R_UU when ``translational``."""
         st, pl = self.state, self.pairs
         kind = self._pair_kinds() if kind is None else kind
-        if translational:
-            return kind, *HR.assemble_translational(pl.i, pl.j, pl.n, pl.xi, kind, st.radius, self.hydro.sd_coeff,
-                                                    self._lub, self.hydro.delta, self.contact.cn)
         return kind, *HR.assemble(pl.i, pl.j, pl.n, pl.xi, kind, st.radius, self.hydro.sd_coeff, self._lub,
-                                  self.hydro.delta, self.contact.cn, self.contact.ct)
+                                  self.hydro.delta, self.contact.cn, self.contact.ct, translational)
 
     def _solve(self, diag: np.ndarray, offd: np.ndarray, kind: np.ndarray, rhs: np.ndarray,
                x0: np.ndarray | None) -> np.ndarray:

@@ -12,7 +12,7 @@ Pair kinds (``kind`` array): 0 inactive, 1 lubricated (0 < ξ < ξ_max), 2 conta
 Translational reduction: with normal lubrication (or none) and contacts without a tangential
 dashpot (c_t = 0, frictionless), every pair block is XA n nᵀ in the force–velocity corner and
 zero elsewhere, so R = diag(R_UU, Stokes rotational drag) and, with no torques on the right,
-ω = 0 exactly. :func:`assemble_translational` and :func:`matvec3_into` build and apply the
+ω = 0 exactly. :func:`assemble` (``translational=True``) and :func:`matvec3_into` build and apply the
 3N × 3N system R_UU (3×3 blocks, a quarter of the arithmetic of the 6×6 blocks).
 """
 from __future__ import annotations
@@ -99,56 +99,42 @@ def _add_block(out, n, xa, ya, yb, ybt, yc, sign):
 
 
 @njit(cache=True)
-def assemble(pi, pj, nvec, xi, kind, radius, sd_coeff, lub_model, delta, cn, ct):
-    """Resistance matrix in pair-block format: (diag (N,6,6), offd (P,6,6))."""
+def assemble(pi, pj, nvec, xi, kind, radius, sd_coeff, lub_model, delta, cn, ct, translational=False):
+    """Resistance matrix in pair-block format: (diag (N,6,6), offd (P,6,6)).
+
+    With ``translational``, R_UU alone with 3×3 blocks (diag (N,3,3), offd (P,3,3)), entry by
+    entry the same sums as the translational corner of the full matrix; valid when R decouples
+    (module docstring: ``lub_model`` none or normal and no tangential dashpot, ``ct`` unused).
+    """
     n_part = radius.shape[0]
     m = pi.shape[0]
-    diag = np.zeros((n_part, 6, 6))
-    offd = np.zeros((m, 6, 6))
+    nb = 3 if translational else 6
+    diag = np.zeros((n_part, nb, nb))
+    offd = np.zeros((m, nb, nb))
     for k in range(n_part):
         a = radius[k]
         for c in range(3):
             diag[k, c, c] = sd_coeff * a
-            diag[k, 3 + c, 3 + c] = sd_coeff * (4.0 / 3.0) * a * a * a
+            if not translational:
+                diag[k, 3 + c, 3 + c] = sd_coeff * (4.0 / 3.0) * a * a * a
     for p in range(m):
         if kind[p] == KIND_NONE:
             continue
         i, j = pi[p], pj[p]
-        t = pair_scalars(radius[i], radius[j], xi[p], kind[p], lub_model, delta, cn, ct)
+        t = pair_scalars(radius[i], radius[j], xi[p], kind[p], lub_model, delta, cn, 0.0 if translational else ct)
         n = nvec[p]
-        _add_block(diag[i], n, t[XA, II], t[YA, II], t[YB, II], t[YB, II], t[YC, II], 1.0)
-        _add_block(diag[j], n, t[XA, JJ], t[YA, JJ], t[YB, JJ], t[YB, JJ], t[YC, JJ], 1.0)
-        _add_block(offd[p], n, t[XA, JI], t[YA, JI], t[YB, JI], t[YB, IJ], t[YC, JI], 1.0)
-    return diag, offd
-
-
-@njit(cache=True)
-def assemble_translational(pi, pj, nvec, xi, kind, radius, sd_coeff, lub_model, delta, cn):
-    """R_UU in pair-block format with 3×3 blocks: (diag (N,3,3), offd (P,3,3)).
-
-    Valid when R decouples (module docstring): ``lub_model`` none or normal and no tangential
-    dashpot. Entry by entry the same sums as the translational corner of :func:`assemble`.
-    """
-    n_part = radius.shape[0]
-    m = pi.shape[0]
-    diag = np.zeros((n_part, 3, 3))
-    offd = np.zeros((m, 3, 3))
-    for k in range(n_part):
-        for c in range(3):
-            diag[k, c, c] = sd_coeff * radius[k]
-    for p in range(m):
-        if kind[p] == KIND_NONE:
-            continue
-        i, j = pi[p], pj[p]
-        t = pair_scalars(radius[i], radius[j], xi[p], kind[p], lub_model, delta, cn, 0.0)
-        n = nvec[p]
-        xii, xjj, xji = t[XA, II], t[XA, JJ], t[XA, JI]
-        for a in range(3):
-            for b in range(3):
-                q = n[a] * n[b]
-                diag[i, a, b] += xii * q
-                diag[j, a, b] += xjj * q
-                offd[p, a, b] += xji * q
+        if translational:
+            xii, xjj, xji = t[XA, II], t[XA, JJ], t[XA, JI]
+            for a in range(3):
+                for b in range(3):
+                    q = n[a] * n[b]
+                    diag[i, a, b] += xii * q
+                    diag[j, a, b] += xjj * q
+                    offd[p, a, b] += xji * q
+        else:
+            _add_block(diag[i], n, t[XA, II], t[YA, II], t[YB, II], t[YB, II], t[YC, II], 1.0)
+            _add_block(diag[j], n, t[XA, JJ], t[YA, JJ], t[YB, JJ], t[YB, JJ], t[YC, JJ], 1.0)
+            _add_block(offd[p], n, t[XA, JI], t[YA, JI], t[YB, JI], t[YB, IJ], t[YC, JI], 1.0)
     return diag, offd
 
 

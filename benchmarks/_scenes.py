@@ -29,7 +29,6 @@ PARAMS500 = CLM / "clm_mu1.txt"
 QUICK = os.environ.get("SHEARNET_BENCH_QUICK", "") not in ("", "0")
 #: C++ LF_DEM on this machine kind (issue 2): seconds of wall time per unit strain
 LFDEM_S_PER_STRAIN = {0.01: 340.0, 0.1: 900.0}
-TIMER_KEYS = ("search", "geometry", "contacts", "assembly", "solve", "stress", "output")
 
 
 def paper_config(rate: str = "0.1cl", **sections) -> dict:
@@ -72,9 +71,11 @@ def load_checkpoint(sim, path: Path) -> dict:
     return meta
 
 
-class _Rec:
+class ViscosityRecorder:
+    """A writer keeping ``(strain, η_r)`` of every sample in ``rows``."""
+
     def __init__(self):
-        self.rows = []
+        self.rows: list[tuple[float, float]] = []
 
     def write(self, sim, smp):
         self.rows.append((smp.strain, smp.derived["viscosity"]))
@@ -91,7 +92,7 @@ def make_thickened(path: Path | None = None, strain: float = THICK_STRAIN) -> Pa
     """Shear the LF_DEM N = 500 configuration at 0.1 cl to ``strain`` (LF_DEM: η_r ≈ 950 at 0.53)."""
     path = path or thickened_path()
     sim = build_simulation(paper_config("0.1cl"))
-    rec = _Rec()
+    rec = ViscosityRecorder()
     sim.add_writer(rec, 0.05)
     t0 = time.perf_counter()
     sim.run(strain)

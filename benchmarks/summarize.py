@@ -71,17 +71,40 @@ def table(head, rows):
     return "\n".join(s)
 
 
+def _pyplot():
+    """matplotlib.pyplot on the non-interactive Agg backend (imported only when figures are made)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path: Path) -> None:
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    _pyplot().close(fig)
+
+
+def _label(e) -> str:
+    """The setting of an accuracy result: method and step control."""
+    if e["method"] == "adaptive_heun":
+        return f"adaptive_heun tol={e['disp_max']:g}"
+    return (("PC" if e["method"].startswith("pred") else "Euler")
+            + (f" dt={e['fixed_dt']:g}" if e.get("fixed_dt") else f" disp_max={e['disp_max']:g}"))
+
+
 # ----------------------------------------------------------------------------- sections
 def engine(res):
     rows, brk = [], []
     for e in sorted(by_test(res, "test_paper_scene_per_unit_strain"), key=lambda e: (e["state"], e["rate"])):
         ref = e.get("lfdem_s_per_strain")
         rr = float(e["rate"][:-2])
-        ref_note = ref if ref else None
         rows.append([e["rate"], e["state"], f"{e['strain_window'][0]:.3f}–{e['strain_window'][1]:.3f}", e["steps"],
                      fmt(e["steps_per_strain"], 4), fmt(e["per_step_ms"]), fmt(e["per_step_cpu_ms"]),
                      fmt(e["s_per_strain"], 4), fmt(e["cpu_per_strain"], 4), fmt(e["cg_iterations_per_solve"]),
-                     fmt(ref_note) if ref_note else ("(340 at 0.01)" if rr < 0.05 else "—"),
+                     fmt(ref) if ref else ("(340 at 0.01)" if rr < 0.05 else "—"),
                      fmt(e["cpu_per_strain"] / (ref or (340.0 if rr < 0.05 else math.nan)), 2),
                      fmt(e.get("loadavg"), 2)])
         tot = sum(e["timers"].values()) + max(e["other"], 0)
@@ -95,8 +118,7 @@ def engine(res):
 
 
 def fit_exponent(n, y):
-    a, b = np.polyfit(np.log(n), np.log(y), 1)
-    return float(a)
+    return float(np.polyfit(np.log(n), np.log(y), 1)[0])
 
 
 def scaling(res, figdir):
@@ -116,21 +138,14 @@ def scaling(res, figdir):
     alpha_w = fit_exponent(n, wall) if len(n) > 1 else math.nan
     t += f"\n\nFit over N = {int(n.min())} … {int(n.max())}: CPU per step ∝ N^{alpha:.2f} (wall: N^{alpha_w:.2f})."
     if figdir is not None:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        fig, ax = plt.subplots(figsize=(5, 3.6))
+        fig, ax = _pyplot().subplots(figsize=(5, 3.6))
         ax.loglog(n, cpu, "o-", label=f"CPU per step (∝ N^{alpha:.2f})")
         ax.loglog(n, wall, "s--", alpha=0.6, label="wall per step")
         ax.loglog(n, cpu[0] * (n / n[0]) ** 1.15, ":", color="gray", label="N^1.15 goal")
         ax.set_xlabel("N")
         ax.set_ylabel("ms per predictor–corrector step")
         ax.legend(fontsize=8)
-        fig.tight_layout()
-        fig.savefig(figdir / "bench_scaling.png", dpi=130)
-        plt.close(fig)
+        _save(fig, figdir / "bench_scaling.png")
     return t, alpha
 
 
@@ -225,14 +240,9 @@ def _match_step(eu, pc, key):
 
 
 def accuracy(res, figdir):
-    es = [e for e in by_test(res, "test_short_trajectory_error")]
+    es = by_test(res, "test_short_trajectory_error")
     if not es:
         return "", "", ""
-    def lab(e):
-        if e["method"] == "adaptive_heun":
-            return f"adaptive_heun tol={e['disp_max']:g}"
-        return (("PC" if e["method"].startswith("pred") else "Euler")
-                + (f" dt={e['fixed_dt']:g}" if e.get("fixed_dt") else f" disp_max={e['disp_max']:g}"))
     ok = [e for e in es if "unstable" not in e]
     pts = [(e["cpu"], e["pos_error"]) for e in ok]
     front = set(_pareto(pts))
@@ -240,13 +250,13 @@ def accuracy(res, figdir):
     front_s = set(_pareto(pts_s))
     rows = []
     for k, e in enumerate(ok):
-        rows.append([lab(e) + (" **(default)**" if e.get("default") else ""), e["steps"] - e.get("start_steps", 0),
+        rows.append([_label(e) + (" **(default)**" if e.get("default") else ""), e["steps"] - e.get("start_steps", 0),
                      fmt(e["cpu"]),
                      fmt(e["pos_error"], 2), fmt(e["viscosity_error"], 2), fmt(e["stress_error"], 2),
                      fmt(100 * e["max_overlap"], 2), "yes" if k in front else "", "yes" if k in front_s else ""])
     for e in es:
         if "unstable" in e:
-            rows.append([lab(e), "—", "—", "unstable", "—", "—", "—", "", e["unstable"][:80]])
+            rows.append([_label(e), "—", "—", "unstable", "—", "—", "—", "", e["unstable"][:80]])
     ref = es[0]
     t1 = table(["setting", "steps", "CPU s", "position error (RMS / a)", "η_r rel. error", "stress rel. error",
                 "max overlap %", "Pareto (positions)", "Pareto (stress)"], rows)
@@ -270,8 +280,7 @@ def accuracy(res, figdir):
         for e in sorted(ls, key=lambda e: (e["method"], -e["disp_max"])):
             d = e["mean_viscosity"] - ref_l["mean_viscosity"]
             s = math.hypot(e["viscosity_block_error"], ref_l["viscosity_block_error"])
-            rows.append([("PC" if e["method"].startswith("pred") else "Euler") + f" disp_max={e['disp_max']:g}"
-                         + (" **(default)**" if e.get("default") else ""), e["steps"] - e.get("start_steps", 0),
+            rows.append([_label(e) + (" **(default)**" if e.get("default") else ""), e["steps"] - e.get("start_steps", 0),
                          fmt(e["cpu"]),
                          fmt(e["mean_viscosity"], 4), fmt(e["viscosity_block_error"], 3),
                          "reference" if e is ref_l else f"{fmt(d, 3)} ({fmt(d / s, 2)} σ)", e.get("unstable", "")[:60]])
@@ -283,12 +292,7 @@ def accuracy(res, figdir):
 
 
 def _plot_accuracy(ok, ls, front, figdir):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axs = plt.subplots(1, 3 if ls else 2, figsize=(13 if ls else 9, 3.8))
+    fig, axs = _pyplot().subplots(1, 3 if ls else 2, figsize=(13 if ls else 9, 3.8))
     styles = {("euler", False): ("o-", "C0", "Euler, disp_max"), ("predictor_corrector", False): ("s-", "C1", "PC, disp_max"),
               ("euler", True): ("o:", "C2", "Euler, fixed dt"), ("predictor_corrector", True): ("s:", "C3", "PC, fixed dt"),
               ("adaptive_heun", False): ("^-", "C4", "adaptive_heun, tol")}
@@ -319,21 +323,14 @@ def _plot_accuracy(ok, ls, front, figdir):
         ax.set_xlabel("CPU seconds of the run")
         ax.set_ylabel("⟨η_r⟩ ± block std. error")
         ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(figdir / "bench_time_vs_error.png", dpi=130)
-    plt.close(fig)
+    _save(fig, figdir / "bench_time_vs_error.png")
 
 
 def breakdown_figure(res, figdir):
     es = sorted(by_test(res, "test_paper_scene_per_unit_strain"), key=lambda e: (e["state"], e["rate"]))
     if not es:
         return
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6, 3.5))
+    fig, ax = _pyplot().subplots(figsize=(6, 3.5))
     labels = [f"{e['rate']}\n{e['state']}" for e in es]
     bottom = np.zeros(len(es))
     for k in list(TIMERS) + ["other"]:
@@ -344,9 +341,7 @@ def breakdown_figure(res, figdir):
         bottom += vals
     ax.set_ylabel("CPU s per unit strain")
     ax.legend(fontsize=7, ncol=2)
-    fig.tight_layout()
-    fig.savefig(figdir / "bench_breakdown.png", dpi=130)
-    plt.close(fig)
+    _save(fig, figdir / "bench_breakdown.png")
 
 
 def stability(path):

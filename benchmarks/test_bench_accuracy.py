@@ -134,14 +134,6 @@ def test_short_trajectory_error(benchmark, reference, setting):
     benchmark.extra_info.update(info)
 
 
-class _Eta:
-    def __init__(self):
-        self.eta = []
-
-    def write(self, sim, smp):
-        self.eta.append(smp.derived["viscosity"])
-
-
 LONG_SETTINGS = ([("euler", 1e-3), ("predictor_corrector", 1e-3)] if S.QUICK else
                  [("euler", 3e-3), ("euler", 1e-3),
                   ("predictor_corrector", 1e-2), ("predictor_corrector", 3e-3), ("predictor_corrector", 1e-3),
@@ -156,7 +148,7 @@ def test_mean_viscosity(benchmark, setting):
     def run():
         sim = _sim(method, disp)
         res["start_steps"] = sim.steps
-        rec = _Eta()
+        rec = S.ViscosityRecorder()
         sim.add_writer(rec, 0.01)
         t0, c0 = time.perf_counter(), time.process_time()
         try:
@@ -164,7 +156,7 @@ def test_mean_viscosity(benchmark, setting):
         except S.ShearnetError as exc:
             res["unstable"] = str(exc)
         res.update(wall=time.perf_counter() - t0, cpu=time.process_time() - c0, steps=sim.steps)
-        eta = np.array(rec.eta[1:])  # drop the sample at the start instant
+        eta = np.array([v for _, v in rec.rows[1:]])  # drop the sample at the start instant
         res.update(samples=len(eta), mean_viscosity=float(eta.mean()) if len(eta) else math.nan,
                    viscosity_block_error=block_error(eta), window=[START, START + LONG])
 

@@ -25,13 +25,10 @@ CASES = [("0.02cl", "early"), ("0.1cl", "early"), ("0.1cl", "thickened"), ("0.02
 
 def _scene(rate: str, state: str, tmp_path):
     if state == "early":
-        sim = S.build_simulation(S.paper_config(rate))
-        cfg = S.paper_config(rate)
-        pre = 0.01
+        sim, pre = S.build_simulation(S.paper_config(rate)), 0.01
     else:
-        sim, _ = S.thickened_sim(rate)
-        cfg = S.paper_config(rate)
-        pre = 0.002
+        (sim, _), pre = S.thickened_sim(rate), 0.002
+    cfg = S.paper_config(rate)
     out = HDF5Output(str(tmp_path / f"bench_{rate}_{state}.h5"), sim, cfg, overwrite=True, frames=True)
     out.attach(cfg["run"]["sample_interval"], cfg["run"]["frame_interval"])
     counter = S.use_counting_solver(sim)

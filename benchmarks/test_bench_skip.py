@@ -15,7 +15,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import pytest
 
 import _scenes as S
 from shearnet.io.output import HDF5Output, OnlineNetworkAnalysis, _Frames, _Rheology

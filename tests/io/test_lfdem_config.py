@@ -9,6 +9,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from shearnet._reference import reference_dir
 from shearnet.errors import InputFileError
 from shearnet.io.lfdem_config import (
     Configuration,
@@ -21,8 +22,6 @@ from shearnet.io.lfdem_config import (
     write_bin,
     write_dat,
 )
-
-from shearnet._reference import reference_dir
 
 REF = reference_dir()
 DAT200 = REF / "lfdem-check" / "D3N200VF0.45Bidi1.4_0.5Cubic_1.dat"

@@ -3,11 +3,11 @@ from __future__ import annotations
 
 import math
 
-
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from shearnet._reference import reference_dir
 from shearnet.errors import ConfigError, InputFileError
 from shearnet.io.lfdem_params import (
     ALIASES,
@@ -28,8 +28,6 @@ from shearnet.io.lfdem_params import (
     unsupported_keys,
     write_lfdem_params,
 )
-
-from shearnet._reference import reference_dir
 
 REF = reference_dir()
 CHECK = REF / "lfdem-check"

@@ -34,6 +34,8 @@ BASES = {"force_model": ForceModel, "integrator": Integrator, "boundary": Bounda
          "graph_backend": GraphBackend, "analyzer": GraphAnalyzer}
 #: quantities a force model may ask the engine for (interfaces.ForceModel.needs)
 NEEDS_VOCABULARY = {"contacts", "tangential", "rolling", "dashpot"}
+
+
 def build(entry):
     # every model builds without its optional dependency (pardiso imports pypardiso only to solve)
     return REGISTRY.create(entry.kind, entry.name, {})

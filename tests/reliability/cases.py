@@ -8,8 +8,6 @@ that the document matches what the code prints now.
 from __future__ import annotations
 
 import hashlib
-import math
-import os
 import re
 import shutil
 import socket
@@ -78,21 +76,23 @@ def base_dat() -> str:
 _DAT: str | None = None
 
 
-def toml(replace: dict[str, str] | None = None, add: str = "") -> str:
-    """BASE_TOML with whole lines replaced (``{"phi = 0.5": "phi = 0.8"}``) and text added."""
-    s = BASE_TOML
+def _edit(base: str, replace: dict[str, str] | None, add: str) -> str:
+    """``base`` with whole lines replaced (``{"phi = 0.5": "phi = 0.8"}``) and text added."""
+    s = base
     for old, new in (replace or {}).items():
         assert old in s, old
         s = s.replace(old, new)
     return s + add
+
+
+def toml(replace: dict[str, str] | None = None, add: str = "") -> str:
+    """BASE_TOML edited (see ``_edit``)."""
+    return _edit(BASE_TOML, replace, add)
 
 
 def params(replace: dict[str, str] | None = None, add: str = "") -> str:
-    s = BASE_PARAMS
-    for old, new in (replace or {}).items():
-        assert old in s, old
-        s = s.replace(old, new)
-    return s + add
+    """BASE_PARAMS edited (see ``_edit``)."""
+    return _edit(BASE_PARAMS, replace, add)
 
 
 def dat_lines() -> list[str]:
@@ -433,13 +433,23 @@ def doc_table() -> str | None:
     return text[text.index(BEGIN): text.index(END) + len(END)]
 
 
-def run_all(capsys, base: Path) -> dict[str, Outcome]:
+def run_all(capsys, base: Path, cases: list[Case] = CASES) -> dict[str, Outcome]:
+    """Run ``cases``, each in its own new directory ``base / case.id``."""
     out = {}
-    for c in CASES:
+    for c in cases:
         d = base / c.id
         d.mkdir(parents=True)
         out[c.id] = run_case(c, d, capsys)
     return out
+
+
+def run_all_captured(base: Path, cases: list[Case] = CASES) -> dict[str, Outcome]:
+    """``run_all`` with its output captured by ``_Capsys`` (where pytest's capsys is not at hand)."""
+    cap = _Capsys()
+    try:
+        return run_all(cap, base, cases)
+    finally:
+        cap.close()
 
 
 class _Capsys:
@@ -475,17 +485,17 @@ def _builtins_only() -> None:
     plugins.set_registry(plugins.Registry(load_entry_points=False))
 
 
-def write_doc() -> None:
+def _run_all_builtins() -> dict[str, Outcome]:
+    """Every case, outside pytest: built-in models only, in a temporary directory."""
     import tempfile
 
     _builtins_only()
-    cap = _Capsys()
-    try:
-        with tempfile.TemporaryDirectory() as t:
-            outcomes = run_all(cap, Path(t))
-    finally:
-        cap.close()
-    new = table(outcomes)
+    with tempfile.TemporaryDirectory() as t:
+        return run_all_captured(Path(t))
+
+
+def write_doc() -> None:
+    new = table(_run_all_builtins())
     text = DOC.read_text()
     old = doc_table()
     if old is None:
@@ -500,15 +510,7 @@ if __name__ == "__main__":  # pragma: no cover
     if "--write-doc" in sys.argv:
         write_doc()
     else:
-        _builtins_only()
-        cap = _Capsys()
-        import tempfile
-
-        try:
-            with tempfile.TemporaryDirectory() as t:
-                res = run_all(cap, Path(t))
-        finally:
-            cap.close()
+        res = _run_all_builtins()
         for c in CASES:
             o = res[c.id]
             print(f"{c.id:28s} {o.code} changed={o.changed} {o.message}")

@@ -1,7 +1,6 @@
 """Shared helpers of the reliability tests: small scenes, run-file comparison, a killable child."""
 from __future__ import annotations
 
-import math
 import os
 import subprocess
 import sys
@@ -148,7 +147,3 @@ class Child:
         rc = self.proc.wait(timeout)
         self.fh.close()
         return rc
-
-
-def finite(x) -> bool:
-    return isinstance(x, float) and math.isfinite(x)

@@ -42,14 +42,7 @@ def test_doc_table_matches_the_messages(tmp_path):
     ``python -m tests.reliability.cases --write-doc``)."""
     missing = [c for c in C.CASES if c.id not in OUTCOMES]
     if missing:  # run alone (-k): compute the missing outcomes
-        cap = C._Capsys()
-        try:
-            for c in missing:
-                d = tmp_path / c.id
-                d.mkdir()
-                OUTCOMES[c.id] = C.run_case(c, d, cap)
-        finally:
-            cap.close()
+        OUTCOMES.update(C.run_all_captured(tmp_path, missing))
     doc = C.doc_table()
     assert doc is not None, "docs/reliability.md has no generated bad-input table"
     want = C.table(OUTCOMES)

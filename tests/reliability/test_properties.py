@@ -268,9 +268,7 @@ def test_analysis_invariants(frame):
     assert np.array_equal(deg, want_deg)
     assert (core <= deg).all()  # coreness <= degree
     # k-cores nested and each the maximal subgraph of min degree k (networkx on the LCC)
-    g = nx.Graph()
-    g.add_nodes_from(range(n))
-    g.add_edges_from(map(tuple, frame.pairs[fr]))
+    g = _frictional_graph(frame)
     comps = sorted(nx.connected_components(g), key=len, reverse=True)
     lcc = comps[0] if comps and len(comps[0]) >= 2 else set()
     assert r.lcc_size[0] == (len(lcc) if lcc else r.lcc_size[0])
@@ -324,11 +322,16 @@ def test_analysis_unchanged_by_relabelling_particles(frame, seed):
     assert np.allclose(a.core_stress_all, b.core_stress_all, rtol=1e-12, atol=1e-12, equal_nan=True)
 
 
-def _lcc_tied(frame) -> bool:
+def _frictional_graph(frame) -> nx.Graph:
+    """The frame's particles joined by its frictional contacts (states 2 and 3)."""
     g = nx.Graph()
     g.add_nodes_from(range(frame.n))
     g.add_edges_from(map(tuple, frame.pairs[np.isin(frame.state, (2, 3))]))
-    sizes = sorted((len(c) for c in nx.connected_components(g)), reverse=True)
+    return g
+
+
+def _lcc_tied(frame) -> bool:
+    sizes = sorted((len(c) for c in nx.connected_components(_frictional_graph(frame))), reverse=True)
     return len(sizes) > 1 and sizes[0] == sizes[1]
 
 

@@ -7,7 +7,6 @@ import signal
 import time
 
 import h5py
-import numpy as np
 import pytest
 
 from shearnet.cli import main

@@ -162,7 +162,10 @@ class Simulation:
         #: no tangential dashpot, no friction; the 3N system is solved whenever no torque acts
         self.translational = (self._lub != HR.LUB_TANGENTIAL and self.contact.ct == 0.0 and not self.tangential
                               and not self.rolling and 3 in getattr(self.solver, "block_sizes", (6,)))
+        #: largest slip speed of the last interaction update: over every active contact (LF_DEM's
+        #: step rule) and over frictional contacts only (the ``slip_rule = "frictional"`` option)
         self.max_slip = 0.0
+        self.max_slip_frictional = 0.0
         self.step_rate = self.state.rate
         #: candidate pairs within r_c + skin, refreshed only when the skin may have been crossed
         self.neighbours = VerletList(neighbour_skin)
@@ -228,7 +231,7 @@ class Simulation:
         if self.tangential and len(pl):
             if save_old:
                 pl.xt_old[:] = pl.xt
-            self.max_slip = CK.increment_stretch(pl.i, pl.j, pl.n, pl.d, pl.state, st.radius, vel, self.step_rate, dt,
+            self.max_slip, self.max_slip_frictional = CK.increment_stretch(pl.i, pl.j, pl.n, pl.d, pl.state, st.radius, vel, self.step_rate, dt,
                                                  pl.xt_old, pl.xt, pl.vslip)
             if self.rolling:
                 if save_old:
@@ -492,6 +495,7 @@ class Simulation:
         scalars = {
             "strain": st.strain, "time": st.time, "offset": st.offset, "rate": st.rate, "dt": st.dt,
             "boundary_strain": self.boundary.strain, "steps": self.steps, "max_slip": self.max_slip,
+            "max_slip_frictional": self.max_slip_frictional,
             "dt_sum": self._dt_sum, "dt_count": self._dt_count, "initialized": self._initialized,
         }
         return arrays, scalars
@@ -504,6 +508,7 @@ class Simulation:
         st.rate, st.dt = scalars["rate"], scalars["dt"]
         self.boundary.strain, self.boundary.offset = scalars["boundary_strain"], scalars["offset"]
         self.steps, self.max_slip = int(scalars["steps"]), scalars["max_slip"]
+        self.max_slip_frictional = scalars.get("max_slip_frictional", self.max_slip)
         self._dt_sum, self._dt_count = scalars["dt_sum"], int(scalars["dt_count"])
         stored = {k[6:]: np.array(v) for k, v in arrays.items() if k.startswith("pairs_")}
         m = len(stored["i"])

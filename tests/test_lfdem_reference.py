@@ -113,32 +113,46 @@ def test_lfdem_cli_writes_run_file(tmp_path):
 
 
 @pytest.fixture(scope="module")
-def clm_short():
+def clm_run():
+    """LF_DEM's N = 500 critical-load run (``-r 0.1cl``) from its own configuration to strain
+    0.3, through the thickening (η_r 18 → 326); ≈ 40 s."""
     cfg = lfdem_to_config(CLM / "clm_mu1.txt", CLM / "D3N500VF0.56Bidi1.4_0.5Cubic_1_.dat", rate="0.1cl")
     sim = build_simulation(cfg)
     rec = _Collect()
     sim.add_writer(rec, 0.01)
     sim.run(0.05)
-    return sim, rec.rows
+    at005 = sim.diagnostics()
+    sim.run(0.3)
+    return sim, rec.rows, at005
 
 
-def test_clm_n500_first_005_strain_within_2_percent(clm_short):
-    sim, rows = clm_short
+def test_clm_n500_follows_lfdem_through_thickening(clm_run):
+    """Every sample to strain 0.08 within 1.5 % of LF_DEM (measured ≤ 0.94 % with LF_DEM's step
+    rule), the first 0.05 strain within 0.5 % (measured ≤ 0.15 %), and the mean over 0.1–0.3
+    within 2 % (measured 1.0 %); beyond 0.08 single samples part (chaotic dynamics)."""
+    sim, rows, _ = clm_run
     ref = _data(next(CLM.glob("data_*.dat")))
     assert rows[0].derived["viscosity"] == pytest.approx(18.0521, rel=1e-4)
-    assert len(rows) == 6
-    for smp, row in zip(rows, ref):
-        assert smp.strain == pytest.approx(row[1], abs=1e-9)
-        assert smp.derived["viscosity"] == pytest.approx(row[3], rel=0.02)
+    assert len(rows) == 31
+    strain = np.array([r.strain for r in rows])
+    eta = np.array([r.derived["viscosity"] for r in rows])
+    np.testing.assert_allclose(strain, ref[:31, 1], atol=1e-9)
+    rel = np.abs(eta / ref[:31, 3] - 1)
+    assert rel[strain <= 0.05 + 1e-9].max() < 5e-3
+    assert rel[strain <= 0.08 + 1e-9].max() < 1.5e-2
+    window = strain >= 0.1 - 1e-9
+    assert abs(eta[window].mean() / ref[:31][window, 3].mean() - 1) < 2e-2
+    # LF_DEM's step rule (slip of every active contact): 2 523 steps to strain 0.3 here
+    assert 2400 < sim.steps < 2650
 
 
-def test_clm_n500_contacts_follow_lfdem(clm_short):
-    sim, rows = clm_short
+def test_clm_n500_contacts_follow_lfdem(clm_run):
+    _, _, d = clm_run
     ref = _data(next(CLM.glob("data_*.dat")))
-    # at γ = 0.05: contact number and frictional contact number columns (18, 19)
-    d = sim.diagnostics()
-    assert d["contacts_per_particle"] == pytest.approx(ref[5, 17], abs=0.03)
-    assert d["frictional_contacts_per_particle"] == pytest.approx(ref[5, 18], abs=0.03)
+    # at γ = 0.05: contact number and frictional contact number columns (18, 19): the same
+    # contacts (29 and 19 of them), so equal to the printed digits
+    assert d["contacts_per_particle"] == pytest.approx(ref[5, 17], abs=1e-9)
+    assert d["frictional_contacts_per_particle"] == pytest.approx(ref[5, 18], abs=1e-9)
 
 
 @pytest.mark.slow

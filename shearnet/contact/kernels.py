@@ -20,9 +20,11 @@ def increment_stretch(pi, pj, nvec, dvec, state, radius, vel, rate, dt, xt_old, 
 
     ``vel`` are non-affine velocities (N, 6); the affine relative velocity of j's image
     is rate·d_z e_x and Ω∞ = (0, rate/2, 0). Only pairs already in contact accumulate.
-    Returns max |v_slip| over frictional contacts.
+    Returns (max |v_slip| over every active contact, state ≥ 1 — LF_DEM's step rule,
+    System::updateInteractions; max over frictional contacts only, state ≥ 2).
     """
     vmax = 0.0
+    vmax_fric = 0.0
     w = 0.5 * rate
     for p in range(pi.shape[0]):
         if state[p] == 0:
@@ -50,9 +52,11 @@ def increment_stretch(pi, pj, nvec, dvec, state, radius, vel, rate, dt, xt_old, 
         xt[p, 2] = xt_old[p, 2] + vz * dt
         s = np.sqrt(vx * vx + vy * vy + vz * vz)
         vslip_out[p] = s
-        if state[p] >= 2 and s > vmax:
+        if s > vmax:
             vmax = s
-    return vmax
+        if state[p] >= 2 and s > vmax_fric:
+            vmax_fric = s
+    return vmax, vmax_fric
 
 
 @njit(cache=True)

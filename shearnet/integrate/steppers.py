@@ -19,15 +19,25 @@ class _Stepper(Integrator):
     ``dt = disp_max / max(v_max, v_slip,max)``, at most ``disp_max/γ̇`` in strain, clamped to
     ``[dt_min, dt_max]`` when those are > 0, and shortened to land exactly on the next
     output (spec §7.2). ``fixed_dt`` uses ``dt`` as given (in strain units).
+
+    ``slip_rule`` says which contacts v_slip,max runs over: ``"active"`` (default) every
+    active contact, frictionless ones included, as LF_DEM does (System::updateInteractions
+    loops over ``contact.is_active()``); ``"frictional"`` only sticking/sliding ones (state ≥ 2),
+    fewer and longer steps (docs/benchmarks.md compares the two).
     """
 
-    param_names: ClassVar[tuple[str, ...]] = ("disp_max", "fixed_dt", "dt", "dt_min", "dt_max")
+    param_names: ClassVar[tuple[str, ...]] = ("disp_max", "fixed_dt", "dt", "dt_min", "dt_max", "slip_rule")
+    SLIP_RULES: ClassVar[tuple[str, ...]] = ("active", "frictional")
 
     def __init__(self, disp_max: float = 1e-3, fixed_dt: bool = False, dt: float = 1e-4,
-                 dt_min: float = -1.0, dt_max: float = -1.0) -> None:
+                 dt_min: float = -1.0, dt_max: float = -1.0, slip_rule: str = "active") -> None:
         for k, v in (("disp_max", disp_max), ("dt", dt)):
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ConfigError(f"integrator parameter {k} must be a positive number, got {v!r}")
+        if slip_rule not in self.SLIP_RULES:
+            raise ConfigError(f"[integrator] slip_rule must be one of {', '.join(map(repr, self.SLIP_RULES))}, "
+                              f"got {slip_rule!r}")
+        self.slip_rule = slip_rule
         self.disp_max = float(disp_max)
         self.fixed_dt = bool(fixed_dt)
         self.dt = float(dt)
@@ -43,7 +53,7 @@ class _Stepper(Integrator):
             dt = self.dt
         else:
             vmax = float(np.sqrt((vel[:, :3] ** 2).sum(axis=1)).max()) if len(vel) else 0.0
-            v = max(vmax, sim.max_slip)
+            v = max(vmax, sim.max_slip if self.slip_rule == "active" else sim.max_slip_frictional)
             dt = self.disp_max / v if v > 0 else math.inf
             if rate > 0:
                 dt = min(dt, self.disp_max / rate)

@@ -209,3 +209,37 @@ def test_rolling_friction_reduces_relative_rolling():
     free = _rolling_run(0.0)
     held = _rolling_run(0.5)
     assert held < 0.7 * free, (free, held)
+
+
+def test_step_rule_takes_slip_of_every_active_contact():
+    """LF_DEM's dt = disp_max / max(v_max, v_slip,max) with v_slip,max over every active contact
+    (frictionless ones of the critical-load model included), not only frictional ones."""
+    # soft springs (kn = 100 F_CL/a) so that contacts below the critical load (state 1) exist
+    pk = random_packing(60, 0.58, seed=2)
+    sim = Simulation(pk.positions, pk.radii, pk.box, contact=CriticalLoadContact(mu=1.0, kn="100cl", kt="50cl"),
+                     units=Units("cl", 0.3))
+    sim.initialize()
+    dominated = 0
+    for _ in range(100):
+        vel = sim.velocities()
+        dt_active = sim.integrator.choose_dt(sim, vel, 1.0)
+        sim.integrator.slip_rule = "frictional"
+        dt_fric = sim.integrator.choose_dt(sim, vel, 1.0)
+        sim.integrator.slip_rule = "active"
+        sim.integrator.step(sim, 1.0)
+        pl = sim.pairs
+        on = pl.state >= 1
+        # the kernel's two maxima are those of the stored per-contact slip speeds
+        assert sim.max_slip == pytest.approx(pl.vslip[on].max() if on.any() else 0.0, rel=1e-12)
+        assert sim.max_slip_frictional <= sim.max_slip
+        assert dt_active <= dt_fric
+        dominated += dt_active < dt_fric * (1 - 1e-9)
+    # frictionless contacts slide faster than anything else in some steps (10 of 100 here)
+    assert dominated >= 5
+
+
+def test_slip_rule_is_validated():
+    from shearnet.errors import ConfigError
+    from shearnet.integrate.steppers import PredictorCorrector
+    with pytest.raises(ConfigError, match="slip_rule"):
+        PredictorCorrector(slip_rule="frictionless")

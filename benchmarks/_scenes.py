@@ -14,15 +14,16 @@ from pathlib import Path
 
 import numpy as np
 
-from shearnet._reference import reference_dir
 from shearnet.config import build_simulation, merge
 from shearnet.errors import ShearnetError  # noqa: F401 - re-exported for the benchmarks
 from shearnet.hydro.solver import CGSolver
 from shearnet.io.lfdem_compat import lfdem_to_config
 
 HERE = Path(__file__).resolve().parent
+#: LF_DEM reference outputs shipped with the repository (tests/data/lfdem/README.md)
+LFDEM_REFERENCE = HERE.parent / "tests" / "data" / "lfdem"
 DATA = HERE / "data"
-CLM = reference_dir() / "lfdem-clm-N500"
+CLM = LFDEM_REFERENCE / "lfdem-clm-N500"
 CONF500 = CLM / "D3N500VF0.56Bidi1.4_0.5Cubic_1_.dat"
 PARAMS500 = CLM / "clm_mu1.txt"
 #: quick subset: fewer sizes / settings, shorter windows (SHEARNET_BENCH_QUICK=1)

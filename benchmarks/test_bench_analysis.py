@@ -17,12 +17,13 @@ import time
 import numpy as np
 import pytest
 
-from shearnet._reference import reference_dir
 from shearnet.analysis.backends import NumbaBackend, get_backend
 from shearnet.analysis.frames import Frame, Frames
 from shearnet.analysis.run import RunStatistics
 
-REF = str(reference_dir() / "lfdem-clm-N500")
+from _scenes import LFDEM_REFERENCE
+
+REF = str(LFDEM_REFERENCE / "lfdem-clm-N500")
 BACKENDS = ["numba", "igraph", "networkx"]
 
 

@@ -1,4 +1,4 @@
-"""Agreement with the C++ LF_DEM (shared/reference/README.md gives the tolerances).
+"""Agreement with the C++ LF_DEM (tests/data/lfdem/README.md gives the tolerances).
 
 Runs go through the same path as ``shearnet lfdem``: LF_DEM's parameter and configuration
 files are translated by :func:`shearnet.io.lfdem_compat.lfdem_to_config`.
@@ -9,7 +9,7 @@ import h5py
 import numpy as np
 import pytest
 
-from shearnet._reference import reference_dir
+from data import reference_dir
 from shearnet.cli import main as cli_main
 from shearnet.config import build_simulation
 from shearnet.io.lfdem_compat import lfdem_to_config

@@ -8,7 +8,7 @@ import numpy as np
 from shearnet.analysis.frames import Frame, Frames
 from shearnet.boundary.lees_edwards import pair_separations, wrap_positions
 
-from shearnet._reference import reference_dir
+from data import reference_dir
 
 REF = reference_dir() / "lfdem-clm-N500"
 CHECK = reference_dir() / "lfdem-check"

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from shearnet._reference import reference_dir
+from data import reference_dir
 from shearnet.errors import InputFileError
 from shearnet.io.lfdem_config import (
     Configuration,

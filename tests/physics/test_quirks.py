@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from shearnet._reference import reference_dir
+from data import reference_dir
 from shearnet.config import build_simulation
 from shearnet.contact import kernels as CK
 from shearnet.hydro import resistance as HR

@@ -349,7 +349,7 @@ def stability(path):
     if not p.exists():
         return ""
     sys.path.insert(0, str(HERE.parent))
-    from tests.stress.stability_cases import Outcome, markdown
+    from tests.stability.stability_cases import Outcome, markdown
 
     return markdown([Outcome(**o) for o in json.loads(p.read_text())])
 

@@ -1,7 +1,7 @@
 """Numerical-stability stress tests (issue 6). Cases and checks: ``stability_cases.py``.
 
 The quick cases run in the default suite; the long ones carry the ``stress`` marker
-(``pytest -m stress tests/stress``). A test fails if a NaN/inf appears, an overlap exceeds the
+(``pytest -m stress tests/stability``). A test fails if a NaN/inf appears, an overlap exceeds the
 engine's bound without the clear stop, the solver residual is out of tolerance, or the engine
 stops without a ShearnetError naming the cause and a finite ``sim.last_good``.
 """

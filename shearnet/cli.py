@@ -43,6 +43,8 @@ def _add_run(sub) -> None:
     p.add_argument("--overwrite", action="store_true", help="replace an existing output file")
     p.add_argument("--resume", metavar="RUN.h5", help="continue the run stored in RUN.h5")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--threads", type=int, help="threads of the numba kernels (default: [run] threads, else every core "
+                   "the process may use); results do not depend on it")
 
 
 def _add_lfdem(sub) -> None:
@@ -55,6 +57,7 @@ def _add_lfdem(sub) -> None:
     p.add_argument("--out", required=True, help="output HDF5 file")
     p.add_argument("--overwrite", action="store_true")
     p.add_argument("--quiet", action="store_true")
+    p.add_argument("--threads", type=int, help="threads of the numba kernels (default: every core the process may use)")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -115,6 +118,9 @@ def _progress(target: float, quiet: bool):
 
 def _execute(cfg, out: Path, args, resume: bool = False, end_strain=None) -> int:
     from .runner import run_config, summarize
+
+    if args.threads is not None:
+        cfg["run"]["threads"] = args.threads
 
     target = float(end_strain if end_strain is not None else cfg["run"]["strain"])
     prog, update = _progress(target, args.quiet)

@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import ConfigError, InputFileError, PluginError, ShearnetError, suggest
+from .threads import set_threads
 
 DEFAULTS: dict[str, dict[str, Any]] = {
     "system": {"N": 500, "phi": 0.56, "size_ratio": 1.4, "seed": 1, "configuration": ""},
@@ -40,7 +41,8 @@ DEFAULTS: dict[str, dict[str, Any]] = {
     "solver": {"name": "cg"},
     "boundary": {"name": "lees_edwards"},
     "run": {"strain": 20.0, "sample_interval": 0.01, "frame_interval": 0.01, "checkpoint_interval": 0.1,
-            "sample_phase": 0.0, "frame_phase": 0.0, "max_overlap": 0.1, "neighbour_skin": 0.3},
+            "sample_phase": 0.0, "frame_phase": 0.0, "max_overlap": 0.1, "neighbour_skin": 0.3,
+            "threads": None},  # None: every core the process may use (shearnet.threads)
     "output": {"frames": True, "particle_stress": True, "compression": "", "flush_interval": 1.0},
     "analysis": {"network": False, "backend": "numba"},
 }
@@ -55,6 +57,7 @@ TYPES: dict[tuple[str, str], tuple[type, ...]] = {
     ("output", "frames"): (bool,), ("output", "particle_stress"): (bool,), ("output", "compression"): (str,),
     ("analysis", "network"): (bool,), ("analysis", "backend"): (str,),
     ("output", "flush_interval"): (int, float, type(None)),
+    ("run", "threads"): (int, type(None)),
 }
 
 
@@ -138,6 +141,8 @@ def validate(cfg: dict[str, Any], source: str = "config") -> None:
     _num(cfg, "system", "seed", source, lo=0, lo_open=False, integer=True)
     _num(cfg, "flow", "rate", source, lo=0.0)
     _num(cfg, "run", "neighbour_skin", source, lo=0.0, lo_open=False)
+    if cfg["run"].get("threads") is not None:  # absent: every core the process may use
+        _num(cfg, "run", "threads", source, lo=1, lo_open=False, integer=True)
     for key in ("strain", "sample_interval", "frame_interval", "checkpoint_interval", "max_overlap"):
         _num(cfg, "run", key, source, lo=0.0)
     if cfg["flow"]["control"] not in ("rate", "stress"):
@@ -233,6 +238,7 @@ def build_simulation(cfg: dict[str, Any], registry=None, initial=None):
 
         pk = random_packing(sysc["N"], sysc["phi"], sysc["seed"], size_ratio=sysc["size_ratio"])
         pos, rad, box = pk.positions, pk.radii, pk.box
+    set_threads(cfg["run"].get("threads"))
     return Simulation(pos, rad, box, contact=contact, forces=forces, integrator=integrator, solver=solver,
                       boundary=boundary, hydro=hydro, units=units, le_offset=le_offset,
                       max_overlap=float(cfg["run"]["max_overlap"]),

@@ -10,7 +10,7 @@ import numpy as np
 from numba import njit
 
 from .hydro.lubrication import II, IJ, JI, JJ, XG, XM, YG, YH, YM
-from .hydro.resistance import KIND_LUB, pair_scalars
+from .hydro.resistance import KIND_LUB, pair_scalars_into
 
 # (row, col) of each stored component
 _IDX = ((0, 0), (0, 1), (0, 2), (1, 2), (1, 1), (2, 2))
@@ -33,11 +33,12 @@ def stresslet_gu(pi, pj, nvec, xi, kind, radius, lub_model, delta, vel, rot_mode
     """Add the lubrication stresslets driven by non-affine velocities ``vel`` (N, 6) (spec §4.6)."""
     ystar = YM if rot_model == ROT_YM else YH
     tmp = np.zeros((2, 6))
+    t = np.empty((9, 4))
     for p in range(pi.shape[0]):
         if kind[p] != KIND_LUB:
             continue
         i, j = pi[p], pj[p]
-        t = pair_scalars(radius[i], radius[j], xi[p], kind[p], lub_model, delta, 0.0, 0.0)
+        pair_scalars_into(radius[i], radius[j], xi[p], kind[p], lub_model, delta, 0.0, 0.0, t)
         n = nvec[p]
         ui = vel[i, 0:3]
         uj = vel[j, 0:3]
@@ -77,11 +78,12 @@ def stresslet_gu(pi, pj, nvec, xi, kind, radius, lub_model, delta, vel, rot_mode
 def stresslet_me(pi, pj, nvec, xi, kind, radius, lub_model, delta, rate, out):
     """Add the strain stresslets R_SE : E∞ of lubricated pairs (spec §4.6), group hydro."""
     h = 0.5 * rate
+    t = np.empty((9, 4))
     for p in range(pi.shape[0]):
         if kind[p] != KIND_LUB:
             continue
         i, j = pi[p], pj[p]
-        t = pair_scalars(radius[i], radius[j], xi[p], kind[p], lub_model, delta, 0.0, 0.0)
+        pair_scalars_into(radius[i], radius[j], xi[p], kind[p], lub_model, delta, 0.0, 0.0, t)
         n = nvec[p]
         en = np.array([h * n[2], 0.0, h * n[0]])
         e = 2.0 * h * n[0] * n[2]

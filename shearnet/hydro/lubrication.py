@@ -47,11 +47,18 @@ def _g(b: float):
 @njit(cache=True)
 def prefactors(ai: float, aj: float) -> np.ndarray:
     """(9, 4) table of spec §4.3: rows XA..YM, columns ii, ij, ji, jj (no L factor)."""
+    t = np.empty((9, 4))
+    prefactors_into(ai, aj, t)
+    return t
+
+
+@njit(cache=True, inline="always")
+def prefactors_into(ai: float, aj: float, t: np.ndarray) -> None:
+    """:func:`prefactors` written into ``t`` (hot loops reuse one table: no allocation per pair)."""
     b = aj / ai
     gi = _g(b)
     gj = _g(1.0 / b)
     ro = ai + aj
-    t = np.empty((9, 4))
     ai2 = ai * ai
     aj2 = aj * aj
     ai3 = ai2 * ai
@@ -101,7 +108,6 @@ def prefactors(ai: float, aj: float) -> np.ndarray:
     t[YM, IJ] = (10.0 / 9.0) * ai3 * gi[12]
     t[YM, JI] = t[YM, IJ]
     t[YM, JJ] = (10.0 / 9.0) * aj3 * gj[11]
-    return t
 
 
 @njit(cache=True, inline="always")

@@ -18,9 +18,10 @@ zero elsewhere, so R = diag(R_UU, Stokes rotational drag) and, with no torques o
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
-from .lubrication import II, IJ, JI, JJ, XA, XG, XM, YA, YB, YC, YG, YH, YM, prefactors, singular_factors
+from ..threads import kernel
+from .lubrication import II, IJ, JI, JJ, XA, XG, XM, YA, YB, YC, YG, YH, YM, prefactors_into, singular_factors
 
 LUB_NONE, LUB_NORMAL, LUB_TANGENTIAL = 0, 1, 2
 KIND_NONE, KIND_LUB, KIND_DASHPOT = 0, 1, 2
@@ -45,7 +46,15 @@ def pair_kinds(xi: np.ndarray, active: np.ndarray, ximax: float, lub_model: int,
 @njit(cache=True)
 def pair_scalars(ai, aj, xi, kind, lub_model, delta, cn, ct):
     """(9, 4) resistance scalars of one pair, L-factors (or dashpot constants) applied."""
-    t = prefactors(ai, aj)
+    t = np.empty((9, 4))
+    pair_scalars_into(ai, aj, xi, kind, lub_model, delta, cn, ct, t)
+    return t
+
+
+@njit(cache=True, inline="always")
+def pair_scalars_into(ai, aj, xi, kind, lub_model, delta, cn, ct, t):
+    """:func:`pair_scalars` written into ``t`` (no allocation per pair in the hot loops)."""
+    prefactors_into(ai, aj, t)
     if kind == KIND_LUB:
         lx, ly = singular_factors(xi, delta)
         if lub_model != LUB_TANGENTIAL:
@@ -69,7 +78,6 @@ def pair_scalars(ai, aj, xi, kind, lub_model, delta, cn, ct):
             t[YG, e] = 0.0
             t[YH, e] = 0.0
             t[YM, e] = 0.0
-    return t
 
 
 @njit(cache=True, inline="always")
@@ -98,43 +106,78 @@ def _add_block(out, n, xa, ya, yb, ybt, yc, sign):
     out[5, 1] += sign * (-yb * nx)
 
 
-@njit(cache=True)
+#: pairs per chunk of the parallel pair loops (one scratch table per chunk)
+CHUNK = 256
+
+
+def _assemble_pairs(pi, pj, nvec, xi, kind, radius, lub_model, delta, cn, ct, translational, offd, sii, sjj):
+    """offd[p] and the self blocks sii[p], sjj[p] of every resistive pair (spec §4.4)."""
+    m = pi.shape[0]
+    for ch in prange((m + CHUNK - 1) // CHUNK):
+        t = np.empty((9, 4))
+        for p in range(ch * CHUNK, min(m, (ch + 1) * CHUNK)):
+            if kind[p] == KIND_NONE:
+                continue
+            pair_scalars_into(radius[pi[p]], radius[pj[p]], xi[p], kind[p], lub_model, delta, cn,
+                              0.0 if translational else ct, t)
+            n = nvec[p]
+            if translational:
+                xii, xjj, xji = t[XA, II], t[XA, JJ], t[XA, JI]
+                for a in range(3):
+                    for b in range(3):
+                        q = n[a] * n[b]
+                        sii[p, a, b] = xii * q
+                        sjj[p, a, b] = xjj * q
+                        offd[p, a, b] = xji * q
+            else:
+                _add_block(sii[p], n, t[XA, II], t[YA, II], t[YB, II], t[YB, II], t[YC, II], 1.0)
+                _add_block(sjj[p], n, t[XA, JJ], t[YA, JJ], t[YB, JJ], t[YB, JJ], t[YC, JJ], 1.0)
+                _add_block(offd[p], n, t[XA, JI], t[YA, JI], t[YB, JI], t[YB, IJ], t[YC, JI], 1.0)
+
+
+def _assemble_diag(pi, radius, sd_coeff, rstart, rpair, sii, sjj, diag):
+    """diag[k] = Stokes drag + Σ self blocks of k's pairs, in increasing pair order (the order
+    of a sequential pair loop, whatever the thread count)."""
+    nb = diag.shape[1]
+    for k in prange(radius.shape[0]):
+        a = radius[k]
+        for c in range(nb):
+            for d in range(nb):
+                diag[k, c, d] = 0.0
+        for c in range(3):
+            diag[k, c, c] = sd_coeff * a
+            if nb == 6:
+                diag[k, 3 + c, 3 + c] = sd_coeff * (4.0 / 3.0) * a * a * a
+        for e in range(rstart[k], rstart[k + 1]):
+            p = rpair[e]
+            s = sii[p] if pi[p] == k else sjj[p]
+            for c in range(nb):
+                for d in range(nb):
+                    diag[k, c, d] += s[c, d]
+
+
+_assemble_pairs_k = kernel(_assemble_pairs)
+_assemble_diag_k = kernel(_assemble_diag)
+
+
 def assemble(pi, pj, nvec, xi, kind, radius, sd_coeff, lub_model, delta, cn, ct, translational=False):
     """Resistance matrix in pair-block format: (diag (N,6,6), offd (P,6,6)).
 
     With ``translational``, R_UU alone with 3×3 blocks (diag (N,3,3), offd (P,3,3)), entry by
     entry the same sums as the translational corner of the full matrix; valid when R decouples
     (module docstring: ``lub_model`` none or normal and no tangential dashpot, ``ct`` unused).
+    Pair blocks in parallel, then each diagonal block summed over its pairs in pair order.
     """
-    n_part = radius.shape[0]
-    m = pi.shape[0]
     nb = 3 if translational else 6
-    diag = np.zeros((n_part, nb, nb))
+    m = pi.shape[0]
     offd = np.zeros((m, nb, nb))
-    for k in range(n_part):
-        a = radius[k]
-        for c in range(3):
-            diag[k, c, c] = sd_coeff * a
-            if not translational:
-                diag[k, 3 + c, 3 + c] = sd_coeff * (4.0 / 3.0) * a * a * a
-    for p in range(m):
-        if kind[p] == KIND_NONE:
-            continue
-        i, j = pi[p], pj[p]
-        t = pair_scalars(radius[i], radius[j], xi[p], kind[p], lub_model, delta, cn, 0.0 if translational else ct)
-        n = nvec[p]
-        if translational:
-            xii, xjj, xji = t[XA, II], t[XA, JJ], t[XA, JI]
-            for a in range(3):
-                for b in range(3):
-                    q = n[a] * n[b]
-                    diag[i, a, b] += xii * q
-                    diag[j, a, b] += xjj * q
-                    offd[p, a, b] += xji * q
-        else:
-            _add_block(diag[i], n, t[XA, II], t[YA, II], t[YB, II], t[YB, II], t[YC, II], 1.0)
-            _add_block(diag[j], n, t[XA, JJ], t[YA, JJ], t[YB, JJ], t[YB, JJ], t[YC, JJ], 1.0)
-            _add_block(offd[p], n, t[XA, JI], t[YA, JI], t[YB, JI], t[YB, IJ], t[YC, JI], 1.0)
+    sii = np.zeros((m, nb, nb))
+    sjj = np.zeros((m, nb, nb))
+    _assemble_pairs_k(pi, pj, nvec, xi, kind, radius, lub_model, float(delta), float(cn), float(ct),
+                      bool(translational), offd, sii, sjj)
+    rstart, _, rpair = block_rows(radius.shape[0], pi, pj, kind)
+    diag = np.empty((radius.shape[0], nb, nb))
+    _assemble_diag_k(pi, radius, float(sd_coeff), rstart, rpair, sii, sjj, diag)
     return diag, offd
 
 
@@ -229,11 +272,12 @@ def _strain_vectors(n, rate):
 @njit(cache=True)
 def rhs_strain(pi, pj, nvec, xi, kind, radius, lub_model, delta, rate, out):
     """Add F^E = R_FE : E∞ of every lubricated pair to ``out`` (N, 6) (spec §4.5)."""
+    t = np.empty((9, 4))
     for p in range(pi.shape[0]):
         if kind[p] != KIND_LUB:
             continue
         i, j = pi[p], pj[p]
-        t = pair_scalars(radius[i], radius[j], xi[p], kind[p], lub_model, delta, 0.0, 0.0)
+        pair_scalars_into(radius[i], radius[j], xi[p], kind[p], lub_model, delta, 0.0, 0.0, t)
         n = nvec[p]
         en0, en1, en2, e = _strain_vectors(n, rate)
         en = (en0, en1, en2)
@@ -266,11 +310,12 @@ def rhs_dashpot(pi, pj, nvec, dvec, kind, radius, cn, ct, rate, out, lever_rule=
     product (``lever_rule=False``, consistent with the matrix).
     """
     w = 0.5 * rate
+    t = np.empty((9, 4))
     for p in range(pi.shape[0]):
         if kind[p] != KIND_DASHPOT:
             continue
         i, j = pi[p], pj[p]
-        t = pair_scalars(radius[i], radius[j], 0.0, kind[p], LUB_TANGENTIAL, 1.0, cn, ct)
+        pair_scalars_into(radius[i], radius[j], 0.0, kind[p], LUB_TANGENTIAL, 1.0, cn, ct, t)
         n = nvec[p]
         # velocities: u_i = 0, u_j = (rate*dz, 0, 0), ω_i = ω_j = (0, w, 0)
         uj0 = rate * dvec[p, 2]
@@ -325,11 +370,12 @@ def dashpot_forces(pi, pj, nvec, dvec, kind, radius, cn, ct, rate, vel):
     m = pi.shape[0]
     fout = np.zeros((m, 3))
     w = 0.5 * rate
+    t = np.empty((9, 4))
     for p in range(m):
         if kind[p] != KIND_DASHPOT:
             continue
         i, j = pi[p], pj[p]
-        t = pair_scalars(radius[i], radius[j], 0.0, kind[p], LUB_TANGENTIAL, 1.0, cn, ct)
+        pair_scalars_into(radius[i], radius[j], 0.0, kind[p], LUB_TANGENTIAL, 1.0, cn, ct, t)
         n = nvec[p]
         ui = vel[i, 0:3].copy()
         uj = vel[j, 0:3].copy()
@@ -351,3 +397,35 @@ def dashpot_forces(pi, pj, nvec, dvec, kind, radius, cn, ct, rate, vel):
         for a in range(3):
             fout[p, a] -= t[YB, II] * c_i[a] + t[YB, JI] * c_j[a]
     return fout
+
+
+@njit(cache=True)
+def block_rows(n_part, pi, pj, kind):
+    """Block-row (CSR) view of the resistive pairs: row k's entries ``rstart[k]:rstart[k+1]``
+    hold the other particle ``rother`` and the pair ``rpair``, in increasing pair order.
+
+    The block of entry e in row k is R^{k,l} = offd[p] if k = pj[p], else offd[p]ᵀ (module
+    docstring). Rows are what the parallel kernels gather over: each row written by one
+    thread, its terms summed in a fixed order, whatever the thread count.
+    """
+    rstart = np.zeros(n_part + 1, np.int64)
+    for p in range(pi.shape[0]):
+        if kind[p] != KIND_NONE:
+            rstart[pi[p] + 1] += 1
+            rstart[pj[p] + 1] += 1
+    for k in range(n_part):
+        rstart[k + 1] += rstart[k]
+    fill = rstart[:-1].copy()
+    m = rstart[n_part]
+    rother = np.empty(m, np.int64)
+    rpair = np.empty(m, np.int64)
+    for p in range(pi.shape[0]):
+        if kind[p] != KIND_NONE:
+            i, j = pi[p], pj[p]
+            rother[fill[i]] = j
+            rpair[fill[i]] = p
+            fill[i] += 1
+            rother[fill[j]] = i
+            rpair[fill[j]] = p
+            fill[j] += 1
+    return rstart, rother, rpair

@@ -1,9 +1,11 @@
 """Linear solvers for the resistance system R u = F (spec §4.8).
 
 The default, ``cg``, is a preconditioned conjugate gradient on the pair-block matrix
-(6×6 block-Jacobi, warm-started from the previous solution, capped iterations) written in
-numba: no conversion to a sparse format, no symbolic analysis when pairs appear or vanish
-(which LF_DEM pays almost every step). If it does not reach the tolerance within the cap it
+(6×6 block-Jacobi, warm-started, capped iterations) written in numba: no conversion to a
+sparse format, no symbolic analysis when pairs appear or vanish (which LF_DEM pays almost
+every step). It works on block rows (each pair's block stored once per row, oriented, in row
+order): every loop writes one row and sums in a fixed order, so it runs on several threads
+(:mod:`shearnet.threads`) with results independent of the thread count. If it does not reach the tolerance within the cap it
 falls back to a direct sparse solve; if that residual check also fails, ``SolverError``.
 Direct solvers: ``splu`` (SciPy SuperLU, always available) and ``pardiso`` (MKL PARDISO via
 pypardiso, optional extra). ``dense`` (LAPACK Cholesky) is for tests on small systems.
@@ -16,128 +18,232 @@ from typing import ClassVar
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from numba import njit
+from numba import njit, prange
 
 from ..errors import SolverError
 from ..interfaces import LinearSolver
-from .resistance import KIND_NONE, active_pairs, matvec3_into, matvec_into
+from ..threads import kernel
+from .resistance import KIND_NONE, block_rows
+
+
+def _row_blocks(diag, offd, pi, rstart, rother, rpair):
+    """The full matrix by block rows, blocks oriented and in row order: row k's entries are
+    ``start[k]:start[k+1]`` (``start[k] = rstart[k] + k``), the first its diagonal block, then
+    its pairs (:func:`~shearnet.hydro.resistance.block_rows`), ``blk[e]`` = R^{k,l} (offd[p]
+    or its transpose), ``other[e]`` = l. A row product then reads the blocks in memory order
+    and sums in local registers (≈ 1.7× faster than the pair-by-pair scatter product)."""
+    n = rstart.shape[0] - 1
+    nb = offd.shape[1]
+    start = np.empty(n + 1, np.int64)
+    for k in range(n + 1):
+        start[k] = rstart[k] + k
+    other = np.empty(rother.shape[0] + n, np.int64)
+    blk = np.empty((rother.shape[0] + n, nb, nb))
+    for k in prange(n):
+        w = start[k]
+        other[w] = k
+        for a in range(nb):
+            for c in range(nb):
+                blk[w, a, c] = diag[k, a, c]
+        for e in range(rstart[k], rstart[k + 1]):
+            w += 1
+            o = offd[rpair[e]]
+            other[w] = rother[e]
+            if pi[rpair[e]] == k:  # row i of pair (i, j): R^{ij} = offd[p]ᵀ
+                for a in range(nb):
+                    for c in range(nb):
+                        blk[w, a, c] = o[c, a]
+            else:
+                for a in range(nb):
+                    for c in range(nb):
+                        blk[w, a, c] = o[a, c]
+    return start, other, blk
+
+
+row_blocks = kernel(_row_blocks)
 
 
 @njit(cache=True)
-def block_inverse(diag):
-    n = diag.shape[0]
+def spd_inverse(diag):
+    """Inverse of every SPD diagonal block by Cholesky (LLᵀ, then L⁻ᵀL⁻¹), no LAPACK call per block."""
+    n, nb = diag.shape[0], diag.shape[1]
     inv = np.empty_like(diag)
+    L = np.zeros((nb, nb))
+    Li = np.zeros((nb, nb))
     for k in range(n):
-        inv[k] = np.linalg.inv(diag[k])
+        a = diag[k]
+        for j in range(nb):
+            s = a[j, j]
+            for c in range(j):
+                s -= L[j, c] * L[j, c]
+            if not s > 0.0:
+                raise ValueError("diagonal block not positive definite")
+            L[j, j] = np.sqrt(s)
+            for i in range(j + 1, nb):
+                s = a[i, j]
+                for c in range(j):
+                    s -= L[i, c] * L[j, c]
+                L[i, j] = s / L[j, j]
+        for j in range(nb):  # Li = L⁻¹ (lower)
+            Li[j, j] = 1.0 / L[j, j]
+            for i in range(j + 1, nb):
+                s = 0.0
+                for c in range(j, i):
+                    s -= L[i, c] * Li[c, j]
+                Li[i, j] = s / L[i, i]
+        for i in range(nb):
+            for j in range(i, nb):
+                s = 0.0
+                for c in range(j, nb):
+                    s += Li[c, i] * Li[c, j]
+                inv[k, i, j] = s
+                inv[k, j, i] = s
     return inv
 
 
-@njit(cache=True)
-def _dot(a, b):
-    """a·b over flat (contiguous) vectors."""
+@njit(cache=True, inline="always")
+def _row_product(k, start, other, blk, v, out):
+    """out[k] = (R v)[k] = Σ_e blk[e] v[other[e]] over row k. Literal block sizes 6 and 3 and
+    the row summed in locals, written once (1.3× faster than a run-time block size and a
+    row updated in memory per entry)."""
+    if out.shape[1] == 6:
+        s0 = s1 = s2 = s3 = s4 = s5 = 0.0
+        for e in range(start[k], start[k + 1]):
+            l = other[e]
+            for c in range(6):
+                vc = v[l, c]
+                s0 += blk[e, 0, c] * vc
+                s1 += blk[e, 1, c] * vc
+                s2 += blk[e, 2, c] * vc
+                s3 += blk[e, 3, c] * vc
+                s4 += blk[e, 4, c] * vc
+                s5 += blk[e, 5, c] * vc
+        out[k, 0] = s0
+        out[k, 1] = s1
+        out[k, 2] = s2
+        out[k, 3] = s3
+        out[k, 4] = s4
+        out[k, 5] = s5
+    else:
+        s0 = s1 = s2 = 0.0
+        for e in range(start[k], start[k + 1]):
+            l = other[e]
+            for c in range(3):
+                vc = v[l, c]
+                s0 += blk[e, 0, c] * vc
+                s1 += blk[e, 1, c] * vc
+                s2 += blk[e, 2, c] * vc
+        out[k, 0] = s0
+        out[k, 1] = s1
+        out[k, 2] = s2
+
+
+@njit(cache=True, inline="always")
+def _block_mul(m, k, v, out):
+    """out[k] = m[k] v[k]; returns v[k]·out[k]."""
+    dot = 0.0
+    if v.shape[1] == 6:
+        for a in range(6):
+            acc = 0.0
+            for c in range(6):
+                acc += m[k, a, c] * v[k, c]
+            out[k, a] = acc
+            dot += acc * v[k, a]
+    else:
+        for a in range(3):
+            acc = m[k, a, 0] * v[k, 0] + m[k, a, 1] * v[k, 1] + m[k, a, 2] * v[k, 2]
+            out[k, a] = acc
+            dot += acc * v[k, a]
+    return dot
+
+
+@njit(cache=True, inline="always")
+def _fixed_sum(part):
+    """Σ part in index order (the deterministic reduction of the parallel kernels)."""
     s = 0.0
-    for k in range(a.shape[0]):
-        s += a[k] * b[k]
+    for k in range(part.shape[0]):
+        s += part[k]
     return s
 
 
-@njit(cache=True)
-def _precond_into(dinv, r, z):
-    """z = D⁻¹ r block by block (6×6); returns r·z."""
-    rz = 0.0
-    for k in range(r.shape[0]):
-        d = dinv[k]
-        for a in range(6):
-            s = 0.0
-            for c in range(6):
-                s += d[a, c] * r[k, c]
-            z[k, a] = s
-            rz += s * r[k, a]
-    return rz
-
-
-@njit(cache=True)
-def _precond3_into(dinv, r, z):
-    """:func:`_precond_into` for 3×3 blocks (the translational system; separate for the
-    reason given at :func:`~shearnet.hydro.resistance.matvec3_into`)."""
-    rz = 0.0
-    for k in range(r.shape[0]):
-        d = dinv[k]
-        for a in range(3):
-            s = d[a, 0] * r[k, 0] + d[a, 1] * r[k, 1] + d[a, 2] * r[k, 2]
-            z[k, a] = s
-            rz += s * r[k, a]
-    return rz
-
-
 @njit(cache=True, inline="always")
-def _apply(diag, offd, act_i, act_j, act_p, x, y):
-    if diag.shape[1] == 3:
-        matvec3_into(diag, offd, act_i, act_j, act_p, x, y)
-    else:
-        matvec_into(diag, offd, act_i, act_j, act_p, x, y)
+def _residual_row(k, start, other, blk, b, x, r):
+    """r[k] = b[k] − (R x)[k]; returns |r[k]|²."""
+    _row_product(k, start, other, blk, x, r)
+    s = 0.0
+    for a in range(b.shape[1]):
+        r[k, a] = b[k, a] - r[k, a]
+        s += r[k, a] * r[k, a]
+    return s
 
 
-@njit(cache=True, inline="always")
-def _precondition(dinv, r, z):
-    if dinv.shape[1] == 3:
-        return _precond3_into(dinv, r, z)
-    return _precond_into(dinv, r, z)
-
-
-@njit(cache=True)
-def pcg(diag, offd, pi, pj, kind, dinv, b, x0, rtol, maxiter):
-    """Block-Jacobi PCG; returns (x, iterations, relative residual ‖b − R x‖/‖b‖).
+def _pcg(dinv, start, other, blk, b, x0, rtol, maxiter):
+    """Block-Jacobi PCG over block rows; returns (x, iterations, relative residual ‖b − R x‖/‖b‖).
 
     Blocks of 6×6 (the full system, b of shape (N, 6)) or 3×3 (the translational system,
-    (N, 3)); the vector updates run over the flat arrays and are the same for both.
+    (N, 3)); the matrix as :func:`row_blocks` gives it. Every loop writes one row; the dot
+    products are per-row partial sums added in row order, so the iterates do not depend on
+    the number of threads. Three parallel loops per iteration: q = R p with p·q, the x/r/z
+    updates with r·r and r·z, the p update.
     """
     n, nb = b.shape
-    bf = np.ascontiguousarray(b).reshape(-1)
-    bnorm = np.sqrt(_dot(bf, bf))
+    part = np.empty(n)
+    part2 = np.empty(n)
+    for k in prange(n):
+        s = 0.0
+        for a in range(nb):
+            s += b[k, a] * b[k, a]
+        part[k] = s
+    bnorm = np.sqrt(_fixed_sum(part))
     if bnorm == 0.0:
         return np.zeros_like(b), 0, 0.0
-    act_i, act_j, act_p = active_pairs(pi, pj, kind)
     x = x0.copy()
     r = np.empty((n, nb))
     q = np.empty((n, nb))
     z = np.empty((n, nb))
     p = np.empty((n, nb))
-    xf, rf, qf, zf, pf = x.reshape(-1), r.reshape(-1), q.reshape(-1), z.reshape(-1), p.reshape(-1)
-    m = n * nb
-    _apply(diag, offd, act_i, act_j, act_p, x, q)
-    rr = 0.0
-    for k in range(m):
-        rf[k] = bf[k] - qf[k]
-        rr += rf[k] * rf[k]
-    rz = _precondition(dinv, r, z)
-    p[:] = z
+    for k in prange(n):
+        part2[k] = _residual_row(k, start, other, blk, b, x, r)
+        part[k] = _block_mul(dinv, k, r, z)
+        for a in range(nb):
+            p[k, a] = z[k, a]
+    rr = _fixed_sum(part2)
+    rz = _fixed_sum(part)
     it = 0
     tol2 = (rtol * bnorm) ** 2
     while rr > tol2 and it < maxiter:
-        _apply(diag, offd, act_i, act_j, act_p, p, q)
-        pq = _dot(pf, qf)
-        alpha = rz / pq
-        rr = 0.0
-        for k in range(m):
-            xf[k] += alpha * pf[k]
-            rf[k] -= alpha * qf[k]
-            rr += rf[k] * rf[k]
+        for k in prange(n):
+            _row_product(k, start, other, blk, p, q)
+            s = 0.0
+            for a in range(nb):
+                s += p[k, a] * q[k, a]
+            part[k] = s
+        alpha = rz / _fixed_sum(part)
+        for k in prange(n):
+            s = 0.0
+            for a in range(nb):
+                x[k, a] += alpha * p[k, a]
+                r[k, a] -= alpha * q[k, a]
+                s += r[k, a] * r[k, a]
+            part2[k] = s
+            part[k] = _block_mul(dinv, k, r, z)
+        rr = _fixed_sum(part2)
         it += 1
         if rr <= tol2:
             break
-        rz_new = _precondition(dinv, r, z)
+        rz_new = _fixed_sum(part)
         beta = rz_new / rz
         rz = rz_new
-        for k in range(m):
-            pf[k] = zf[k] + beta * pf[k]
+        for k in prange(n):
+            for a in range(nb):
+                p[k, a] = z[k, a] + beta * p[k, a]
     # true residual (guards against drift of the recurrence)
-    _apply(diag, offd, act_i, act_j, act_p, x, q)
-    rt = 0.0
-    for k in range(m):
-        e = bf[k] - qf[k]
-        rt += e * e
-    return x, it, np.sqrt(rt) / bnorm
+    for k in prange(n):
+        part[k] = _residual_row(k, start, other, blk, b, x, q)
+    return x, it, np.sqrt(_fixed_sum(part)) / bnorm
+
+
+pcg = kernel(_pcg)
 
 
 def to_csr(diag: np.ndarray, offd: np.ndarray, pi: np.ndarray, pj: np.ndarray, kind: np.ndarray) -> sp.csr_matrix:
@@ -233,13 +339,17 @@ class CGSolver(_Base):
         self._fallback_solver: DirectSolver | None = None
 
     def solve_blocks(self, diag, offd, pi, pj, kind, rhs, x0=None):
-        dinv = block_inverse(diag)
+        try:
+            dinv = spd_inverse(diag)
+        except ValueError as exc:
+            raise SolverError(f"linear solve failed: {exc} (check sd_coeff > 0)") from exc
+        rows = row_blocks(diag, offd, pi, *block_rows(diag.shape[0], pi, pj, kind))
         single = rhs.ndim == 2
         bs = rhs[None] if single else rhs
         out = np.empty_like(bs)
         for k in range(bs.shape[0]):
             guess = np.zeros_like(bs[k]) if x0 is None else (x0 if x0.ndim == 2 else x0[k])
-            x, it, res = pcg(diag, offd, pi, pj, kind, dinv, bs[k], guess, self.rtol, self.maxiter)
+            x, it, res = pcg(dinv, *rows, bs[k], guess, self.rtol, self.maxiter)
             self.last_iterations = it
             self.last_residual = res
             if not (res <= self.rtol * 10) or not np.isfinite(res):

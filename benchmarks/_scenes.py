@@ -18,6 +18,7 @@ from shearnet.config import build_simulation, merge
 from shearnet.errors import ShearnetError  # noqa: F401 - re-exported for the benchmarks
 from shearnet.hydro.solver import CGSolver
 from shearnet.io.lfdem_compat import lfdem_to_config
+from shearnet.threads import available_threads, set_threads  # noqa: F401 - re-exported for the benchmarks
 
 HERE = Path(__file__).resolve().parent
 #: LF_DEM reference outputs shipped with the repository (tests/data/lfdem/README.md)
@@ -33,8 +34,12 @@ LFDEM_S_PER_STRAIN = {0.01: 340.0, 0.1: 900.0}
 
 
 def paper_config(rate: str = "0.1cl", **sections) -> dict:
-    """The paper's scene from LF_DEM's own files (N = 500, φ = 0.56, CLM μ = 1, δ = 1e-3)."""
+    """The paper's scene from LF_DEM's own files (N = 500, φ = 0.56, CLM μ = 1, δ = 1e-3).
+
+    One thread unless ``run={"threads": n}`` says otherwise: the per-step figures are one core's.
+    """
     cfg = lfdem_to_config(PARAMS500, CONF500, rate=rate)
+    cfg["run"]["threads"] = 1
     return merge(cfg, sections, source="benchmark") if sections else cfg
 
 
@@ -110,6 +115,56 @@ def thickened_sim(rate: str = "0.1cl", **sections):
     sim = build_simulation(paper_config(rate, **sections))
     meta = load_checkpoint(sim, path)
     return sim, meta
+
+
+def tiled_sim(reps: tuple[int, int, int], rate: str = "0.1cl", **sections):
+    """The thickened N = 500 state tiled ``nx × ny × nz`` times: a thickened state of
+    N = 500·nx·ny·nz particles (every particle has its environment and contact history).
+
+    Replica (a, b, c) sits at x + a Lx + c δ, y + b Ly, z + c Lz (δ the Lees–Edwards offset:
+    the layer above is the image one period up), so the tiling is an exact state of the large
+    Lees–Edwards cell with offset nz δ. Pairs are searched anew and take the history of their
+    small-cell pair (vector history with the sign of the pair's orientation). The replicas
+    stay in step only until round-off tells them apart; as a cost benchmark that is the point:
+    the per-step cost of the same thickened state at every N.
+    """
+    from shearnet.boundary.neighbours import find_pairs
+    from shearnet.state import PAIR_ARRAYS
+
+    small, meta = thickened_sim(rate, **sections)
+    arrays, scalars = small.checkpoint_state()
+    n0, box0, off0 = small.state.n, small.state.box, small.state.offset
+    nx, ny, nz = reps
+    shift = np.array([[a * box0[0] + c * off0, b * box0[1], c * box0[2]]
+                      for c in range(nz) for b in range(ny) for a in range(nx)])
+    box = box0 * np.array([nx, ny, nz], float)
+    offset = (nz * off0) % box[0]
+    pos = (small.state.pos[None, :, :] + shift[:, None, :]).reshape(-1, 3)
+    pos[:, 0] %= box[0]
+    rad = np.tile(small.state.radius, len(shift))
+    cfg = paper_config(rate, **sections)
+    cfg["system"]["N"] = len(rad)
+    sim = build_simulation(cfg, initial=(pos, rad, box, offset))
+    hyd = sim.hydro
+    bi, bj = find_pairs(pos, rad, box, offset, hyd.lub_max_gap, hyd.interaction_range)
+    si, sj = bi % n0, bj % n0
+    lo, hi = np.minimum(si, sj), np.maximum(si, sj)
+    key0 = arrays["pairs_i"].astype(np.int64) * n0 + arrays["pairs_j"]
+    src = np.searchsorted(key0, lo.astype(np.int64) * n0 + hi)
+    if not np.array_equal(key0[np.minimum(src, len(key0) - 1)], lo.astype(np.int64) * n0 + hi):
+        raise RuntimeError("tiling: a pair of the large cell has no small-cell counterpart")
+    sign = np.where(si < sj, 1.0, -1.0)[:, None]
+    big = {"pairs_i": bi.astype(np.int32), "pairs_j": bj.astype(np.int32)}
+    for name in PAIR_ARRAYS[2:]:
+        v = arrays[f"pairs_{name}"][src]
+        big[f"pairs_{name}"] = v * sign if name in ("xt", "xt_old", "xr", "xr_old") else v
+    big.update(positions=pos, radius=rad, box=box)
+    for k, v in arrays.items():
+        if k.startswith("components_") or k in ("velocity", "velocity_guess"):
+            big[k] = np.tile(v, (len(shift), 1))
+    sim.restore_state(big, {**scalars, "offset": offset})
+    sim.pairs.update_geometry(sim.state)
+    return sim, {**meta, "reps": list(reps), "n_small": n0}
 
 
 # ----------------------------------------------------------------------------- measurement

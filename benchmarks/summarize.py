@@ -92,6 +92,7 @@ def _label(e) -> str:
     if e["method"] == "adaptive_heun":
         return f"adaptive_heun tol={e['disp_max']:g}"
     return (("PC" if e["method"].startswith("pred") else "Euler")
+            + (" slip_rule=frictional" if e.get("slip_rule") == "frictional" else "")
             + (f" dt={e['fixed_dt']:g}" if e.get("fixed_dt") else f" disp_max={e['disp_max']:g}"))
 
 
@@ -122,31 +123,97 @@ def fit_exponent(n, y):
 
 
 def scaling(res, figdir):
+    """Thickened tiled states: per-step cost against N, its exponent, memory per particle; the large run."""
     es = sorted(by_test(res, "test_cost_per_step_vs_n"), key=lambda e: e["n"])
     if not es:
         return "", None
     n = np.array([e["n"] for e in es], float)
     cpu = np.array([e["per_step_cpu_ms"] for e in es])
     wall = np.array([e["per_step_ms"] for e in es])
-    rows = [[e["n"], fmt(e["pairs_per_particle"]), fmt(e["per_step_ms"]), fmt(e["per_step_cpu_ms"]),
-             fmt(e["cg_iterations_per_solve"]), fmt(1e3 * e["timers"]["solve"] / e["steps"]),
-             fmt(1e3 * e["timers"]["assembly"] / e["steps"]), fmt(1e3 * e["timers"]["search"] / e["steps"]),
-             fmt(e["build_s"]), fmt(e.get("loadavg"), 2)] for e in es]
-    t = table(["N", "pairs / particle", "ms / step (wall)", "ms / step (CPU)", "CG it. / solve", "solve ms / step",
-               "assembly ms / step", "search ms / step", "packing + build (s)", "load avg"], rows)
+    rss = np.array([e["maxrss_kb"] * 1024.0 for e in es])
+    rows = [[e["n"], "×".join(map(str, e["reps"])), fmt(e["pairs_per_particle"]), fmt(e["per_step_ms"]),
+             fmt(e["per_step_cpu_ms"]), fmt(1e3 * e["per_step_cpu_ms"] / e["n"]), fmt(e["cg_iterations_per_solve"]),
+             fmt(1e3 * e["timers"]["solve"] / e["steps"]), fmt(1e3 * e["timers"]["assembly"] / e["steps"]),
+             fmt(1e3 * e["timers"]["search"] / e["steps"]), fmt(e["maxrss_kb"] / 1024, 4), fmt(e.get("loadavg"), 2)]
+            for e in es]
+    t = table(["N", "tiles", "pairs / particle", "ms / step (wall)", "ms / step (CPU)", "µs / step / particle (CPU)",
+               "CG it. / solve", "solve ms / step", "assembly ms / step", "search ms / step", "peak RSS (MB)",
+               "load avg"], rows)
     alpha = fit_exponent(n, cpu) if len(n) > 1 else math.nan
     alpha_w = fit_exponent(n, wall) if len(n) > 1 else math.nan
-    t += f"\n\nFit over N = {int(n.min())} … {int(n.max())}: CPU per step ∝ N^{alpha:.2f} (wall: N^{alpha_w:.2f})."
+    per_particle = (rss[-1] - rss[0]) / (n[-1] - n[0]) if len(n) > 1 else math.nan
+    t += (f"\n\nFit over N = {int(n.min())} … {int(n.max())}: CPU per step ∝ N^{alpha:.2f} (wall: N^{alpha_w:.2f}); "
+          f"between the two ends N^{math.log(cpu[-1] / cpu[0]) / math.log(n[-1] / n[0]):.2f}. "
+          f"Memory: {per_particle / 1024:.1f} kB per particle (slope of the peak resident set).")
+    big = by_test(res, "test_large_run")
+    if big:
+        e = big[-1]
+        t += (f"\n\nLarge run: N = {e['n']} (tiles {'×'.join(map(str, e['reps']))}), {e['threads']} threads: built in "
+              f"{fmt(e['build_s'])} s, {fmt(e['per_step_ms'])} ms per step (wall; {fmt(e['per_step_cpu_ms'])} ms CPU, "
+              f"CG {fmt(e['cg_iterations_per_solve'])} it. / solve), then {e['frame_window_steps']} steps to an output "
+              f"instant with a stress sample, one rheology row and one frame written ({fmt(e['frame_bytes'] / 2**20)} MB "
+              f"file) in {fmt(e['frame_window_s'])} s; η_r = {fmt(e['viscosity'], 5)}; peak resident set "
+              f"{fmt(e['maxrss_kb'] / 2**20, 3)} GB.")
     if figdir is not None:
         fig, ax = _pyplot().subplots(figsize=(5, 3.6))
         ax.loglog(n, cpu, "o-", label=f"CPU per step (∝ N^{alpha:.2f})")
         ax.loglog(n, wall, "s--", alpha=0.6, label="wall per step")
-        ax.loglog(n, cpu[0] * (n / n[0]) ** 1.15, ":", color="gray", label="N^1.15 goal")
-        ax.set_xlabel("N")
+        ax.loglog(n, cpu[0] * (n / n[0]) ** 1.1, ":", color="gray", label="N^1.1 goal")
+        ax.set_xlabel("N (thickened, tiled)")
         ax.set_ylabel("ms per predictor–corrector step")
         ax.legend(fontsize=8)
         _save(fig, figdir / "bench_scaling.png")
     return t, alpha
+
+
+LFDEM_REFERENCE = ("LF_DEM (C++, CHOLMOD), N = 500, 0.05 cl from rest to strain 0.5: 5 594 steps, 658 CPU s "
+                   "(measured on this machine kind by an earlier session, issue 11)")
+
+
+def speed(res):
+    """Per-step and per-strain cost of the thickened N = 500 state with each step rule."""
+    es = sorted(by_test(res, "test_step_rule"), key=lambda e: e["rule"])
+    rows = []
+    for e in es:
+        tm = {k: 1e3 * v / e["steps"] for k, v in e["timers"].items()}
+        rows.append([e["rule"] + (" (default)" if e["rule"] == "active" else ""),
+                     f"{e['strain_window'][0]:.3f}–{e['strain_window'][1]:.3f}", e["steps"], fmt(e["steps_per_strain"], 4),
+                     fmt(e["per_step_ms"]), fmt(e["per_step_cpu_ms"]), fmt(e["cpu_per_strain"], 4),
+                     fmt(e["cg_iterations_per_solve"]), fmt(tm.get("solve")), fmt(tm.get("assembly")),
+                     fmt(tm.get("search", 0) + tm.get("geometry", 0) + tm.get("contacts", 0)), fmt(e.get("loadavg"), 2)])
+    t = table(["slip rule", "strain window", "steps", "steps / strain", "ms / step (wall)", "ms / step (CPU)",
+               "CPU s / strain", "CG it. / solve", "solve ms / step", "assembly ms / step",
+               "search + geometry + contacts ms / step", "load avg"], rows)
+    return t + "\n\nExternal reference: " + LFDEM_REFERENCE + "." if rows else ""
+
+
+def threads(res):
+    es = sorted(by_test(res, "test_thread_scaling"), key=lambda e: e["n"])
+    rows = []
+    for e in es:
+        for k in sorted(e["per_step_ms"], key=int):
+            tm = e["timers"][k]
+            rows.append([e["n"], k, fmt(e["per_step_ms"][k]), fmt(e["per_step_cpu_ms"][k]), fmt(e["speedup"][k], 3),
+                         fmt(tm.get("solve")), fmt(tm.get("assembly")), fmt(e["viscosity"][k], 10),
+                         fmt(e["viscosity_max_rel_difference"], 2), fmt(e.get("loadavg"), 2)])
+    return table(["N", "threads", "ms / step (wall, best round)", "ms / step (CPU, all threads)", "speed-up (wall)",
+                  "solve ms / step", "assembly ms / step", "η_r after the steps", "max rel. difference of η_r",
+                  "load avg"], rows) if rows else ""
+
+
+def tolerance(res):
+    es = sorted(by_test(res, "test_cg_tolerance"), key=lambda e: -e["rtol"])
+    rows = [[f"{e['rtol']:g}" + (" (default)" if e.get("default") else ""), e["steps"], fmt(e["cpu"]),
+             fmt(e["cg_iterations_per_solve"]), fmt(e["pos_error"], 2), fmt(e["viscosity_error"], 2),
+             fmt(e.get("loadavg"), 2)] for e in es]
+    if not rows:
+        return ""
+    e = es[0]
+    return table(["CG rtol", "steps", "CPU s", "CG it. / solve", "position difference (RMS / a)",
+                  "η_r rel. difference", "load avg"], rows) + (
+        f"\n\nAgainst rtol = {e['reference_rtol']:g} ({e['reference_steps']} steps, "
+        f"{fmt(e['reference_iterations'])} it. / solve, {fmt(e['reference_cpu'])} CPU s) over strain "
+        f"{e['window']:g} of the thickened N = 500 state.")
 
 
 def solvers(res):
@@ -295,7 +362,8 @@ def _plot_accuracy(ok, ls, front, figdir):
     fig, axs = _pyplot().subplots(1, 3 if ls else 2, figsize=(13 if ls else 9, 3.8))
     styles = {("euler", False): ("o-", "C0", "Euler, disp_max"), ("predictor_corrector", False): ("s-", "C1", "PC, disp_max"),
               ("euler", True): ("o:", "C2", "Euler, fixed dt"), ("predictor_corrector", True): ("s:", "C3", "PC, fixed dt"),
-              ("adaptive_heun", False): ("^-", "C4", "adaptive_heun, tol")}
+              ("adaptive_heun", False): ("^-", "C4", "adaptive_heun, tol"),
+              ("predictor_corrector/frictional", False): ("d--", "C5", "PC, disp_max, slip_rule = frictional")}
     for ax, key, yl in ((axs[0], "pos_error", "position error after strain 0.05 (RMS, a)"),
                         (axs[1], "stress_error", "relative stress error after strain 0.05")):
         for (m, fx), (st, col, lab) in styles.items():
@@ -380,6 +448,9 @@ def main(argv=None) -> int:
                                  [[f, t, c, fmt(la, 2), ", ".join(m) or "—"] for f, t, c, la, m in meta["files"]]))
     sec["engine"], sec["breakdown"] = engine(res)
     sec["scaling"], _ = scaling(res, figdir)
+    sec["speed"] = speed(res)
+    sec["threads"] = threads(res)
+    sec["tolerance"] = tolerance(res)
     sec["solvers"], sec["solver_steps"] = solvers(res)
     sec["skip"], sec["sample_ops"] = skip(res)
     sec["accuracy"], sec["pc_vs_euler"], sec["mean_viscosity"] = accuracy(res, figdir)

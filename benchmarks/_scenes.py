@@ -17,7 +17,7 @@ import numpy as np
 from shearnet.config import build_simulation, merge
 from shearnet.errors import ShearnetError  # noqa: F401 - re-exported for the benchmarks
 from shearnet.hydro.solver import CGSolver
-from shearnet.io.lfdem_compat import lfdem_to_config
+from shearnet.io.lfdem.compat import lfdem_to_config
 
 HERE = Path(__file__).resolve().parent
 #: LF_DEM reference outputs shipped with the repository (tests/data/lfdem/README.md)

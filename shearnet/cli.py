@@ -178,7 +178,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_lfdem(args) -> int:
-    from .io.lfdem_compat import lfdem_to_config
+    from .io.lfdem.compat import lfdem_to_config
     from .runner import check_output_path
 
     out = Path(args.out)

@@ -224,7 +224,7 @@ def build_simulation(cfg: dict[str, Any], registry=None, initial=None):
     if initial is not None:
         pos, rad, box, le_offset = initial
     elif sysc["configuration"]:
-        from .io.lfdem_config import read_configuration
+        from .io.lfdem.config import read_configuration
 
         conf = read_configuration(sysc["configuration"])
         pos, rad, box, le_offset = conf.positions, conf.radii, conf.box, conf.le_offset

@@ -69,8 +69,8 @@ class PackingResult:
     seconds: float
 
     def to_configuration(self):
-        """As an :class:`shearnet.io.lfdem_config.Configuration` (LE offset 0, no contacts)."""
-        from .io.lfdem_config import Configuration
+        """As an :class:`shearnet.io.lfdem.config.Configuration` (LE offset 0, no contacts)."""
+        from .io.lfdem.config import Configuration
 
         return Configuration(self.positions.copy(), self.radii.copy(), self.box.copy(), 0.0, self.phi)
 
@@ -322,7 +322,7 @@ def random_packing(
             f"(minimum reduced gap {g:.4f} with radii inflated by {inflate:g}, target {target_gap:g}); "
             "this phi is above what the packer reaches; phi <= 0.60 always works, up to about 0.62 for N >= 200"
         )
-    from .io.lfdem_config import min_reduced_gap
+    from .io.lfdem.config import min_reduced_gap
 
     box = np.full(3, L)
     gap, i, j = min_reduced_gap(pos, radii, box, 0.0)

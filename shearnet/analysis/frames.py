@@ -289,7 +289,7 @@ class Frames:
         the network: states 2 and 3 are frictional.
         """
         from ..boundary.lees_edwards import wrap_positions
-        from ..io.lfdem_output import pst_groups, read_int, read_par, read_lfdem
+        from ..io.lfdem.output import pst_groups, read_int, read_par, read_lfdem
 
         fp = read_par(par)
         fi = read_int(int_)

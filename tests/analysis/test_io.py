@@ -14,7 +14,7 @@ from shearnet.analysis.cli import add_parser, main
 from shearnet.analysis.frames import Frames
 from shearnet.boundary.lees_edwards import pair_separations
 from shearnet.errors import InputFileError, OutputError
-from shearnet.io.lfdem_output import read_int, read_lfdem, read_par
+from shearnet.io.lfdem.output import read_int, read_lfdem, read_par
 
 
 def _cli(argv):

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 
 from data import reference_dir
 from shearnet.errors import InputFileError
-from shearnet.io.lfdem_config import (
+from shearnet.io.lfdem.config import (
     Configuration,
     min_reduced_gap,
     parse_bin,

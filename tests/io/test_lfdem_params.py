@@ -9,25 +9,20 @@ from hypothesis import strategies as st
 
 from data import reference_dir
 from shearnet.errors import ConfigError, InputFileError
-from shearnet.io.lfdem_params import (
-    ALIASES,
-    DEFAULTS,
-    KEYS,
-    UNIT_SUFFIXES,
+from shearnet.io.lfdem.params import (
     LfdemValue,
-    UnitSystem,
     check_supported,
     convert_units,
-    force_to_internal,
     format_lfdem_params,
+    format_value,
     ignored_keys,
     parse_lfdem_params,
-    parse_quantity,
     read_lfdem_params,
-    time_to_internal,
     unsupported_keys,
     write_lfdem_params,
 )
+from shearnet.io.lfdem.schema import ALIASES, DEFAULTS, KEYS
+from shearnet.units import UNIT_SUFFIXES, Units, parse_quantity
 
 REF = reference_dir()
 CHECK = REF / "lfdem-check"
@@ -280,12 +275,12 @@ def test_chained_scales_and_times():
 
 
 def test_unit_system_helpers():
-    u = UnitSystem.from_argument("rate", "0.1cl")
-    assert force_to_internal(2000, "cl", u) == pytest.approx(20000)
-    assert force_to_internal(3, "h", u) == 3
-    assert time_to_internal(1e-3, "cl", u) == pytest.approx(1e-4)
-    assert time_to_internal(0.5, "h", u) == 0.5
-    s = UnitSystem.from_argument("stress", "5r")
+    u = Units.from_argument("rate", "0.1cl")
+    assert u.force(2000, "cl") == pytest.approx(20000)
+    assert u.force(3, "h") == 3
+    assert u.time_or_strain(1e-3, "cl")[0] == pytest.approx(1e-4)
+    assert u.time_or_strain(0.5, "h")[0] == 0.5
+    s = Units.from_argument("stress", "5r")
     assert s.force(2, "s") == 10 and s.force(1, "r") == 1
     assert s.time_or_strain(2, "h") == (2.0, True)
     assert s.time_or_strain(2, "r") == (2.0, False)
@@ -294,15 +289,15 @@ def test_unit_system_helpers():
     with pytest.raises(ConfigError, match="only under stress control"):
         u.force(1, "s")
     with pytest.raises(ConfigError, match="needs a unit suffix"):
-        UnitSystem.from_argument("rate", "0.1")
+        Units.from_argument("rate", "0.1")
     with pytest.raises(ConfigError, match="positive finite"):
-        UnitSystem("rate", -1, "cl")
+        Units("cl", -1)
     with pytest.raises(ConfigError, match="positive finite"):
-        UnitSystem("rate", math.nan, "cl")
+        Units("cl", math.nan)
     with pytest.raises(ConfigError, match="stress control cannot use hydrodynamic"):
-        UnitSystem("stress", 1, "h")
+        Units("h", control="stress", stress=1)
     with pytest.raises(ConfigError, match="unknown force scale 'q'"):
-        UnitSystem("rate", 1, "q")
+        Units("q", 1)
 
 
 def test_unit_errors_with_lines():
@@ -367,7 +362,6 @@ _sep = st.sampled_from(["", " ", "\t", " /* c */ ", "\n"])
 @settings(max_examples=150, suppress_health_check=[HealthCheck.too_slow])
 @given(_param_sets(), st.lists(st.tuples(_junk, _sep, _sep, _sep, _junk), min_size=15, max_size=15))
 def test_property_valid_files_roundtrip(params, layout):
-    from shearnet.io.lfdem_params import format_value
 
     parts = []
     for (k, v), (pre, s1, s2, s3, post) in zip(params.items(), layout):

@@ -1,7 +1,7 @@
 """Agreement with the C++ LF_DEM (tests/data/lfdem/README.md gives the tolerances).
 
 Runs go through the same path as ``shearnet lfdem``: LF_DEM's parameter and configuration
-files are translated by :func:`shearnet.io.lfdem_compat.lfdem_to_config`.
+files are translated by :func:`shearnet.io.lfdem.compat.lfdem_to_config`.
 """
 import math
 
@@ -12,7 +12,7 @@ import pytest
 from data import reference_dir
 from shearnet.cli import main as cli_main
 from shearnet.config import build_simulation
-from shearnet.io.lfdem_compat import lfdem_to_config
+from shearnet.io.lfdem.compat import lfdem_to_config
 from shearnet.runner import block_error, run_config
 
 REF = reference_dir()

@@ -73,7 +73,7 @@ def test_small_n(n, phi):
 
 
 def test_to_configuration_roundtrip(tmp_path):
-    from shearnet.io.lfdem_config import read_dat, write_dat
+    from shearnet.io.lfdem.config import read_dat, write_dat
 
     p = random_packing(50, 0.5, seed=4)
     f = tmp_path / "p.dat"

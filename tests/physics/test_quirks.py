@@ -6,7 +6,7 @@ from data import reference_dir
 from shearnet.config import build_simulation
 from shearnet.contact import kernels as CK
 from shearnet.hydro import resistance as HR
-from shearnet.io.lfdem_compat import lfdem_to_config
+from shearnet.io.lfdem.compat import lfdem_to_config
 
 CHECK = reference_dir() / "lfdem-check"
 

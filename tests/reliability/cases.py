@@ -59,7 +59,7 @@ time_interval_output_config = 0.01h;
 
 def base_dat() -> str:
     """A valid LF_DEM text configuration (N = 30, φ = 0.5), deterministic."""
-    from shearnet.io.lfdem_config import Configuration, write_dat
+    from shearnet.io.lfdem.config import Configuration, write_dat
     from shearnet.packing import random_packing
 
     global _DAT

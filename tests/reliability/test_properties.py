@@ -197,7 +197,7 @@ def _mutate(text: str, data) -> str:
 @settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=st.data())
 def test_mutated_lfdem_parameter_files_give_input_errors_only(data, tmp_path):
-    from shearnet.io.lfdem_compat import lfdem_to_config
+    from shearnet.io.lfdem.compat import lfdem_to_config
 
     par = tmp_path / "p.txt"
     conf = tmp_path / "c.dat"
@@ -215,7 +215,7 @@ def test_mutated_lfdem_parameter_files_give_input_errors_only(data, tmp_path):
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=st.data())
 def test_mutated_configuration_files_give_input_errors_only(data, tmp_path):
-    from shearnet.io.lfdem_config import read_configuration
+    from shearnet.io.lfdem.config import read_configuration
 
     conf = tmp_path / "c.dat"
     conf.write_text(_mutate(C.base_dat(), data))

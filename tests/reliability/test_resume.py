@@ -157,7 +157,7 @@ def test_checkpoint_holds_the_complete_dynamical_state(scene, tmp_path):
 def test_lfdem_run_is_resumable(tmp_path, capsys):
     """A run started with `shearnet lfdem` continues with `run --resume`, bit-identically,
     even after the LF_DEM configuration file has gone (the state comes from the checkpoint)."""
-    from shearnet.io.lfdem_config import Configuration, write_dat
+    from shearnet.io.lfdem.config import Configuration, write_dat
     from shearnet.packing import random_packing
 
     pk = random_packing(60, 0.55, 5)

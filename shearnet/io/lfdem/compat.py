@@ -1,7 +1,7 @@
 """Run LF_DEM cases: translate an LF_DEM parameter file plus ``-r``/``-s`` into a shearnet
 configuration (the engine then runs the same simulation).
 
-Values are resolved to LF_DEM's internal units by :func:`~shearnet.io.lfdem_params.convert_units`
+Values are resolved to LF_DEM's internal units by :func:`~shearnet.io.lfdem.params.convert_units`
 and passed on with the ``h`` suffix (hydro = internal units under rate control), so no
 quantity is converted twice. Output sampling comes from ``time_interval_output_data``
 (``/rheology``) and ``time_interval_output_config`` (``/frames``).
@@ -12,9 +12,10 @@ import math
 from pathlib import Path
 from typing import Any
 
-from ..config import default_config, merge
-from ..errors import ConfigError, InputFileError
-from .lfdem_params import UnitSystem, check_supported, convert_units, read_lfdem_params
+from ...config import default_config, merge
+from ...errors import ConfigError, InputFileError
+from ...units import Units
+from .params import check_supported, convert_units, read_lfdem_params
 
 FRICTION_MODELS = {0: "frictionless", 1: "coulomb", 2: "critical_load", 3: "critical_load"}
 
@@ -27,7 +28,7 @@ def lfdem_to_config(param_file: str | Path, configuration: str | Path, *, rate: 
     params = read_lfdem_params(param_file)
     check_supported(params, str(param_file))
     control = "rate" if rate is not None else "stress"
-    units = UnitSystem.from_argument(control, rate if rate is not None else stress)
+    units = Units.from_argument(control, rate if rate is not None else stress)
     res = convert_units(params, units, filename=str(param_file))
     v = res.values
     # values are in LF_DEM's internal units: hydro under rate control, the imposed
@@ -73,8 +74,7 @@ def lfdem_to_config(param_file: str | Path, configuration: str | Path, *, rate: 
              "dt_min": v["dt_min"], "dt_max": v["dt_max"]}
     raw = {
         "system": {"configuration": str(Path(configuration).resolve())},
-        "flow": ({"control": "rate", "rate": units.value, "unit": units.unit} if control == "rate"
-                 else {"control": "stress", "stress": units.value, "unit": units.unit}),
+        "flow": {"control": units.control, control: units.imposed, "unit": units.scale},
         "hydro": {"lubrication": v["lubrication_model"], "delta": v["lub_reduce_parameter"],
                   "lub_max_gap": v["lub_max_gap"], "sd_coeff": v["sd_coeff"],
                   "interaction_range": v["interaction_range"]},

@@ -47,9 +47,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from ..boundary.lees_edwards import minimum_image, wrap_positions
-from ._files import read_bytes
-from ..errors import InputFileError
+from ...boundary.lees_edwards import minimum_image, wrap_positions
+from ...errors import InputFileError
+from .._files import read_bytes
 
 __all__ = [
     "Configuration",

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputFileError
+from ...errors import InputFileError
 
 _NUM = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
 _COL = re.compile(r"^#\s*(\d+)(?:\s*-\s*(\d+))?\s*:\s*(.*)$")

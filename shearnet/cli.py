@@ -1,4 +1,4 @@
-"""Command line: ``shearnet run | lfdem | analyze | plugins``.
+"""Command line: ``shearnet run | lfdem | config | analyze | plugins``.
 
 Every error a user can cause is printed as one message with exit status 2, no traceback.
 """
@@ -34,9 +34,9 @@ def run_subcommand(name: str, body, args) -> int:
 def _add_run(sub) -> None:
     p = sub.add_parser("run", help="run a simulation from a TOML configuration")
     p.add_argument("config", nargs="?", help="TOML configuration (omit with --resume)")
-    p.add_argument("--out", help="output HDF5 file (default: <config name>.h5)")
+    p.add_argument("--out", help="output HDF5 file (default: runs/<config name>.h5 in the working directory)")
     p.add_argument("--phi", type=float)
-    p.add_argument("--rate", type=float, help="shear rate in the run's force units")
+    p.add_argument("--rate", help="shear rate: a number in the run's force unit, or with a suffix (0.1cl)")
     p.add_argument("--strain", type=float, help="end strain")
     p.add_argument("--n", type=int, help="number of particles")
     p.add_argument("--seed", type=int)
@@ -57,12 +57,19 @@ def _add_lfdem(sub) -> None:
     p.add_argument("--quiet", action="store_true")
 
 
+def _add_config(sub) -> None:
+    p = sub.add_parser("config", help="the configuration reference (docs/config.md)")
+    p.add_argument("--defaults", action="store_true", required=True,
+                   help="print every key with its default, type, unit and accepted suffixes")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="shearnet", description="LF-DEM shear-thickening suspensions and their contact networks")
     parser.add_argument("--version", action="version", version=f"shearnet {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     _add_run(sub)
     _add_lfdem(sub)
+    _add_config(sub)
     sub.add_parser("plugins", help="list registered models and backends")
     extra = {}
     for name, modname in SUBCOMMANDS:
@@ -80,6 +87,8 @@ def main(argv: list[str] | None = None) -> int:
             return cmd_lfdem(args)
         if args.command == "plugins":
             return cmd_plugins(args)
+        if args.command == "config":
+            return cmd_config(args)
         if args.command in extra:
             return extra[args.command].main(args)
     except ShearnetError as exc:
@@ -116,6 +125,7 @@ def _progress(target: float, quiet: bool):
 def _execute(cfg, out: Path, args, resume: bool = False, end_strain=None) -> int:
     from .runner import run_config, summarize
 
+    missing = next((p for p in reversed(Path(out).parents) if not p.exists()), None)
     target = float(end_strain if end_strain is not None else cfg["run"]["strain"])
     prog, update = _progress(target, args.quiet)
     if prog is not None:
@@ -140,7 +150,8 @@ def _execute(cfg, out: Path, args, resume: bool = False, end_strain=None) -> int
     if "n" in summ:
         print(f"  frictional network: <n> = {summ['n']:.3g}, <Z> = {summ['Z_network']:.3g}, largest cluster "
               f"{summ['lcc_fraction']:.3g} of N, max coreness {summ['max_coreness']}, <f_3> = {summ['f3']:.3g}")
-    print(f"  output: {Path(out).resolve()}")
+    created = f" (created the folder {missing})" if missing is not None and missing.exists() else ""
+    print(f"  output: {Path(out).resolve()}{created}")
     return 130 if res["interrupted"] else 0
 
 
@@ -173,7 +184,7 @@ def cmd_run(args) -> int:
     if not args.config:
         raise ConfigError("give a configuration file (shearnet run CONFIG.toml) or --resume RUN.h5")
     cfg = apply_overrides(load_toml(args.config), strain=args.strain, **overrides)
-    out = Path(args.out) if args.out else Path(args.config).with_suffix(".h5")
+    out = Path(args.out) if args.out else Path("runs") / (Path(args.config).stem + ".h5")
     return _execute(cfg, out, args)
 
 
@@ -186,6 +197,13 @@ def cmd_lfdem(args) -> int:
     check_output_path(out, overwrite=args.overwrite, resume=False, make_dirs=True)
     cfg = lfdem_to_config(args.parameters, args.configuration, rate=args.rate, stress=args.stress)
     return _execute(cfg, out, args)
+
+
+def cmd_config(args) -> int:
+    from .config import reference
+
+    sys.stdout.write(reference())
+    return 0
 
 
 def cmd_plugins(args) -> int:

@@ -1,61 +1,42 @@
-"""Run configuration: TOML schema, validation with "did you mean", and building a
-:class:`~shearnet.simulation.Simulation` from it.
+"""Run configuration: the TOML file, checked against the schema with "did you mean", and
+building a :class:`~shearnet.simulation.Simulation` from it.
 
-Sections (every key optional; defaults reproduce LF_DEM, spec §12)::
+The sections, their keys, defaults, types, units and ranges are the dataclasses of
+:mod:`shearnet.schema` (the one place for defaults); ``docs/config.md`` is generated from
+them (:func:`reference`, ``shearnet config --defaults``). Every key is optional; the defaults
+reproduce LF_DEM (spec §12). The open sections ``[contact]``, ``[integrator]``, ``[solver]``,
+``[boundary]`` and the ``[[forces]]`` tables name a registered model and give its parameters.
 
-    [system]     N, phi, size_ratio, seed, configuration (LF_DEM .dat/.bin file)
-    [flow]       control ("rate" | "stress"), rate or stress (in force units), unit ("cl" | "r" | "h")
-    [hydro]      lubrication, delta, lub_max_gap, sd_coeff, interaction_range,
-                 rotational_stresslet ("YM" LF_DEM | "YH"), einstein_stresslet
-    [contact]    model (registry name, default "critical_load") + that model's parameters
-    [[forces]]   model (e.g. "repulsion") + parameters; any number of extra force models
-    [integrator] method ("predictor_corrector" | "euler" | plugin) + its parameters
-    [solver]     name ("cg" | "splu" | "pardiso" | "dense") + its parameters
-    [boundary]   name ("lees_edwards" | plugin) + its parameters
-    [run]        strain, sample_interval, frame_interval, checkpoint_interval, frame_phase
-    [output]     frames, particle_stress, compression, flush_interval
-    [analysis]   network (bool), backend — on-the-fly network analysis into /analysis
-
-Dimensional values are numbers in the run's force unit or strings with an LF_DEM suffix
-(``kn = "10000h"``, ``kt = "0.5kn"``).
+Dimensional values (forces, times, the rate and the stress) are bare numbers in the run's
+force unit X (``[flow] unit``) or strings with a unit suffix naming a force scale
+(``kn = "10000h"``, ``kt = "0.5kn"``, ``rate = "0.1cl"``), spec §1.
 """
 from __future__ import annotations
 
 import copy
-import math
+import inspect
+import re
 import tomllib
+from dataclasses import asdict, fields
 from pathlib import Path
 from typing import Any
 
+from .contact.models import ContactModel
 from .errors import ConfigError, InputFileError, PluginError, ShearnetError, suggest
+from .io.lfdem.config import read_configuration
+from .packing import random_packing
+from .plugins import Registry, get_registry
+from .schema import (BY_NAME, OPEN_SECTIONS, SECTIONS, UNIT_WORDS, FlowParams, HydroParams, RunParams, defaults,
+                     flow_quantity)
+from .simulation import Simulation
+from .units import FORCE_SCALES, UNIT_SUFFIXES, parse_quantity
 
-DEFAULTS: dict[str, dict[str, Any]] = {
-    "system": {"N": 500, "phi": 0.56, "size_ratio": 1.4, "seed": 1, "configuration": ""},
-    "flow": {"control": "rate", "rate": 0.1, "stress": 1.0, "unit": "cl"},
-    "hydro": {"lubrication": "tangential", "delta": 1e-3, "lub_max_gap": 0.5, "sd_coeff": 1.0,
-              "interaction_range": -1.0, "rotational_stresslet": "YM", "einstein_stresslet": False,
-              "traceless_stresslet": False, "dashpot_torque": "lever"},
-    "contact": {"model": "critical_load"},
-    "integrator": {"method": "predictor_corrector"},
-    "solver": {"name": "cg"},
-    "boundary": {"name": "lees_edwards"},
-    "run": {"strain": 20.0, "sample_interval": 0.01, "frame_interval": 0.01, "checkpoint_interval": 0.1,
-            "sample_phase": 0.0, "frame_phase": 0.0, "max_overlap": 0.1, "neighbour_skin": 0.3},
-    "output": {"frames": True, "particle_stress": True, "compression": "", "flush_interval": 1.0},
-    "analysis": {"network": False, "backend": "numba"},
-}
-#: sections whose extra keys are the parameters of a plugin (validated by the plugin)
-OPEN_SECTIONS = {"contact": "model", "integrator": "method", "solver": "name", "boundary": "name"}
-TYPES: dict[tuple[str, str], tuple[type, ...]] = {
-    ("system", "N"): (int,), ("system", "seed"): (int,), ("system", "phi"): (int, float),
-    ("system", "size_ratio"): (int, float), ("system", "configuration"): (str,),
-    ("flow", "control"): (str,), ("flow", "rate"): (int, float), ("flow", "stress"): (int, float), ("flow", "unit"): (str,),
-    ("hydro", "lubrication"): (str,), ("hydro", "rotational_stresslet"): (str,),
-    ("hydro", "einstein_stresslet"): (bool,),
-    ("output", "frames"): (bool,), ("output", "particle_stress"): (bool,), ("output", "compression"): (str,),
-    ("analysis", "network"): (bool,), ("analysis", "backend"): (str,),
-    ("output", "flush_interval"): (int, float, type(None)),
-}
+#: ``{section: {key: default}}``, from the schema
+DEFAULTS: dict[str, dict[str, Any]] = {c.section: defaults(c) for c in SECTIONS}
+#: a string value of a model parameter that starts like a number is a quantity with a unit
+_QUANTITY_LIKE = re.compile(r"^\s*[-+]?(\d|\.\d)")
+#: suffixes a [contact] parameter may use besides the run's force scales
+CONTACT_SCALES = {"kn": "the contact's normal stiffness [contact] kn, for kt and kr"}
 
 
 def default_config() -> dict[str, Any]:
@@ -86,7 +67,11 @@ def load_toml(path: str | Path) -> dict[str, Any]:
 
 
 def merge(base: dict[str, Any], raw: dict[str, Any], source: str = "config") -> dict[str, Any]:
-    """Overlay ``raw`` on ``base``, rejecting unknown sections/keys with a suggestion."""
+    """Overlay ``raw`` on ``base``, rejecting unknown sections/keys with a suggestion.
+
+    A unit suffix on ``[flow] rate`` (or ``stress`` under stress control) sets ``[flow] unit``
+    unless ``raw`` gives the unit itself; the merged ``[flow]`` holds plain numbers.
+    """
     out = copy.deepcopy(base)
     for sec, val in raw.items():
         if sec == "forces":
@@ -108,54 +93,22 @@ def merge(base: dict[str, Any], raw: dict[str, Any], source: str = "config") -> 
             if key not in DEFAULTS[sec]:
                 raise ConfigError(f"{source}: unknown key '{key}' in [{sec}]{suggest(key, DEFAULTS[sec])}")
             out[sec][key] = v
+        if sec == "flow" and "unit" not in val:
+            active = "stress" if out["flow"].get("control") == "stress" else "rate"
+            if isinstance(val.get(active), str):
+                try:
+                    _, sfx = flow_quantity(val[active], active)
+                except ConfigError as exc:
+                    raise ConfigError(f"{source}: {exc}") from None
+                if sfx is not None:
+                    out["flow"]["unit"] = sfx
     validate(out, source)
     return out
 
 
-def _num(cfg, sec, key, source, lo=None, lo_open=True, hi=None, integer=False):
-    v = cfg[sec][key]
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or (integer and not isinstance(v, int)):
-        kind = "an integer" if integer else "a number"
-        raise ConfigError(f"{source}: [{sec}] {key} must be {kind}, got {v!r}")
-    if not math.isfinite(v):
-        raise ConfigError(f"{source}: [{sec}] {key} must be finite, got {v!r}")
-    if lo is not None and (v <= lo if lo_open else v < lo):
-        raise ConfigError(f"{source}: [{sec}] {key} must be {'>' if lo_open else '>='} {lo:g}, got {v!r}")
-    if hi is not None and v >= hi:
-        raise ConfigError(f"{source}: [{sec}] {key} must be < {hi:g}, got {v!r}")
-
-
 def validate(cfg: dict[str, Any], source: str = "config") -> None:
-    """Type and range checks of the core sections (plugins check their own parameters)."""
-    for (sec, key), types in TYPES.items():
-        v = cfg[sec].get(key)
-        if v is not None and (not isinstance(v, types) or (bool not in types and isinstance(v, bool))):
-            names = " or ".join(t.__name__ for t in types)
-            raise ConfigError(f"{source}: [{sec}] {key} must be {names}, got {v!r}")
-    _num(cfg, "system", "N", source, lo=2, lo_open=False, integer=True)
-    _num(cfg, "system", "phi", source, lo=0.0, hi=0.74)
-    _num(cfg, "system", "size_ratio", source, lo=0.0)
-    _num(cfg, "system", "seed", source, lo=0, lo_open=False, integer=True)
-    _num(cfg, "flow", "rate", source, lo=0.0)
-    _num(cfg, "run", "neighbour_skin", source, lo=0.0, lo_open=False)
-    for key in ("strain", "sample_interval", "frame_interval", "checkpoint_interval", "max_overlap"):
-        _num(cfg, "run", key, source, lo=0.0)
-    if cfg["flow"]["control"] not in ("rate", "stress"):
-        raise ConfigError(f"{source}: [flow] control must be 'rate' or 'stress', got {cfg['flow']['control']!r}")
-    _num(cfg, "flow", "stress", source, lo=0.0)
-    if cfg["flow"]["unit"] not in ("cl", "r", "h"):
-        raise ConfigError(f"{source}: [flow] unit must be 'cl', 'r' or 'h', got {cfg['flow']['unit']!r}")
-    for k in ("delta", "lub_max_gap", "sd_coeff"):
-        _num(cfg, "hydro", k, source, lo=0.0)
-    _num(cfg, "hydro", "interaction_range", source)
-    for key in ("sample_phase", "frame_phase"):
-        _num(cfg, "run", key, source, lo=0.0, lo_open=False)
-    _choice(cfg, "hydro", "lubrication", ("none", "normal", "tangential"), source)
-    _choice(cfg, "hydro", "rotational_stresslet", ("YM", "YH"), source)
-    _choice(cfg, "output", "compression", ("", "gzip"), source)
-    fi = cfg["output"]["flush_interval"]
-    if fi is not None:
-        _num(cfg, "output", "flush_interval", source, lo=0.0, lo_open=False)
+    """Check every section against the schema (plugins check their own parameters) and the
+    units of the model parameters; ``[flow]`` is normalised to numbers in place."""
     for sec, sel in OPEN_SECTIONS.items():
         v = cfg[sec].get(sel)
         if not isinstance(v, str) or not v:
@@ -164,14 +117,22 @@ def validate(cfg: dict[str, Any], source: str = "config") -> None:
         if not isinstance(f.get("model"), str) or not f["model"]:
             raise ConfigError(f"{source}: [[forces]] entry {k + 1}: model must be a model name (a string), "
                               f"got {f.get('model')!r}")
-
-
-def _choice(cfg, sec, key, choices, source):
-    v = cfg[sec][key]
-    if v not in choices:
-        shown = ", ".join(repr(c) for c in choices)
-        hint = suggest(v, [c for c in choices if c]) if isinstance(v, str) else ""
-        raise ConfigError(f"{source}: [{sec}] {key} must be one of {shown}, got {v!r}{hint}")
+    for sec, cls in BY_NAME.items():
+        if sec in OPEN_SECTIONS:
+            continue
+        try:
+            obj = cls(**cfg[sec])
+        except ConfigError as exc:
+            raise ConfigError(f"{source}: {exc}") from None
+        if sec == "flow":
+            cfg["flow"] = asdict(obj)
+    units = FlowParams(**cfg["flow"]).units()
+    tables = [(f"[{sec}]", cfg[sec], CONTACT_SCALES if sec == "contact" else {}) for sec in OPEN_SECTIONS]
+    tables += [(f"[[forces]] entry {k + 1}:", f, {}) for k, f in enumerate(cfg["forces"])]
+    for where, table, extra in tables:
+        for key, v in table.items():
+            if isinstance(v, str) and _QUANTITY_LIKE.match(v):
+                parse_quantity(v, f"{source}: {where} {key} = {v!r}", {**units.defined(), **extra})
 
 
 def apply_overrides(cfg: dict[str, Any], *, phi=None, rate=None, strain=None, n=None, seed=None) -> dict[str, Any]:
@@ -190,15 +151,11 @@ def build_simulation(cfg: dict[str, Any], registry=None, initial=None):
     so a bad parameter is reported at once. ``initial = (positions, radii, box, le_offset)``
     replaces the initial configuration (a resume takes it from the checkpoint).
     """
-    from .plugins import get_registry
-    from .simulation import HydroParams, Simulation
-    from .units import Units
-
     reg = registry or get_registry()
     sysc = cfg["system"]
-    fl = cfg["flow"]
-    units = Units(fl["unit"], float(fl["rate"]), control=fl["control"], stress=float(fl["stress"]))
+    units = FlowParams(**cfg["flow"]).units()
     hydro = HydroParams(**cfg["hydro"])
+    run = RunParams(**cfg["run"])
 
     def make(kind: str, section: dict[str, Any], selector: str, where: str):
         params = {k: v for k, v in section.items() if k != selector}
@@ -224,19 +181,13 @@ def build_simulation(cfg: dict[str, Any], registry=None, initial=None):
     if initial is not None:
         pos, rad, box, le_offset = initial
     elif sysc["configuration"]:
-        from .io.lfdem.config import read_configuration
-
         conf = read_configuration(sysc["configuration"])
         pos, rad, box, le_offset = conf.positions, conf.radii, conf.box, conf.le_offset
     else:
-        from .packing import random_packing
-
         pk = random_packing(sysc["N"], sysc["phi"], sysc["seed"], size_ratio=sysc["size_ratio"])
         pos, rad, box = pk.positions, pk.radii, pk.box
     return Simulation(pos, rad, box, contact=contact, forces=forces, integrator=integrator, solver=solver,
-                      boundary=boundary, hydro=hydro, units=units, le_offset=le_offset,
-                      max_overlap=float(cfg["run"]["max_overlap"]),
-                      neighbour_skin=float(cfg["run"].get("neighbour_skin", 0.3)))
+                      boundary=boundary, hydro=hydro, units=units, run=run, le_offset=le_offset)
 
 
 _ANNOTATION_TYPES = {"float": (int, float), "int": (int,), "bool": (bool,), "str": (str,)}
@@ -244,16 +195,10 @@ _TYPE_WORDS = {"float": "a number", "int": "an integer", "bool": "true or false"
                "str": "a string (e.g. a number with a unit suffix, '2000cl')"}
 
 
-def check_param_types(cls, params: dict[str, Any], label: str) -> None:
-    """Check plugin parameters against the annotations of the constructor(s) of ``cls``.
-
-    Only plain annotations are checked (``float``, ``int``, ``bool``, ``str`` and unions of
-    them, e.g. ``float | str``); others are left to the plugin. Unknown names are left to
-    ``from_params`` (which suggests the closest one).
-    """
-    import inspect
-
-    ann: dict[str, str] = {}
+def model_parameters(cls) -> dict[str, tuple[Any, str | None]]:
+    """``{name: (default, annotation)}`` of the constructor(s) of ``cls`` along its MRO
+    (``inspect.Parameter.empty`` for a parameter without default or annotation)."""
+    out: dict[str, tuple[Any, str | None]] = {}
     for klass in getattr(cls, "__mro__", (cls,)):
         init = klass.__dict__.get("__init__")
         if init is None:
@@ -263,9 +208,22 @@ def check_param_types(cls, params: dict[str, Any], label: str) -> None:
         except (TypeError, ValueError):
             continue
         for pname, par in sig.parameters.items():
+            if pname == "self" or par.kind in (par.VAR_KEYWORD, par.VAR_POSITIONAL) or pname in out:
+                continue
             a = par.annotation
-            if pname not in ann and a is not inspect.Parameter.empty:
-                ann[pname] = a if isinstance(a, str) else getattr(a, "__name__", str(a))
+            ann = None if a is inspect.Parameter.empty else a if isinstance(a, str) else getattr(a, "__name__", str(a))
+            out[pname] = (par.default, ann)
+    return out
+
+
+def check_param_types(cls, params: dict[str, Any], label: str) -> None:
+    """Check plugin parameters against the annotations of the constructor(s) of ``cls``.
+
+    Only plain annotations are checked (``float``, ``int``, ``bool``, ``str`` and unions of
+    them, e.g. ``float | str``); others are left to the plugin. Unknown names are left to
+    ``from_params`` (which suggests the closest one).
+    """
+    ann = {k: a for k, (_, a) in model_parameters(cls).items() if a is not None}
     for key, value in params.items():
         a = ann.get(key)
         if a is None:
@@ -281,3 +239,124 @@ def check_param_types(cls, params: dict[str, Any], label: str) -> None:
         if not ok:
             want = " or ".join(_TYPE_WORDS[w] for w in words)
             raise ConfigError(f"{label}: parameter {key} must be {want}, got {value!r}")
+
+
+# ----------------------------------------------------------------- docs/config.md ---
+_UNITS_TEXT = """\
+## Units (spec §1)
+
+Lengths are in units of **a**, the radius of the small particles. Forces are measured in one of
+three *force scales*:
+
+* **F_H = 6πη0a²γ̇**, the hydrodynamic force: the Stokes drag on a sphere of radius a moving
+  at the speed aγ̇ of the imposed shear across one radius. It grows with the rate.
+* **F_CL**, the critical load of the contacts (spec §5.4): a contact pressed with a normal force
+  below F_CL is frictionless, above it Coulomb friction acts. It models the short-range
+  repulsion that must be overcome before the surfaces touch and rub.
+* **F_R**, the amplitude of the screened electrostatic repulsion at contact (spec §6),
+  f_R = F_R a* exp(−h/λ).
+
+A run is stated in the units of one of them, **X = `[flow] unit`**: `"cl"` (F_CL, the paper's
+choice), `"r"` (F_R) or `"h"` (F_H). **A bare number is in the run's unit**: a force in F_X, a
+time in 6πη0a²/F_X, the rate γ̇ in F_X/(6πη0a²) and a stress in F_X/(6πa²). The rate in those
+units is the dimensionless γ̇_tilde = F_H/F_X = 6πη0a²γ̇/F_X: hydrodynamic over critical-load
+(or repulsive) forces, small at low rates (frictionless, lubricated flow) and large at high
+rates (frictional contacts, shear thickening). `rate = 0.1` with `unit = "cl"` is LF_DEM's
+`-r 0.1cl`: internally F_H = 1 and F_CL = 10. A rate in `h` units is always 1. Under stress
+control (`control = "stress"`, spec §1.5) the internal unit is F_X itself and hydrodynamic
+units do not exist (the rate is what the run finds).
+
+A dimensional value may instead carry a **unit suffix** naming the force scale it is given in
+(`kn = "50000h"`, `kt = "0.5kn"`, `rate = "0.1cl"`). The suffixes a run defines are `h`
+(under rate control), its own unit X, `s` (the imposed stress, under stress control) and, in
+`[contact]`, `kn` (the contact's normal stiffness, for `kt` and `kr`). A suffix on
+`[flow] rate` (or `stress`) sets `[flow] unit`. Every suffix LF_DEM knows:
+
+| suffix | force scale |
+|---|---|
+{suffixes}
+
+Strains (run length, output clocks, the integrator's `dt`) are dimensionless, lengths are in a.
+The run file's outputs follow LF_DEM (spec §1.4): stresses in F_X/(6πa²), viscosities in η0,
+the rate as γ̇_tilde (docs/format.md).
+"""
+
+
+def _cell(v: Any) -> str:
+    if isinstance(v, bool):
+        return f"`{str(v).lower()}`"
+    if isinstance(v, str):
+        return f'`"{v}"`'
+    if v is None or v is inspect.Parameter.empty:
+        return "–"
+    return f"`{v!r}`"
+
+
+_TYPE_CELLS = {"int": "integer", "float": "number", "str": "string", "bool": "boolean", "float | None": "number",
+               "float | str": "number or string with a unit suffix"}
+
+
+def _type_cell(ann: str | None) -> str:
+    return _TYPE_CELLS.get(ann or "", (ann or "–").replace("|", "or"))
+
+
+def _suffixes(unit: str, section: str) -> str:
+    if unit in ("rate", "stress"):
+        return ", ".join(f"`{u}`" for u in FORCE_SCALES) + " (sets `unit`)"
+    if unit in ("force", "time"):
+        return "`h`, X" + (", `kn`" if section == "contact" else "")
+    return "–"
+
+
+def reference(registry=None) -> str:
+    """The text of ``docs/config.md``: every section and key of :mod:`shearnet.schema` and
+    every parameter of the built-in models, with default, type, unit and accepted suffixes."""
+    reg = registry or Registry(load_entry_points=False)
+    kinds = {c.section: c.kind for c in SECTIONS if hasattr(c, "kind")}
+    out = ["# Configuration reference", "",
+           "<!-- generated from shearnet/schema.py and the built-in models by `shearnet config --defaults`;",
+           "     do not edit (tests/config/test_config.py checks that this file is the generator's output) -->", "",
+           "A run is one TOML file (`shearnet run FILE.toml`); every key is optional and the defaults",
+           "reproduce LF_DEM (spec §12). Unknown sections and keys are errors with a \"did you mean\".", "",
+           _UNITS_TEXT.format(suffixes="\n".join(f"| `{u}` | {d} |" for u, d in UNIT_SUFFIXES.items())), ""]
+    head = ["| key | default | type | unit | suffixes | meaning |", "|---|---|---|---|---|---|"]
+    for cls in SECTIONS:
+        sec = cls.section
+        out += [f"## [{sec}]", "", " ".join(inspect.getdoc(cls).split()), "", *head]
+        for f in fields(cls):
+            m = f.metadata
+            doc = m["doc"] + (f"; one of {', '.join(_cell(c) for c in m['choices'])}" if m["choices"] else "")
+            out.append(f"| `{f.name}` | {_cell(f.default)} | {_type_cell(f.type)} | {UNIT_WORDS[m['unit']]} | "
+                       f"{_suffixes(m['unit'], sec)} | {doc} |")
+        out.append("")
+        if sec in kinds:
+            out += _model_tables(reg, kinds[sec], sec, f"[{sec}] {OPEN_SECTIONS[sec]}")
+    out += ["## [[forces]]", "",
+            "Extra force models, any number of tables `[[forces]]` with `model = NAME` and that model's "
+            "parameters:", ""]
+    out += _model_tables(reg, "force_model", "forces", "model", only=lambda c: not issubclass(c, ContactModel))
+    return "\n".join(out).rstrip() + "\n"
+
+
+def _model_tables(reg, kind: str, sec: str, selector: str, only=None) -> list[str]:
+    out = []
+    for name in reg.names(kind):
+        cls = reg.get(kind, name)
+        if only is not None and not only(cls):
+            continue
+        if sec == "contact" and not issubclass(cls, ContactModel):
+            continue
+        units = getattr(cls, "param_units", {})
+        doc = " ".join((inspect.getdoc(cls) or "").split("\n\n")[0].split())
+        out += [f"### {selector} = \"{name}\"", "", doc, ""]
+        order = list(getattr(cls, "param_names", ()))
+        params = sorted(model_parameters(cls).items(), key=lambda kv: order.index(kv[0]) if kv[0] in order else len(order))
+        if not params:
+            out += ["No parameters.", ""]
+            continue
+        out += ["| key | default | type | unit | suffixes |", "|---|---|---|---|---|"]
+        for p, (default, ann) in params:
+            u = units.get(p, "")
+            out.append(f"| `{p}` | {_cell(default)} | {_type_cell(ann)} | {UNIT_WORDS[u]} | {_suffixes(u, sec)} |")
+        out.append("")
+    return out

@@ -36,48 +36,13 @@ from .interfaces import Boundary, ForceModel, Integrator, LinearSolver
 from .integrate.steppers import PredictorCorrector
 from .state import PAIR_ARRAYS, PairList, State
 from .stress import ROT_YH, ROT_YM, bulk, derived, solvent, stresslet_gu, stresslet_me, stresslet_xf
+from .schema import HydroParams, RunParams
 from .units import Units
 
 LUB_CODES = {"none": HR.LUB_NONE, "normal": HR.LUB_NORMAL, "tangential": HR.LUB_TANGENTIAL}
 GROUPS = ("contact", "dashpot", "hydro", "repulsion")
 #: velocity components proportional to the shear rate (solved at γ̇ = 1 under stress control)
 RATE_PROPORTIONAL = ("hydro", "dashpot")
-
-
-@dataclass
-class HydroParams:
-    """Hydrodynamic model (spec §4): lubrication model, δ, cut-off, Stokes drag."""
-
-    lubrication: str = "tangential"
-    delta: float = 1e-3
-    lub_max_gap: float = 0.5
-    sd_coeff: float = 1.0
-    interaction_range: float = -1.0
-    #: LF_DEM quirk switches (spec §13): "YM" reproduces LF_DEM, "YH" is textbook
-    rotational_stresslet: str = "YM"
-    #: add the one-body Einstein stresslet (10/9) a³ Ê (off in LF_DEM)
-    einstein_stresslet: bool = False
-    #: remove the trace of the lubrication stresslets (LF_DEM keeps it, spec §4.6 item 2)
-    traceless_stresslet: bool = False
-    #: torques of the dashpot's affine forcing: "lever" (LF_DEM's contact-point rule) or
-    #: "block" (the block product, consistent with the matrix), spec §4.7
-    dashpot_torque: str = "lever"
-
-    def __post_init__(self) -> None:
-        if self.lubrication not in LUB_CODES:
-            raise ConfigError(f"lubrication must be one of {', '.join(LUB_CODES)}, got {self.lubrication!r}")
-        for k in ("delta", "lub_max_gap"):
-            v = getattr(self, k)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ConfigError(f"{k} must be a positive number, got {v!r}")
-        if not (isinstance(self.sd_coeff, (int, float)) and self.sd_coeff > 0 and math.isfinite(self.sd_coeff)):
-            raise ConfigError(f"sd_coeff must be > 0 (Stokes drag keeps R positive definite), got {self.sd_coeff!r}")
-        if self.lubrication == "tangential" and self.lub_max_gap >= 1:
-            raise ConfigError("lub_max_gap must be < 1 with tangential lubrication (the log terms change sign)")
-        if self.rotational_stresslet not in ("YM", "YH"):
-            raise ConfigError(f"rotational_stresslet must be 'YM' (LF_DEM) or 'YH', got {self.rotational_stresslet!r}")
-        if self.dashpot_torque not in ("lever", "block"):
-            raise ConfigError(f"dashpot_torque must be 'lever' (LF_DEM) or 'block', got {self.dashpot_torque!r}")
 
 
 @dataclass
@@ -126,10 +91,9 @@ class Simulation:
         boundary: Boundary | None = None,
         hydro: HydroParams | None = None,
         units: Units | None = None,
+        run: RunParams | None = None,
         strain: float = 0.0,
         le_offset: float = 0.0,
-        max_overlap: float = 0.1,
-        neighbour_skin: float = 0.3,
     ) -> None:
         pos = np.array(positions, dtype=float, copy=True)
         rad = np.array(radius, dtype=float, copy=True)
@@ -142,6 +106,7 @@ class Simulation:
             raise ConfigError("positions must be finite and radii positive")
         self.units = units or Units()
         self.hydro = hydro or HydroParams()
+        run = run or RunParams()
         self.boundary = boundary or LeesEdwards()
         self.boundary.setup(boxa, strain, le_offset)
         self.state = State(pos=pos, radius=rad, box=boxa, strain=float(strain), offset=self.boundary.offset)
@@ -168,7 +133,7 @@ class Simulation:
         self.max_slip_frictional = 0.0
         self.step_rate = self.state.rate
         #: candidate pairs within r_c + skin, refreshed only when the skin may have been crossed
-        self.neighbours = VerletList(neighbour_skin)
+        self.neighbours = VerletList(run.neighbour_skin)
         self._last_move: np.ndarray | None = None
         self._vel: np.ndarray | None = None  # cached non-affine velocity at the current state
         self._vel_guess: np.ndarray | None = None
@@ -179,10 +144,8 @@ class Simulation:
         self.checkpointers: list[tuple[Trigger, Callable[["Simulation"], None]]] = []
         self.steps = 0
         self.timers: dict[str, float] = {k: 0.0 for k in ("search", "geometry", "contacts", "assembly", "solve", "stress", "output")}
-        if not (max_overlap > 0):
-            raise ConfigError(f"max_overlap must be > 0 (a fraction of the radius), got {max_overlap!r}")
         #: largest overlap |h| / min(a_i, a_j) tolerated before the run stops (spec §3.4)
-        self.max_overlap = float(max_overlap)
+        self.max_overlap = float(run.max_overlap)
         #: snapshot (checkpoint_state) of the last sample instant, saved if the run goes unstable
         self.last_good: tuple[dict[str, np.ndarray], dict[str, Any]] | None = None
         self._initialized = False

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Mapping
 
 from .errors import ConfigError, suggest
 
@@ -43,10 +44,13 @@ UNIT_SUFFIXES: dict[str, str] = {
 _QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([A-Za-z]*)\s*$")
 
 
-def parse_quantity(value: object, what: str = "value") -> tuple[float, str | None]:
+def parse_quantity(value: object, what: str = "value", allowed: Mapping[str, str] | None = None,
+                   label: str = "the units defined in this run are") -> tuple[float, str | None]:
     """``2000``, ``"2000cl"``, ``"1e-3h"`` → (number, suffix); suffix ``None`` = the run's unit.
 
-    A :class:`ConfigError` starting with ``what`` for a non-number or an unknown suffix.
+    A :class:`ConfigError` starting with ``what`` for a non-number or an unknown suffix. With
+    ``allowed`` (suffix → description, e.g. :meth:`Units.defined`) the suffix must be one of
+    them and the message lists them after ``label``.
     """
     if isinstance(value, bool):
         raise ConfigError(f"{what}: expected a number, got {value!r}")
@@ -57,9 +61,17 @@ def parse_quantity(value: object, what: str = "value") -> tuple[float, str | Non
         raise ConfigError(f"{what}: expected a number with an optional unit suffix (e.g. 2000 or '2000cl'), "
                           f"got {value!r}")
     unit = m.group(2) or None
-    if unit is not None and unit not in UNIT_SUFFIXES:
-        raise ConfigError(f"{what}: unknown unit suffix {unit!r} in {value!r}" + suggest(unit, UNIT_SUFFIXES)
-                          + f"; known suffixes: {', '.join(UNIT_SUFFIXES)}")
+    if unit is None:
+        pass
+    elif allowed is None:
+        if unit not in UNIT_SUFFIXES:
+            raise ConfigError(f"{what}: unknown unit suffix {unit!r} in {value!r}" + suggest(unit, UNIT_SUFFIXES)
+                              + f"; known suffixes: {', '.join(UNIT_SUFFIXES)}")
+    elif unit not in allowed:
+        reason = (f"unit {unit!r} ({UNIT_SUFFIXES[unit]}) is not defined" if unit in UNIT_SUFFIXES
+                  else f"unknown unit {unit!r}{suggest(unit, allowed)}")
+        listing = ", ".join(f"{u} ({d})" if d else u for u, d in allowed.items())
+        raise ConfigError(f"{what}: {reason}; {label} {listing}")
     return float(m.group(1)), unit
 
 
@@ -81,8 +93,7 @@ class Units:
             raise ConfigError(f"unknown force scale {scale!r}{suggest(str(scale), UNIT_SUFFIXES)}; use one of {shown}")
         value = stress if control == "stress" else rate
         if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-            raise ConfigError(f"the imposed {'shear stress' if control == 'stress' else 'shear rate'} must be a "
-                              f"positive finite number, got {value!r}")
+            raise ConfigError(f"the imposed {control} must be a positive finite number, not {value!r}")
         #: the run's force unit X: a bare number is in units of F_X
         self.scale = scale
         self.control = control
@@ -133,14 +144,15 @@ class Units:
         """γ̇_tilde = F_H/F_X of a rate-controlled run (``None`` under stress control)."""
         return None if self.stress_control else self.rate
 
-    def describe(self) -> str:
-        """The units defined in this run, e.g. ``h (hydrodynamic force …; internal unit), cl (… = 10 h)``."""
+    def defined(self) -> dict[str, str]:
+        """The units defined in this run: suffix → ``"critical load F_CL = 10 h"``."""
         iu = self.internal_unit
-        parts = []
-        for u, x in self.scales.items():
-            size = "internal unit" if u == iu else f"= {x:g} {iu}"
-            parts.append(f"{u} ({UNIT_SUFFIXES.get(u, 'force scale')}; {size})")
-        return ", ".join(parts)
+        return {u: f"{UNIT_SUFFIXES.get(u, 'force scale')}" + ("; the internal unit" if u == iu else f" = {x:g} {iu}")
+                for u, x in self.scales.items()}
+
+    def describe(self) -> str:
+        """:meth:`defined` as one line: ``h (…; the internal unit), cl (critical load F_CL = 10 h)``."""
+        return ", ".join(f"{u} ({d})" for u, d in self.defined().items())
 
     def scale_value(self, suffix: str | None = None) -> float:
         """F_u / F_internal for suffix u (``None`` or ``""``: the run's unit)."""

@@ -41,6 +41,9 @@ class ContactModel(ForceModel):
     param_names: ClassVar[tuple[str, ...]] = (
         "kn", "kt", "contact_relaxation_time", "contact_relaxation_time_tan", "stretch_transport",
     )
+    #: units of the dimensional parameters (shearnet.schema.UNIT_WORDS), for docs/config.md
+    param_units: ClassVar[dict[str, str]] = {"kn": "force", "kt": "force", "contact_relaxation_time": "time",
+                                             "contact_relaxation_time_tan": "time"}
 
     def __init__(self, kn: float | str = 2000.0, kt: float | str = "0.5kn",
                  contact_relaxation_time: float | str = 1e-3,
@@ -138,6 +141,7 @@ class CoulombContact(ContactModel):
     law = K.LAW_COULOMB
     needs = frozenset({"contacts", "dashpot", "tangential"})
     param_names = ContactModel.param_names + ("mu", "mu_dynamic", "mu_rolling", "kr")
+    param_units = {**ContactModel.param_units, "kr": "force"}
 
     def __init__(self, mu: float = 1.0, mu_dynamic: float = -1.0, mu_rolling: float = 0.0,
                  kr: float | str = "0.5kn", **kw) -> None:
@@ -190,6 +194,7 @@ class CriticalLoadContact(ContactModel):
     law = K.LAW_CRITICAL_LOAD
     needs = frozenset({"contacts", "dashpot", "tangential"})
     param_names = ContactModel.param_names + ("mu", "critical_load", "clm_bound")
+    param_units = {**ContactModel.param_units, "critical_load": "force"}
 
     def __init__(self, mu: float = 1.0, critical_load: float | str = "1cl", clm_bound: str = "shifted", **kw) -> None:
         super().__init__(**kw)
@@ -205,7 +210,7 @@ class CriticalLoadContact(ContactModel):
     def bind(self, sim) -> None:
         super().bind(sim)
         v, s = parse_quantity(self.critical_load, "critical_load")
-        self.fcl_i = _positive("critical_load", sim.units.force(v, s or "cl"))
+        self.fcl_i = _positive("critical_load", sim.units.force(v, s))  # bare: the run's unit
 
     @property
     def law_code(self) -> int:

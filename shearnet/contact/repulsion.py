@@ -22,6 +22,7 @@ class Repulsion(ForceModel):
     group: ClassVar[str] = "repulsion"
     needs: ClassVar[frozenset[str]] = frozenset()
     param_names: ClassVar[tuple[str, ...]] = ("amplitude", "length", "max_length")
+    param_units: ClassVar[dict[str, str]] = {"amplitude": "force", "length": "a", "max_length": "a"}
 
     def __init__(self, amplitude: float | str = "1r", length: float = 0.05, max_length: float = -1.0) -> None:
         parse_quantity(amplitude, "amplitude")
@@ -34,7 +35,7 @@ class Repulsion(ForceModel):
 
     def bind(self, sim) -> None:
         v, s = parse_quantity(self.amplitude, "amplitude")
-        self.amplitude_i = sim.units.force(v, s or "r")
+        self.amplitude_i = sim.units.force(v, s)  # bare: the run's unit
 
     def forces(self, state, pairs) -> PairForces:
         f = K.repulsion_forces(pairs.i, pairs.j, pairs.n, pairs.r, state.radius, self.amplitude_i,

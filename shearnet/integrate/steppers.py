@@ -27,6 +27,7 @@ class _Stepper(Integrator):
     """
 
     param_names: ClassVar[tuple[str, ...]] = ("disp_max", "fixed_dt", "dt", "dt_min", "dt_max", "slip_rule")
+    param_units: ClassVar[dict[str, str]] = {"disp_max": "a", "dt": "strain", "dt_min": "strain", "dt_max": "strain"}
     SLIP_RULES: ClassVar[tuple[str, ...]] = ("active", "frictional")
 
     def __init__(self, disp_max: float = 1e-3, fixed_dt: bool = False, dt: float = 1e-4,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import string
 
 import networkx as nx
@@ -14,6 +15,7 @@ from hypothesis import strategies as st
 
 from shearnet.config import DEFAULTS, build_simulation, default_config, load_toml, merge
 from shearnet.errors import ConfigError, InputFileError, ShearnetError
+from shearnet.units import parse_quantity
 
 from . import cases as C
 
@@ -29,8 +31,11 @@ finite = st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False)
 VALID = {
     "system": {"N": st.integers(2, 10**6), "phi": st.floats(1e-6, 0.7399, exclude_max=True), "size_ratio": pos,
                "seed": st.integers(0, 2**62)},
-    "flow": {"control": st.just("rate"), "rate": pos, "stress": pos, "unit": st.sampled_from(["cl", "r", "h"])},
-    "hydro": {"lubrication": st.sampled_from(["none", "normal", "tangential"]), "delta": pos, "lub_max_gap": pos,
+    # (a rate in 'h' units is 1 by definition: unit = "h" with another rate is refused)
+    "flow": {"control": st.just("rate"), "rate": pos, "stress": pos, "unit": st.sampled_from(["cl", "r"])},
+    # (lub_max_gap >= 1 is refused with tangential lubrication, the default)
+    "hydro": {"lubrication": st.sampled_from(["none", "normal", "tangential"]), "delta": pos,
+              "lub_max_gap": st.floats(1e-6, 1.0, exclude_max=True),
               "sd_coeff": pos, "interaction_range": finite, "rotational_stresslet": st.sampled_from(["YM", "YH"]),
               "einstein_stresslet": st.booleans()},
     "run": {"strain": pos, "sample_interval": pos, "frame_interval": pos, "checkpoint_interval": pos,
@@ -39,7 +44,10 @@ VALID = {
                "compression": st.sampled_from(["", "gzip"]), "flush_interval": nonneg},
     "analysis": {"network": st.booleans(), "backend": st.sampled_from(["numba", "networkx"])},
 }
-PARAM_VALUES = st.one_of(finite, st.booleans(), st.text(string.ascii_letters + string.digits + ".-", max_size=8))
+#: a string that starts like a number is a quantity, checked against the run's units at merge
+PARAM_VALUES = st.one_of(finite, st.booleans(), st.sampled_from(["2000h", "0.5kn", "1e3"]),
+                         st.text(string.ascii_letters + string.digits + ".-", max_size=8).filter(
+                             lambda s: not re.match(r"^[-+]?(\d|\.\d)", s)))
 
 
 @st.composite
@@ -148,7 +156,8 @@ def test_garbage_value_for_a_known_key_raises_config_error_only(data):
     except ConfigError as exc:
         assert f"[{sec}] {key}" in str(exc)
         return
-    assert cfg[sec][key] == value or (value != value)
+    # ([flow] rate and stress are stored as numbers: "5", "5cl" → 5.0)
+    assert cfg[sec][key] == value or (value != value) or (sec == "flow" and cfg[sec][key] == parse_quantity(value)[0])
 
 
 SMALL = {"system": {"N": 20, "phi": 0.3, "seed": 1}}

@@ -1,0 +1,248 @@
+"""The run configuration's schema: one dataclass per TOML section, the one place for defaults.
+
+Each field carries its default, its type (the annotation), its unit and its allowed range or
+choices (``metadata``); :mod:`shearnet.config` derives its defaults, type checks, validation
+and the reference ``docs/config.md`` from these classes, and :class:`~shearnet.simulation.Simulation`
+takes :class:`HydroParams` and :class:`RunParams` directly. Constructing a section checks it
+(a :class:`~shearnet.errors.ConfigError` ``[section] key must be …``).
+
+Units of a field (``metadata["unit"]``, spec §1):
+
+* ``""`` dimensionless; ``"a"`` a length in units of the small radius a; ``"strain"`` a strain;
+* ``"rate"`` / ``"stress"`` the imposed shear rate γ̇ in units of F_X/(6πη0a²) / shear stress in
+  units of F_X/(6πa²), X the run's force unit (a suffix, ``"0.1cl"``, names X);
+* ``"force"`` / ``"time"`` a force in F_X / a time in 6πη0a²/F_X; a bare number is in the
+  run's force unit X, a suffix (``"50000h"``) names another force scale.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import MISSING, dataclass, field, fields
+from typing import Any, ClassVar
+
+from .errors import ConfigError, suggest
+from .units import FORCE_SCALES, UNIT_SUFFIXES, Units, parse_quantity
+
+#: unit of a field → how docs/config.md states it
+UNIT_WORDS = {
+    "": "–", "a": "a (small radius)", "strain": "strain", "seconds": "s (wall clock)",
+    "rate": "F_X/(6πη0a²) (X = [flow] unit)", "stress": "F_X/(6πa²) (X = [flow] unit)",
+    "force": "F_X (X = [flow] unit)", "time": "6πη0a²/F_X (X = [flow] unit)",
+}
+#: units that accept a force-scale suffix
+DIMENSIONAL = ("rate", "stress", "force", "time")
+#: annotation → accepted Python types (``bool`` is never a number)
+TYPES: dict[str, tuple[type, ...]] = {
+    "int": (int,), "float": (int, float), "str": (str,), "bool": (bool,),
+    "float | None": (int, float, type(None)), "float | str": (int, float, str),
+}
+
+
+def key(default: Any, doc: str, *, unit: str = "", lo: float | None = None, lo_open: bool = True,
+        hi: float | None = None, choices: tuple | None = None) -> Any:
+    """A schema field: default, one-line doc, unit, range ``lo < x`` (``lo <= x`` if not
+    ``lo_open``) ``< hi`` or ``choices``."""
+    assert unit in UNIT_WORDS, unit
+    return field(default=default, metadata={"doc": doc, "unit": unit, "lo": lo, "lo_open": lo_open, "hi": hi,
+                                            "choices": choices})
+
+
+def check_fields(obj: Any) -> None:
+    """Type, range and choice checks of a section dataclass from its field metadata."""
+    sec = obj.section
+    for f in fields(obj):
+        v, m = getattr(obj, f.name), f.metadata
+        types = TYPES[f.type]
+        if not isinstance(v, types) or (bool not in types and isinstance(v, bool)):
+            if f.type == "float | str":
+                raise ConfigError(f"[{sec}] {f.name} must be a number or a number with a unit suffix "
+                                  f"(e.g. 0.1 or '0.1cl'), got {v!r}")
+            raise ConfigError(f"[{sec}] {f.name} must be {' or '.join(t.__name__ for t in types)}, got {v!r}")
+        if m["choices"] is not None and v not in m["choices"]:
+            shown = ", ".join(repr(c) for c in m["choices"])
+            hint = suggest(v, [c for c in m["choices"] if c]) if isinstance(v, str) else ""
+            raise ConfigError(f"[{sec}] {f.name} must be one of {shown}, got {v!r}{hint}")
+        if v is None or isinstance(v, (str, bool)):
+            continue
+        lo, hi = m["lo"], m["hi"]
+        if not math.isfinite(v):
+            raise ConfigError(f"[{sec}] {f.name} must be finite, got {v!r}")
+        if lo is not None and (v <= lo if m["lo_open"] else v < lo):
+            raise ConfigError(f"[{sec}] {f.name} must be {'>' if m['lo_open'] else '>='} {lo:g}, got {v!r}")
+        if hi is not None and v >= hi:
+            raise ConfigError(f"[{sec}] {f.name} must be < {hi:g}, got {v!r}")
+
+
+class Section:
+    """Base of the section dataclasses: ``section`` is the TOML table name."""
+
+    section: ClassVar[str] = ""
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+
+
+@dataclass
+class SystemParams(Section):
+    """The particles: number, volume fraction, bidisperse size ratio, packing seed, or a file."""
+
+    section: ClassVar[str] = "system"
+    N: int = key(500, "number of particles", lo=2, lo_open=False)
+    phi: float = key(0.56, "volume fraction φ of the generated packing", lo=0.0, hi=0.74)
+    size_ratio: float = key(1.4, "radius ratio a_large/a_small of the 50:50 bidisperse mixture", lo=0.0)
+    seed: int = key(1, "random seed of the packing", lo=0, lo_open=False)
+    configuration: str = key("", "LF_DEM configuration file (.dat or .bin) instead of a generated packing "
+                                 "(relative to the TOML file)")
+
+
+def flow_quantity(v: str, key: str) -> tuple[float, str | None]:
+    """``[flow] rate`` or ``stress`` as (number, suffix); the suffix must be a run force scale."""
+    return parse_quantity(v, f"[flow] {key} = {v!r}", {u: UNIT_SUFFIXES[u] for u in FORCE_SCALES},
+                          "the run's force unit is one of")
+
+
+@dataclass
+class FlowParams(Section):
+    """The imposed flow: rate or stress control, and the run's force unit X (spec §1)."""
+
+    section: ClassVar[str] = "flow"
+    control: str = key("rate", "impose the shear rate or the shear stress (spec §1.5)", choices=("rate", "stress"))
+    rate: float | str = key(0.1, "imposed shear rate γ̇_tilde = F_H/F_X (rate control); a suffix sets unit, "
+                                 "e.g. \"0.1cl\"", unit="rate", lo=0.0)
+    stress: float | str = key(1.0, "imposed shear stress (stress control); a suffix sets unit, e.g. \"5r\"",
+                              unit="stress", lo=0.0)
+    unit: str = key("cl", "the run's force unit X: every bare force, time, rate and stress is in it",
+                    choices=FORCE_SCALES)
+
+    def __post_init__(self) -> None:
+        for k in ("rate", "stress"):  # the number part is range-checked as a number
+            v = getattr(self, k)
+            if isinstance(v, str):
+                x, sfx = flow_quantity(v, k)
+                if sfx is not None and sfx != self.unit:
+                    raise ConfigError(f"[flow] {k} = {v!r} is in {sfx!r} units but [flow] unit = {self.unit!r}: "
+                                      "give one unit")
+                setattr(self, k, x)
+        check_fields(self)
+        try:
+            self.units()
+        except ConfigError as exc:
+            raise ConfigError(f"[flow] {self.control} = {getattr(self, self.control)!r} with unit = "
+                              f"{self.unit!r}: {exc}") from None
+
+    def units(self) -> Units:
+        """The run's :class:`~shearnet.units.Units`."""
+        return Units(self.unit, float(self.rate), control=self.control, stress=float(self.stress))
+
+
+@dataclass
+class HydroParams(Section):
+    """Hydrodynamic model (spec §4): lubrication, its regularisation and range, Stokes drag."""
+
+    section: ClassVar[str] = "hydro"
+    lubrication: str = key("tangential", "lubrication model (spec §4.3)", choices=("none", "normal", "tangential"))
+    delta: float = key(1e-3, "δ, regularisation of 1/ξ and ln(1/ξ) at contact (spec §4.4)", unit="a", lo=0.0)
+    lub_max_gap: float = key(0.5, "ξ_max, lubrication cut-off gap (must be < 1 with tangential lubrication)",
+                             unit="a", lo=0.0)
+    sd_coeff: float = key(1.0, "multiplier of the one-body Stokes drag (keeps R positive definite)", lo=0.0)
+    interaction_range: float = key(-1.0, "neighbour range of hydrodynamic pairs; -1: (2 + ξ_max) ā (spec §3.2)",
+                                   unit="a")
+    rotational_stresslet: str = key("YM", "rotational stresslet: \"YM\" as LF_DEM, \"YH\" textbook (spec §13)",
+                                    choices=("YM", "YH"))
+    einstein_stresslet: bool = key(False, "add the one-body Einstein stresslet (10/9) a³ Ê (off in LF_DEM)")
+    traceless_stresslet: bool = key(False, "remove the trace of the lubrication stresslets (LF_DEM keeps it, "
+                                           "spec §4.6)")
+    dashpot_torque: str = key("lever", "torques of the dashpot's affine forcing: \"lever\" (LF_DEM's "
+                                       "contact-point rule) or \"block\" (spec §4.7)", choices=("lever", "block"))
+
+    def __post_init__(self) -> None:
+        check_fields(self)
+        if self.lubrication == "tangential" and self.lub_max_gap >= 1:
+            raise ConfigError("[hydro] lub_max_gap must be < 1 with tangential lubrication (the log terms "
+                              f"change sign), got {self.lub_max_gap!r}")
+
+
+@dataclass
+class ContactSection(Section):
+    """The contact model (registry kind ``force_model``); its parameters follow in the table."""
+
+    section: ClassVar[str] = "contact"
+    kind: ClassVar[str] = "force_model"
+    model: str = key("critical_load", "contact model")
+
+
+@dataclass
+class IntegratorSection(Section):
+    """The time integrator (spec §7); its parameters follow in the table."""
+
+    section: ClassVar[str] = "integrator"
+    kind: ClassVar[str] = "integrator"
+    method: str = key("predictor_corrector", "integration method")
+
+
+@dataclass
+class SolverSection(Section):
+    """The linear solver of the resistance problem; its parameters follow in the table."""
+
+    section: ClassVar[str] = "solver"
+    kind: ClassVar[str] = "solver"
+    name: str = key("cg", "linear solver")
+
+
+@dataclass
+class BoundarySection(Section):
+    """The boundary conditions; their parameters follow in the table."""
+
+    section: ClassVar[str] = "boundary"
+    kind: ClassVar[str] = "boundary"
+    name: str = key("lees_edwards", "boundary conditions")
+
+
+@dataclass
+class RunParams(Section):
+    """Run length, output clocks (all on the strain clock, like LF_DEM) and the safety guards."""
+
+    section: ClassVar[str] = "run"
+    strain: float = key(20.0, "end strain of the run", unit="strain", lo=0.0)
+    sample_interval: float = key(0.01, "strain between rheology samples (/rheology)", unit="strain", lo=0.0)
+    frame_interval: float = key(0.01, "strain between frames (/frames)", unit="strain", lo=0.0)
+    checkpoint_interval: float = key(0.1, "strain between checkpoints", unit="strain", lo=0.0)
+    sample_phase: float = key(0.0, "strain of the first sample", unit="strain", lo=0.0, lo_open=False)
+    frame_phase: float = key(0.0, "strain of the first frame", unit="strain", lo=0.0, lo_open=False)
+    max_overlap: float = key(0.1, "largest overlap −h/min(a_i, a_j) (h < 0 the surface gap) before the run "
+                                  "stops as unstable (spec §3.4)", lo=0.0)
+    neighbour_skin: float = key(0.3, "Verlet-list skin", unit="a", lo=0.0, lo_open=False)
+
+
+@dataclass
+class OutputParams(Section):
+    """What the run file holds (docs/format.md)."""
+
+    section: ClassVar[str] = "output"
+    frames: bool = key(True, "write particle frames (/frames)")
+    particle_stress: bool = key(True, "write per-particle stresslets in the frames")
+    compression: str = key("", "HDF5 compression of the frames", choices=("", "gzip"))
+    flush_interval: float | None = key(1.0, "wall time between flushes of the run file to disk", unit="seconds",
+                                       lo=0.0, lo_open=False)
+
+
+@dataclass
+class AnalysisParams(Section):
+    """On-the-fly network analysis into /analysis (docs/analysis.md)."""
+
+    section: ClassVar[str] = "analysis"
+    network: bool = key(False, "analyse the frictional contact network at every frame")
+    backend: str = key("numba", "graph backend")
+
+
+#: every section, in the order of docs/config.md (``[[forces]]`` is a list of open tables)
+SECTIONS: tuple[type[Section], ...] = (SystemParams, FlowParams, HydroParams, ContactSection, IntegratorSection,
+                                       SolverSection, BoundarySection, RunParams, OutputParams, AnalysisParams)
+BY_NAME: dict[str, type[Section]] = {c.section: c for c in SECTIONS}
+#: sections whose other keys are the parameters of a registered model: section → selector key
+OPEN_SECTIONS: dict[str, str] = {c.section: fields(c)[0].name for c in SECTIONS if hasattr(c, "kind")}
+
+
+def defaults(cls: type[Section]) -> dict[str, Any]:
+    """``{key: default}`` of a section."""
+    return {f.name: f.default for f in fields(cls) if f.default is not MISSING}

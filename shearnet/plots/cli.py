@@ -21,6 +21,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--only", nargs="*", help="figure names or prefixes (e.g. fig02 fig16)")
     p.add_argument("--csv", help="also write the per-point averages to this CSV file")
     p.add_argument("--min-frames", type=int, default=20, help="points with fewer frames after the transient are left out")
+    p.add_argument("--part", help="only the points of this labelled part of the sweep ([[sweep.part]])")
     return p
 
 
@@ -36,7 +37,7 @@ def _main(args) -> int:
     bad = [f for f in fmts if f not in ("png", "pdf", "svg")]
     if bad or not fmts:
         raise ConfigError(f"--formats: unsupported {bad or args.formats!r} (png, pdf, svg)")
-    sd = load_sweep_dir(args.sweep_dir, discard=args.discard_strain, min_frames=args.min_frames)
+    sd = load_sweep_dir(args.sweep_dir, discard=args.discard_strain, min_frames=args.min_frames, part=args.part)
     print(f"{sd.name}: {len(sd.points)} points with data ({sd.n_done} of {sd.n_planned} finished)"
           + (f" - {sd.note()}" if sd.partial else ""))
     if args.csv:

@@ -75,13 +75,21 @@ def key(phi: float) -> float:
     return round(float(phi), 6)
 
 
-def load_sweep_dir(out: str | Path, discard: float | None = None, min_frames: int = 20) -> SweepData:
-    """Load every point of a sweep folder that has a run file with at least ``min_frames`` frames."""
+def load_sweep_dir(out: str | Path, discard: float | None = None, min_frames: int = 20,
+                   part: str | None = None) -> SweepData:
+    """Load every point of a sweep folder that has a run file with at least ``min_frames`` frames
+    (only those of the labelled ``part`` when given: a sweep of parts mixes scenes)."""
     out = Path(out)
     idx = read_index(out)
     d = float(discard if discard is not None else idx["sweep"].get("discard_strain", 1.0))
+    rows_all = list(idx["points"])
+    if part is not None:
+        labels = sorted({r.get("label", "") for r in rows_all})
+        rows_all = [r for r in rows_all if r.get("label", "") == part]
+        if not rows_all:
+            raise ConfigError(f"{out}: no part labelled {part!r} (parts: {', '.join(map(repr, labels))})")
     pts, rows = [], []
-    for row in idx["points"]:
+    for row in rows_all:
         h5 = out / row["file"]
         if not h5.exists():
             continue
@@ -95,10 +103,10 @@ def load_sweep_dir(out: str | Path, discard: float | None = None, min_frames: in
         rows.append(row)
     if not pts:
         raise ConfigError(f"{out}: no point has data yet (need run files with >= {min_frames} frames)")
-    sd = SweepData(out=out, name=idx["sweep"].get("name", out.name), points=pts, rows=rows,
-                   n_planned=len(idx["points"]), discard=d)
+    sd = SweepData(out=out, name=idx["sweep"].get("name", out.name) + (f" [{part}]" if part else ""), points=pts,
+                   rows=rows, n_planned=len(rows_all), discard=d)
     sd.averages = [averages_of(p) for p in pts]
-    sd.all_rows = list(idx["points"])
+    sd.all_rows = rows_all
     return sd
 
 

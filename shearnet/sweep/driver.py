@@ -23,7 +23,7 @@ from .point import execute_point, inspect_point, paths, pin_threads, read_json, 
 from .spec import SweepSpec
 
 #: index columns before the per-point averages
-INDEX_COLUMNS = ["id", "phi", "rate", "seed", "N", "strain_target", "model", "status", "file", "error",
+INDEX_COLUMNS = ["id", "label", "phi", "rate", "seed", "N", "strain_target", "model", "status", "file", "error",
                  "strain_reached", "wall", "wall_per_strain", "steps", "runs"]
 #: averages copied into the CSV (a fixed set, so the header is stable)
 AVERAGE_COLUMNS = ["averaged_from", "frames", "viscosity", "viscosity_err", "stress", "stress_err", "n", "n_err",
@@ -40,7 +40,7 @@ class Index:
         self.spec = spec
         self.rows: dict[str, dict[str, Any]] = {}
         for pt in spec.points:
-            self.rows[pt.id] = {"id": pt.id, "phi": pt.phi, "rate": pt.rate, "seed": pt.seed, "N": pt.N,
+            self.rows[pt.id] = {"id": pt.id, "label": pt.label, "phi": pt.phi, "rate": pt.rate, "seed": pt.seed, "N": pt.N,
                                 "strain_target": pt.strain, "model": pt.model, "status": "pending",
                                 "file": f"points/{pt.id}.h5", "error": pt.error}
 

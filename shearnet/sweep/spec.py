@@ -24,6 +24,19 @@ A sweep file is TOML::
 Every point is the base configuration with the overrides, then its ``phi``, ``rate``,
 ``seed``, ``strain``, ``N`` and ``model``. A point whose configuration is invalid does not
 stop the expansion: it carries its error and is reported as failed.
+
+Variants of a scene (a calibration, say) are *parts*: labelled sub-grids with their own
+``phi``/``rate``/``seed`` (and any other [sweep] key but ``name``, ``base``, ``out`` and
+``order``) and their own config overrides on top of [config]::
+
+    [[sweep.part]]
+    label = "kn2e5"
+    phi = [0.56]
+    rate = [0.012, 0.018, 0.024, 0.032]
+    config = { contact = { kn = "200000h", kt = "100000h" } }
+
+A part's points carry its label (ids ``kn2e5_phi0.5600_rate0.018_s1``). With ``order =
+"spread"`` the parts are interleaved by bisection rank, so a partial sweep covers every part.
 """
 from __future__ import annotations
 
@@ -35,9 +48,11 @@ from pathlib import Path
 from typing import Any
 
 from ..config import default_config, load_toml, merge, read_toml
-from ..errors import ConfigError, ShearnetError
+from ..errors import ConfigError, ShearnetError, suggest
 
-SWEEP_KEYS = {"name", "base", "phi", "rate", "seed", "strain", "N", "model", "discard_strain", "out", "order"}
+SWEEP_KEYS = {"name", "base", "phi", "rate", "seed", "strain", "N", "model", "discard_strain", "out", "order", "part"}
+#: keys a part may set (the rest belong to the whole sweep)
+PART_KEYS = {"label", "phi", "rate", "seed", "strain", "N", "model", "config"}
 
 
 @dataclass
@@ -52,20 +67,22 @@ class Point:
     model: str
     config: dict[str, Any] | None = None
     error: str = ""
+    label: str = ""  # the part of the sweep ("" without parts)
 
     @property
     def id(self) -> str:
-        return point_id(self.phi, self.rate, self.seed)
+        return point_id(self.phi, self.rate, self.seed, self.label)
 
     @property
     def params(self) -> dict[str, Any]:
-        return {"id": self.id, "phi": self.phi, "rate": self.rate, "seed": self.seed, "N": self.N,
-                "strain": self.strain, "model": self.model}
+        return {"id": self.id, "label": self.label, "phi": self.phi, "rate": self.rate, "seed": self.seed,
+                "N": self.N, "strain": self.strain, "model": self.model}
 
 
-def point_id(phi: float, rate: float, seed: int) -> str:
-    """A file-name-safe identifier: ``phi0.5400_rate0.005_s1``."""
-    return f"phi{phi:.4f}_rate{rate:.6g}_s{int(seed)}"
+def point_id(phi: float, rate: float, seed: int, label: str = "") -> str:
+    """A file-name-safe identifier: ``phi0.5400_rate0.005_s1`` (``LABEL_phi…`` in a part)."""
+    pid = f"phi{phi:.4f}_rate{rate:.6g}_s{int(seed)}"
+    return f"{label}_{pid}" if label else pid
 
 
 @dataclass
@@ -112,8 +129,6 @@ def expand(raw: dict[str, Any], base_dir: str | Path = ".", source: str = "sweep
         raise ConfigError(f"{source}: a sweep file needs a [sweep] table")
     unknown = set(sw) - SWEEP_KEYS
     if unknown:
-        from ..errors import suggest
-
         k = sorted(unknown)[0]
         raise ConfigError(f"{source}: unknown key '{k}' in [sweep]{suggest(k, sorted(SWEEP_KEYS))}")
     if "base" in sw:
@@ -127,6 +142,56 @@ def expand(raw: dict[str, Any], base_dir: str | Path = ".", source: str = "sweep
     if not isinstance(overrides, dict):
         raise ConfigError(f"{source}: [config] must be a table of run-config sections")
     base = merge(base, overrides, source=f"{source} [config]")
+    discard = float(sw.get("discard_strain", 1.0))
+    if not (math.isfinite(discard) and discard >= 0):
+        raise ConfigError(f"{source}: [sweep] discard_strain must be >= 0, got {discard!r}")
+    order = str(sw.get("order", "grid"))
+    if order not in ("grid", "spread"):
+        raise ConfigError(f"{source}: [sweep] order must be 'grid' or 'spread', got {order!r}")
+    parts = sw.get("part")
+    if parts is None:
+        groups = [_part_points(sw, base, "", source, order)]
+    else:
+        if not isinstance(parts, list) or not parts or not all(isinstance(t, dict) for t in parts):
+            raise ConfigError(f"{source}: [[sweep.part]] must be a list of tables")
+        groups, labels = [], {}
+        for k, part in enumerate(parts):
+            where = f"{source} [[sweep.part]] #{k + 1}"
+            unknown = set(part) - PART_KEYS
+            if unknown:
+                key = sorted(unknown)[0]
+                raise ConfigError(f"{where}: unknown key '{key}'{suggest(key, sorted(PART_KEYS))}")
+            label = part.get("label")
+            if not isinstance(label, str) or not label or not all(c.isalnum() or c in "-." for c in label):
+                raise ConfigError(f"{where}: needs a label of letters, digits, '-' or '.', got {label!r}")
+            over = part.get("config", {})
+            if not isinstance(over, dict):
+                raise ConfigError(f"{where}: config must be a table of run-config sections")
+            # a label names one scene: parts may share it (other φ or rates), not with other overrides
+            if labels.setdefault(label, over) != over:
+                raise ConfigError(f"{where}: label {label!r} is used by another part with other config overrides")
+            merged = {**{k: v for k, v in sw.items() if k != "part"}, **{k: v for k, v in part.items() if k != "config"}}
+            groups.append(_part_points(merged, merge(base, over, source=f"{where} config"), label, where, order))
+    if order == "spread":  # parts interleaved by bisection rank: a partial sweep covers them all
+        points = [pt for rank in itertools.zip_longest(*groups) for pt in rank if pt is not None]
+    else:
+        points = list(itertools.chain(*groups))
+    seen = set()
+    for pt in points:
+        if pt.id in seen:
+            raise ConfigError(f"{source}: point {pt.id} appears twice in the grid")
+        seen.add(pt.id)
+    out = None
+    if "out" in sw:
+        out = Path(sw["out"])
+        if not out.is_absolute():
+            out = (base_dir / out).resolve()
+    return SweepSpec(name=str(sw.get("name", default_name)), points=points, discard_strain=discard,
+                     out=out, source=source, raw=copy.deepcopy(raw))
+
+
+def _part_points(sw: dict[str, Any], base: dict[str, Any], label: str, source: str, order: str) -> list[Point]:
+    """The points of one grid (the whole sweep, or one part of it), in run order."""
     for key in ("phi", "rate"):
         if key not in sw:
             raise ConfigError(f"{source}: [sweep] needs '{key}' (a list of values)")
@@ -136,35 +201,19 @@ def expand(raw: dict[str, Any], base_dir: str | Path = ".", source: str = "sweep
     strain = float(sw.get("strain", base["run"]["strain"]))
     N = sw.get("N", base["system"]["N"])
     model = str(sw.get("model", base["contact"]["model"]))
-    discard = float(sw.get("discard_strain", 1.0))
-    if not (math.isfinite(discard) and discard >= 0):
-        raise ConfigError(f"{source}: [sweep] discard_strain must be >= 0, got {discard!r}")
-    order = str(sw.get("order", "grid"))
-    if order not in ("grid", "spread"):
-        raise ConfigError(f"{source}: [sweep] order must be 'grid' or 'spread', got {order!r}")
-    points = []
-    seen = set()
     if order == "spread":
         grid = [(phi, rates[i], seed) for i in spread_order(len(rates)) for phi in phis for seed in seeds]
     else:
         grid = list(itertools.product(phis, rates, seeds))
+    points = []
     for phi, rate, seed in grid:
-        pt = Point(phi=phi, rate=rate, seed=seed, N=N, strain=strain, model=model)
-        if pt.id in seen:
-            raise ConfigError(f"{source}: point {pt.id} appears twice in the grid")
-        seen.add(pt.id)
+        pt = Point(phi=phi, rate=rate, seed=seed, N=N, strain=strain, model=model, label=label)
         try:
             pt.config = point_config(base, pt)
         except ShearnetError as exc:
             pt.error = f"{type(exc).__name__}: {exc}"
         points.append(pt)
-    out = None
-    if "out" in sw:
-        out = Path(sw["out"])
-        if not out.is_absolute():
-            out = (base_dir / out).resolve()
-    return SweepSpec(name=str(sw.get("name", default_name)), points=points, discard_strain=discard,
-                     out=out, source=source, raw=copy.deepcopy(raw))
+    return points
 
 
 def spread_order(n: int) -> list[int]:

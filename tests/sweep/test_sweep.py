@@ -278,3 +278,37 @@ def test_count_modes():
     one = np.exp(-((x - 0.5) / 0.1) ** 2)
     two = np.exp(-((x - 0.2) / 0.05) ** 2) + np.exp(-((x - 0.8) / 0.05) ** 2)
     assert count_modes(one) == 1 and count_modes(two) == 2 and count_modes(np.zeros(10)) == 0
+
+
+def test_parts_are_labelled_subgrids_interleaved_by_rank():
+    """[[sweep.part]]: each part its own grid and config overrides; spread order interleaves parts."""
+    from shearnet.errors import ConfigError
+
+    raw = {"sweep": {"N": 30, "strain": 0.5, "order": "spread", "rate": [0.1], "part": [
+        {"label": "soft", "phi": [0.5], "rate": [0.1, 0.2, 0.3], "config": {"contact": {"kn": "1000h"}}},
+        {"label": "stiff", "phi": [0.52], "config": {"contact": {"kn": "9000h"}}},
+    ]}, "config": {"run": {"sample_interval": 0.02}}}
+    spec = expand(raw)
+    ids = [p.id for p in spec.points]
+    # bisection rank 0 of both parts first, then the rest of the longer part
+    assert ids == ["soft_phi0.5000_rate0.2_s1", "stiff_phi0.5200_rate0.1_s1",
+                   "soft_phi0.5000_rate0.1_s1", "soft_phi0.5000_rate0.3_s1"]
+    by = {p.id: p for p in spec.points}
+    soft, stiff = by["soft_phi0.5000_rate0.1_s1"], by["stiff_phi0.5200_rate0.1_s1"]
+    assert soft.config["contact"]["kn"] == "1000h" and stiff.config["contact"]["kn"] == "9000h"
+    assert soft.config["run"]["sample_interval"] == 0.02 == stiff.config["run"]["sample_interval"]
+    assert stiff.config["system"]["phi"] == 0.52 and stiff.label == "stiff" and soft.params["label"] == "soft"
+    grid = expand({**raw, "sweep": {**raw["sweep"], "order": "grid"}})
+    assert [p.label for p in grid.points] == ["soft", "soft", "soft", "stiff"]
+    with pytest.raises(ConfigError, match="did you mean 'rate'"):
+        expand({"sweep": {"part": [{"label": "a", "phi": [0.5], "rates": [0.1]}]}})
+    # one label may span parts (other φ), but only with the same overrides
+    two = expand({"sweep": {"rate": [0.1], "part": [{"label": "a", "phi": [0.5]}, {"label": "a", "phi": [0.52]}]}})
+    assert [p.id for p in two.points] == ["a_phi0.5000_rate0.1_s1", "a_phi0.5200_rate0.1_s1"]
+    with pytest.raises(ConfigError, match="label 'a' is used by another part with other config"):
+        expand({"sweep": {"phi": [0.5], "rate": [0.1], "part": [
+            {"label": "a"}, {"label": "a", "phi": [0.52], "config": {"contact": {"kn": "1h"}}}]}})
+    with pytest.raises(ConfigError, match="appears twice"):
+        expand({"sweep": {"phi": [0.5], "rate": [0.1], "part": [{"label": "a"}, {"label": "a"}]}})
+    with pytest.raises(ConfigError, match="needs a label"):
+        expand({"sweep": {"phi": [0.5], "rate": [0.1], "part": [{"label": "a b"}]}})

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
-# Re-run the LF_DEM check cases of shared/reference with shearnet's LF_DEM front end.
+# Re-run the LF_DEM check cases of tests/data/lfdem with shearnet's LF_DEM front end.
 # Usage: examples/lfdem_checks.sh [REFERENCE_DIR] [OUT_DIR]
 set -euo pipefail
-REF=${1:-"$(cd "$(dirname "$0")/.." && pwd)/../shared/reference"}
+REF=${1:-"$(cd "$(dirname "$0")/.." && pwd)/tests/data/lfdem"}
 OUT=${2:-runs/lfdem}
 BIN=${SHEARNET:-.venv/bin/shearnet}
 mkdir -p "$OUT"

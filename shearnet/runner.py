@@ -28,6 +28,7 @@ import numpy as np
 
 from .config import build_simulation
 from .errors import ConfigError, InstabilityError, OutputError
+from .io.hdf5 import RunLock, config_difference, open_run
 
 #: config keys a resumed run must share with the stored one (the end strain may change).
 #: ``run.checkpoint_interval`` is included because the checkpoint instants cap the time
@@ -46,8 +47,6 @@ class _Stop(Exception):
 
 def check_resume_config(stored: dict[str, Any], cfg: dict[str, Any], path: Path) -> None:
     """Raise :class:`OutputError` naming the first key of ``RESUME_MUST_MATCH`` that differs."""
-    from .io.hdf5 import config_difference
-
     # compare through JSON, as the file stores it (tuples become lists, etc.)
     diff = config_difference(stored, json.loads(json.dumps(cfg, default=str)), RESUME_MUST_MATCH, "<absent>")
     if diff is not None:
@@ -92,8 +91,6 @@ def check_output_path(out: Path, *, overwrite: bool, resume: bool, make_dirs: bo
 def _check_not_locked(out: Path) -> None:
     """Refuse a run file held by a live writer (the lock is taken and released at once;
     a stale lock of a dead process is removed, as the writer would)."""
-    from .io.hdf5 import RunLock
-
     lock = RunLock(out)
     lock.acquire(out)
     lock.release()
@@ -119,7 +116,6 @@ def prepare_run(cfg: dict[str, Any], out: str | Path, *, overwrite: bool = False
                 make_dirs: bool = False):
     """Steps 1–5 of the module docstring; returns a :class:`PreparedRun` or, for a resume of
     a run that is already complete at the requested strain, ``None`` (nothing to do)."""
-    from .io.hdf5 import open_run
     from .io.output import HDF5Output
 
     out = Path(out)
@@ -282,8 +278,6 @@ def _replay_frames(a, sim, h5, n_frames: int) -> None:
 
 def summarize(path: str | Path, transient: float = 1.0) -> dict[str, float]:
     """Mean relative viscosity and frictional contacts after the transient (block error)."""
-    from .io.hdf5 import open_run
-
     with open_run(path) as rd:
         strain = np.asarray(rd.rheology("strain"))
         eta = np.asarray(rd.rheology("viscosity"))

@@ -1,0 +1,470 @@
+"""Writing a run file: :class:`RunWriter` (layout: docs/format.md; the write ordering that
+makes it crash-safe is in :mod:`.commit`)."""
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+from ... import __version__
+from ...errors import InputFileError, OutputError
+from ..sample import DEFAULT_STRESS_GROUPS, Checkpoint, FrameSample, RheologySample
+from .commit import (checkpoint_group, commit_lengths, committed_lengths, early, flush_file, grow,
+                     grow_gzip, load_checkpoint, set_attr, superblock_eoa_ok, write_checkpoint_slot)
+from .layout import (CHECKPOINT_ATTRS, CHECKPOINT_SLOTS, COMMITTED, CONTACT_CHUNK, CONTACT_FIELDS, FORMAT,
+                     FORMAT_VERSION, FRAME_SCALARS, MANIFEST, RHEOLOGY_CHUNK, RHEOLOGY_SCALARS, file_version)
+from .lock import RunLock
+from .stored_config import MISSING, config_difference, config_json, jsonable
+
+
+class RunWriter:
+    """Writes one run file (see the module docstring and ``docs/format.md``).
+
+    Parameters beyond the layout attributes:
+
+    ``stress_groups``
+        names of the stress groups; ``/rheology/stress_<g>`` and
+        ``/frames/particle_stress_<g>`` are created for each. A sample naming another group
+        is an error; a group missing from a sample is written as zeros (no contribution).
+    ``flush_interval``
+        seconds of wall time between automatic flushes at append time (0: flush at every
+        append; ``None``: only explicit :meth:`flush` / checkpoints / close).
+    ``compression``
+        ``None`` (default) or ``"gzip"`` (level 1); applied only to the per-frame datasets
+        whose chunk is one frame (positions, particle stresses), compressed here and
+        written once with ``H5Dwrite_chunk`` (this keeps the crash guarantee; see docs).
+    ``fsync``
+        also ``fsync`` the file at every flush (protects against power loss, not only
+        process death; checkpoints are always fsynced).
+    ``particle_stress``
+        ``False``: no ``/frames/particle_stress*`` datasets (frames then must not carry
+        particle stresses). On resume the file decides.
+    ``must_match``
+        with ``resume=True``: dotted config keys that must be equal in the stored and the
+        passed config (``None``: the whole config must be equal).
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        *,
+        config: Mapping[str, Any],
+        radius: np.ndarray,
+        box: Iterable[float],
+        phi: float,
+        force_unit: str,
+        rate_in_force_units: float,
+        overwrite: bool = False,
+        resume: bool = False,
+        stress_groups: Iterable[str] = DEFAULT_STRESS_GROUPS,
+        flush_interval: float | None = 1.0,
+        compression: str | None = None,
+        fsync: bool = False,
+        must_match: Iterable[str] | None = None,
+        particle_stress: bool = True,
+    ):
+        self.path = Path(path)
+        self.radius = np.ascontiguousarray(radius, dtype=np.float64)
+        self.N = int(self.radius.shape[0])
+        self.box = np.asarray(tuple(box), dtype=np.float64)
+        self.groups = tuple(stress_groups)
+        self.flush_interval = flush_interval
+        self.with_particle_stress = bool(particle_stress)
+        self.fsync = fsync
+        if compression not in (None, "gzip"):
+            raise OutputError(f"unknown compression {compression!r} (use None or 'gzip')")
+        self._gzip = compression == "gzip"
+        if self.radius.ndim != 1 or self.N < 1:
+            raise OutputError("radius must be a non-empty 1-D array")
+        if self.box.shape != (3,):
+            raise OutputError("box must be (Lx, Ly, Lz)")
+        if overwrite and resume:
+            raise OutputError("--overwrite and --resume exclude each other")
+        self._rheo_buf: list[RheologySample] = []
+        self._frame_buf: list[FrameSample] = []
+        self.checkpoint: Checkpoint | None = None
+        self._h5: h5py.File | None = None
+        self._patch_eoa = False
+        self._lock = RunLock(self.path)
+        self._config_json = config_json(config)  # before anything is touched
+
+        if not resume and self.path.exists() and not overwrite:
+            raise OutputError(
+                f"output file {self.path} already exists; pass --overwrite to replace it "
+                "(or --resume to continue the run in it)"
+            )
+        if resume and not self.path.exists():
+            raise OutputError(f"cannot resume: {self.path} does not exist")
+        if not self.path.parent.exists():
+            raise OutputError(f"output directory {self.path.parent} does not exist")
+        self._lock.acquire(self.path)
+        try:
+            if resume:
+                self._open_resume(config, phi, force_unit, rate_in_force_units, must_match)
+            else:
+                self._create(config, phi, force_unit, rate_in_force_units)
+        except BaseException:
+            if self._h5 is not None:
+                self._h5.close()
+                self._h5 = None
+            self._lock.release()
+            raise
+        self._last_flush = time.monotonic()
+
+    # -- creation ---------------------------------------------------------------
+    def _h5open(self, mode: str, path: Path | None = None) -> h5py.File:
+        try:
+            return h5py.File(path or self.path, mode)
+        except (OSError, BlockingIOError) as exc:
+            msg = str(exc)
+            if "lock" in msg.lower():
+                raise OutputError(
+                    f"{self.path} is open in another process (HDF5 file lock): {msg}"
+                ) from None
+            raise OutputError(f"cannot open {self.path} for writing: {msg}") from None
+
+    def _create(self, config, phi, force_unit, rate) -> None:
+        # Built under a temporary name and renamed into place once complete (os.replace is
+        # atomic): a kill during creation never leaves a half-made RUN.h5 (measured: "bad
+        # object header version number" on open), and --overwrite keeps the old file (whose
+        # lock is ours) until the new one is ready.
+        tmp = self.path.with_name(f".{self.path.name}.creating-{os.getpid()}")
+        try:
+            self._create_at(tmp, config, phi, force_unit, rate)
+            self._h5.close()
+            self._h5 = None
+            os.replace(tmp, self.path)
+        except BaseException:
+            if self._h5 is not None:
+                self._h5.close()
+                self._h5 = None
+            tmp.unlink(missing_ok=True)
+            raise
+        self._h5 = self._h5open("r+")
+        self._cache_datasets()
+        self._patch_eoa = superblock_eoa_ok(self._h5)
+
+    def _create_at(self, tmp: Path, config, phi, force_unit, rate) -> None:
+        tmp.unlink(missing_ok=True)
+        f = self._h5 = self._h5open("w-", tmp)
+        a = f.attrs
+        a["format"] = FORMAT
+        a["format_version"] = FORMAT_VERSION
+        a["shearnet_version"] = __version__
+        a["config"] = self._config_json
+        a["force_unit"] = str(force_unit)
+        a["rate_in_force_units"] = float(rate)
+        a["box"] = self.box
+        a["N"] = self.N
+        a["phi"] = float(phi)
+        a["stress_groups"] = json.dumps(list(self.groups))
+        a["closed_cleanly"] = 0
+        a["resume_count"] = 0
+        f.create_group("particles").create_dataset("radius", data=self.radius)
+
+        rh = f.create_group("rheology")
+        for name, dt in RHEOLOGY_SCALARS:
+            rh.create_dataset(name, (0,), dtype=dt, maxshape=(None,), chunks=(RHEOLOGY_CHUNK,),
+                              dcpl=early())
+        for name in ["stress"] + [f"stress_{g}" for g in self.groups]:
+            rh.create_dataset(name, (0, 6), dtype="f8", maxshape=(None, 6),
+                              chunks=(RHEOLOGY_CHUNK // 4, 6), dcpl=early())
+        rh.attrs[COMMITTED] = 0
+
+        fr = f.create_group("frames")
+        for name in FRAME_SCALARS:
+            fr.create_dataset(name, (0,), dtype="f8", maxshape=(None,), chunks=(RHEOLOGY_CHUNK,),
+                              dcpl=early())
+        N = self.N
+
+        def per_frame() -> dict:  # a fresh creation list per dataset (h5py fills it in)
+            return dict(compression="gzip", compression_opts=1) if self._gzip else dict(dcpl=early())
+
+        fr.create_dataset("positions", (0, N, 3), dtype="f8", maxshape=(None, N, 3),
+                          chunks=(1, N, 3), **per_frame())
+        for name in self._ps_names():
+            fr.create_dataset(name, (0, N, 6), dtype="f8", maxshape=(None, N, 6),
+                              chunks=(1, N, 6), **per_frame())
+        fr.attrs[COMMITTED] = 0
+        ct = fr.create_group("contacts")
+        for name, dt, tail in CONTACT_FIELDS:
+            ct.create_dataset(name, (0, *tail), dtype=dt, maxshape=(None, *tail),
+                              chunks=(CONTACT_CHUNK, *tail), dcpl=early())
+        ct.create_dataset("offsets", (0,), dtype="i8", maxshape=(None,),
+                          chunks=(RHEOLOGY_CHUNK,), dcpl=early())
+        grow(ct["offsets"], 0, np.zeros(1, np.int64))
+        ct.attrs[COMMITTED] = 0
+        cp = f.create_group("checkpoint")
+        for name in CHECKPOINT_SLOTS:
+            g = cp.create_group(name)
+            for attr in CHECKPOINT_ATTRS:
+                g.attrs[attr] = 0.0 if attr == "strain" else 0
+            g.create_dataset(MANIFEST, (0,), dtype="u1", maxshape=(None,), chunks=(4096,),
+                             dcpl=early())
+        self._n_rheo = self._n_frames = self._n_contacts = 0
+        self._seq = 0
+        f.flush()
+
+    def _open_resume(self, config, phi, force_unit, rate, must_match) -> None:
+        f = self._h5 = self._h5open("r+")
+        self._patch_eoa = superblock_eoa_ok(self._h5)
+        try:
+            file_version(f, self.path)
+        except InputFileError as exc:
+            raise OutputError(f"cannot resume: {exc}") from None
+        stored = json.loads(f.attrs["config"])
+        new = json.loads(self._config_json)
+        diff = config_difference(stored, new, must_match)
+        if diff is not None:
+            raise OutputError(self._mismatch(*diff))
+        radius = f["particles/radius"][()]
+        checks = [
+            ("N", int(f.attrs["N"]), self.N),
+            ("box", tuple(f.attrs["box"]), tuple(self.box)),
+            ("phi", float(f.attrs["phi"]), float(phi)),
+            ("force_unit", str(f.attrs["force_unit"]), str(force_unit)),
+            ("rate_in_force_units", float(f.attrs["rate_in_force_units"]), float(rate)),
+            ("stress_groups", tuple(json.loads(f.attrs["stress_groups"])), self.groups),
+        ]
+        for key, old_v, new_v in checks:
+            if old_v != new_v:
+                raise OutputError(self._mismatch(key, old_v, new_v))
+        if radius.shape != self.radius.shape or not np.array_equal(radius, self.radius):
+            raise OutputError(f"cannot resume {self.path}: the particle radii differ")
+        g = checkpoint_group(f)
+        if g is None:
+            raise OutputError(
+                f"cannot resume {self.path}: it holds no complete checkpoint "
+                "(the run was killed before its first checkpoint; start it again with --overwrite)"
+            )
+        cp = load_checkpoint(g)
+        self._seq = int(g.attrs["seq"])
+        self.with_particle_stress = "particle_stress" in f["frames"]
+        committed = committed_lengths(f)
+        if any(c < n for c, n in zip(committed, (cp.n_rheology, cp.n_frames, cp.n_contacts))):
+            raise OutputError(f"cannot resume {self.path}: samples before the checkpoint are missing")
+        self._cache_datasets()
+        self._truncate(cp.n_rheology, cp.n_frames, cp.n_contacts)
+        set_attr(f, "closed_cleanly", 0)
+        set_attr(f, "resume_count", int(f.attrs["resume_count"]) + 1)
+        self._h5flush(True)
+        self.checkpoint = cp
+
+    def _ps_names(self) -> list[str]:
+        if not self.with_particle_stress:
+            return []
+        return ["particle_stress"] + [f"particle_stress_{g}" for g in self.groups]
+
+    def _cache_datasets(self) -> None:
+        """Dataset handles by path (an h5py group lookup costs ~0.1 ms)."""
+        f = self._h5
+        self._ds: dict[str, h5py.Dataset] = {}
+        for gname in ("rheology", "frames", "frames/contacts"):
+            for k, ds in f[gname].items():
+                if isinstance(ds, h5py.Dataset):
+                    self._ds[f"{gname}/{k}"] = ds
+        self._grp = {g: f[g] for g in ("rheology", "frames", "frames/contacts")}
+
+    def _mismatch(self, key, old_v, new_v) -> str:
+        fmt = lambda v: "<absent>" if v is MISSING else repr(v)  # noqa: E731
+        return (f"cannot resume {self.path}: its configuration differs in {key!r} "
+                f"(file: {fmt(old_v)}, now: {fmt(new_v)}); resume with the same configuration "
+                "or start a new run")
+
+    def _truncate(self, n_rheo: int, n_frames: int, n_contacts: int) -> None:
+        f = self._h5
+        for ds in f["rheology"].values():
+            ds.resize(n_rheo, axis=0)
+        for name, ds in f["frames"].items():
+            if isinstance(ds, h5py.Dataset):
+                ds.resize(n_frames, axis=0)
+        ct = f["frames/contacts"]
+        ct["offsets"].resize(n_frames + 1, axis=0)
+        for name, _, _ in CONTACT_FIELDS:
+            ct[name].resize(n_contacts, axis=0)
+        if int(ct["offsets"][n_frames]) != n_contacts:
+            raise OutputError(f"cannot resume {self.path}: contact offsets disagree with the checkpoint")
+        commit_lengths({"rheology": f["rheology"], "frames": f["frames"], "frames/contacts": ct},
+                       n_rheo, n_frames, n_contacts)
+        self._n_rheo, self._n_frames, self._n_contacts = n_rheo, n_frames, n_contacts
+
+    # -- appending ---------------------------------------------------------------
+    @property
+    def n_rheology(self) -> int:
+        """Rheology rows written so far (committed + buffered)."""
+        return self._n_rheo + len(self._rheo_buf)
+
+    @property
+    def n_frames(self) -> int:
+        return self._n_frames + len(self._frame_buf)
+
+    @property
+    def file(self) -> h5py.File:
+        """The open :class:`h5py.File`, for writers of other groups (``/analysis``).
+
+        Call :meth:`flush` first; create such groups at the end of a run (link creation is
+        not covered by the crash-safety protocol, see docs/reliability.md).
+        """
+        self._check_open()
+        return self._h5
+
+    def _check_open(self) -> None:
+        if self._h5 is None:
+            raise OutputError(f"the run file {self.path} is closed")
+
+    def _check_groups(self, names: Iterable[str], what: str) -> None:
+        unknown = [n for n in names if n not in self.groups]
+        if unknown:
+            raise OutputError(
+                f"{what} group {unknown[0]!r} is not one of the file's stress groups "
+                f"{list(self.groups)} (pass stress_groups= to RunWriter)"
+            )
+
+    def append_rheology(self, sample: RheologySample) -> None:
+        self._check_open()
+        self._check_groups(sample.group_stress, "stress")
+        s = RheologySample(**{**sample.__dict__})
+        s.stress = np.array(sample.stress, dtype=np.float64).reshape(6)
+        s.group_stress = {k: np.array(v, dtype=np.float64).reshape(6)
+                          for k, v in sample.group_stress.items()}
+        self._rheo_buf.append(s)
+        self._maybe_flush()
+
+    def append_frame(self, frame: FrameSample) -> None:
+        self._check_open()
+        groups = [g for g in frame.particle_stress if g != "total"]
+        self._check_groups(groups, "particle stress")
+        if frame.particle_stress and not self.with_particle_stress:
+            raise OutputError("this run file was created with particle_stress=False; "
+                              "frames must not carry particle stresses")
+        N = self.N
+        pos = np.array(frame.positions, dtype=np.float64)
+        if pos.shape != (N, 3):
+            raise OutputError(f"frame positions have shape {pos.shape}, expected {(N, 3)}")
+        ps = {}
+        for k, v in frame.particle_stress.items():
+            arr = np.array(v, dtype=np.float64)
+            if arr.shape != (N, 6):
+                raise OutputError(f"particle stress {k!r} has shape {arr.shape}, expected {(N, 6)}")
+            ps[k] = arr
+        pairs = np.array(frame.pairs, dtype=np.int32).reshape(-1, 2)
+        M = pairs.shape[0]
+        state = np.array(frame.state, dtype=np.int8).reshape(-1)
+        fn = np.array(frame.normal_force, dtype=np.float64).reshape(-1)
+        if state.shape[0] != M or fn.shape[0] != M:
+            raise OutputError(
+                f"frame contacts disagree in length: pairs {M}, state {state.shape[0]}, "
+                f"normal_force {fn.shape[0]}"
+            )
+        self._frame_buf.append(FrameSample(
+            strain=float(frame.strain), time=float(frame.time),
+            shear_rate=float(frame.shear_rate), le_offset=float(frame.le_offset),
+            positions=pos, particle_stress=ps, pairs=pairs, state=state, normal_force=fn))
+        self._maybe_flush()
+
+    def _maybe_flush(self) -> None:
+        if self.flush_interval is not None and (
+            time.monotonic() - self._last_flush >= self.flush_interval
+        ):
+            self.flush()
+
+    # -- committing ----------------------------------------------------------------
+    def _h5flush(self, fsync: bool) -> None:
+        flush_file(self._h5, self._patch_eoa, fsync)
+
+    def flush(self) -> None:
+        """Write the buffered samples and commit them (two-phase, see module docstring)."""
+        self._check_open()
+        if not self._rheo_buf and not self._frame_buf:
+            self._last_flush = time.monotonic()
+            return
+        n_rheo, n_frames, n_contacts = self._n_rheo, self._n_frames, self._n_contacts
+        # phase 1: data
+        if self._rheo_buf:
+            rows, ds = self._rheo_buf, self._ds
+            for name, dt in RHEOLOGY_SCALARS:
+                grow(ds[f"rheology/{name}"], n_rheo, np.array([getattr(r, name) for r in rows], dtype=dt))
+            grow(ds["rheology/stress"], n_rheo, np.stack([r.stress for r in rows]))
+            zero = np.zeros(6)
+            for g in self.groups:
+                grow(ds[f"rheology/stress_{g}"], n_rheo,
+                     np.stack([r.group_stress.get(g, zero) for r in rows]))
+            n_rheo += len(rows)
+        if self._frame_buf:
+            rows, ds = self._frame_buf, self._ds
+            for name in FRAME_SCALARS:
+                grow(ds[f"frames/{name}"], n_frames, np.array([getattr(r, name) for r in rows]))
+            put = grow_gzip if self._gzip else grow
+            put(ds["frames/positions"], n_frames, np.stack([r.positions for r in rows]))
+            zero = np.zeros((self.N, 6))
+            for name in self._ps_names():
+                g = name[len("particle_stress_"):] if name != "particle_stress" else "total"
+                put(ds[f"frames/{name}"], n_frames,
+                    np.stack([r.particle_stress.get(g, zero) for r in rows]))
+            counts = np.array([r.pairs.shape[0] for r in rows], dtype=np.int64)
+            grow(ds["frames/contacts/pairs"], n_contacts, np.concatenate([r.pairs for r in rows]))
+            grow(ds["frames/contacts/state"], n_contacts, np.concatenate([r.state for r in rows]))
+            grow(ds["frames/contacts/normal_force"], n_contacts, np.concatenate([r.normal_force for r in rows]))
+            grow(ds["frames/contacts/offsets"], n_frames + 1, n_contacts + np.cumsum(counts))
+            n_frames += len(rows)
+            n_contacts += int(counts.sum())
+        self._h5flush(self.fsync)
+        # phase 2: commit
+        commit_lengths(self._grp, n_rheo, n_frames, n_contacts)
+        self._h5flush(self.fsync)
+        self._n_rheo, self._n_frames, self._n_contacts = n_rheo, n_frames, n_contacts
+        self._rheo_buf.clear()
+        self._frame_buf.clear()
+        self._last_flush = time.monotonic()
+
+    def write_checkpoint(self, strain: float, arrays: Mapping[str, np.ndarray],
+                         scalars: Mapping[str, Any]) -> None:
+        """Store the complete dynamical state in ``/checkpoint``, atomically.
+
+        Flushes the samples first; the checkpoint records the output lengths so a resume
+        truncates exactly the samples written after it. ``arrays`` are stored as datasets
+        (exact dtype and values); ``scalars`` as JSON (ints of any size, floats round-trip
+        exactly, NaN, nested dicts/lists allowed, e.g. an RNG state).
+        """
+        self._check_open()
+        arrays = {k: np.asarray(v) for k, v in arrays.items()}
+        for name in arrays:
+            if not name or "/" in name or name == MANIFEST:
+                raise OutputError(f"invalid checkpoint array name {name!r}")
+        manifest = json.dumps({"arrays": {k: list(v.shape) for k, v in arrays.items()},
+                               "scalars": jsonable(dict(scalars))})
+        self.flush()
+        write_checkpoint_slot(self._h5, self._patch_eoa, self._seq + 1, strain, arrays, manifest,
+                              (self._n_rheo, self._n_frames, self._n_contacts))
+        self._seq += 1
+
+    def close(self) -> None:
+        if self._h5 is None:
+            return
+        try:
+            self.flush()
+            set_attr(self._h5, "closed_cleanly", 1)
+            self._h5flush(True)
+        finally:
+            self._h5.close()
+            self._h5 = None
+            self._lock.release()
+
+    def __enter__(self) -> "RunWriter":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self):  # pragma: no cover - best effort
+        try:
+            if self._h5 is not None:
+                self.close()
+        except Exception:
+            pass

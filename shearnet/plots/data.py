@@ -378,8 +378,12 @@ def snapshot(sd: SweepData) -> dict[str, Any]:
     score = best.net.core_fraction[f][:, best.net.kmax] + best.net.max_coreness[f]
     t = int(f[np.argmax(score)])
     with open_run(best.path, live=True) as rd:
-        fr = rd.frame(t)
-        pos, rad, box = np.asarray(fr.positions), rd.radius, rd.box
+        if rd.compact:  # a compact study copy keeps the positions of this one frame
+            t = int(rd.file["snapshot"].attrs["frame"])
+            pos = np.asarray(rd.file["snapshot/positions"], float)
+        else:
+            pos = np.asarray(rd.frame(t).positions)
+        rad, box = rd.radius, rd.box
     return {"positions": pos, "radii": rad, "coreness": best.net.coreness[t], "box": box,
             "strain": float(best.net.strain[t]), "phi": best.phi, "rate": best.rate, "frame": t}
 

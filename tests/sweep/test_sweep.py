@@ -312,3 +312,34 @@ def test_parts_are_labelled_subgrids_interleaved_by_rank():
         expand({"sweep": {"phi": [0.5], "rate": [0.1], "part": [{"label": "a"}, {"label": "a"}]}})
     with pytest.raises(ConfigError, match="needs a label"):
         expand({"sweep": {"phi": [0.5], "rate": [0.1], "part": [{"label": "a b"}]}})
+
+
+def test_compact_copy_regenerates_the_same_figure_data(sweep, sd, tmp_path):
+    """shearnet.sweep.compact keeps what the figures need: the same per-point averages, core stress
+    series and snapshot from a folder a fraction of the size; dropped arrays are a clear error."""
+    from shearnet.errors import InputFileError
+    from shearnet.io.hdf5 import open_run
+    from shearnet.plots import data as D
+    from shearnet.sweep.compact import compact_sweep
+
+    kept = compact_sweep(sweep["out"], tmp_path / "c", log=lambda s: None)
+    assert sorted(r["id"] for r in kept) == sorted(r["id"] for r in sd.rows)
+    small = D.load_sweep_dir(tmp_path / "c", min_frames=2)
+    assert [p.path.name for p in small.points] == [p.path.name for p in sd.points]
+    for a, b in zip(small.averages, sd.averages):
+        for k, v in b.items():
+            if isinstance(v, float):
+                assert a[k] == pytest.approx(v, nan_ok=True, rel=1e-12), k
+    for p, q in zip(small.points, sd.points):
+        a, b = D.core_stress_series(p)["series"], D.core_stress_series(q)["series"]
+        assert sorted(a) == sorted(b) and all(np.array_equal(a[k], b[k], equal_nan=True) for k in b)
+        assert np.array_equal(p.net.coreness, q.net.coreness) and np.array_equal(p.net.degree, q.net.degree)
+        assert p.path.stat().st_size < q.path.stat().st_size / 2
+    s_small, s_full = D.snapshot(small), D.snapshot(sd)
+    assert s_small["frame"] == s_full["frame"]
+    np.testing.assert_allclose(s_small["positions"], s_full["positions"], rtol=1e-6, atol=1e-5)
+    assert np.array_equal(s_small["coreness"], s_full["coreness"])
+    with open_run(small.points[0].path) as rd:
+        assert rd.compact
+        with pytest.raises(InputFileError, match="compact study copy"):
+            rd.frame(0)

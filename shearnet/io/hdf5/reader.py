@@ -107,8 +107,20 @@ class RunReader:
         """One per-frame dataset of ``/frames`` (e.g. ``"strain"``, ``"positions"``)."""
         return self._f["frames"][name][: self.n_frames]
 
+    @property
+    def compact(self) -> bool:
+        """A compact study copy (shearnet.sweep.compact): per-frame arrays other than the scalar
+        series were dropped."""
+        return "compact" in self._f.attrs
+
+    def _require_full(self, what: str) -> None:
+        if self.compact:
+            raise InputFileError(f"{self.path} is a compact study copy ({self._f.attrs['compact']}): "
+                                 f"it holds no {what}; use the full run file")
+
     def contacts(self, index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(pairs, state, normal_force)`` of frame ``index``."""
+        self._require_full("contact lists")
         i = self._index(index)
         lo, hi = int(self.offsets[i]), int(self.offsets[i + 1])
         c = self._f["frames/contacts"]
@@ -121,6 +133,7 @@ class RunReader:
         return i
 
     def frame(self, index: int) -> FrameSample:
+        self._require_full("frame positions")
         i = self._index(index)
         fr = self._f["frames"]
         ps = {"total": fr["particle_stress"][i]} if "particle_stress" in fr else {}

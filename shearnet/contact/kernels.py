@@ -8,25 +8,19 @@ load with μ = ∞.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
+
+from ..hydro.resistance import gather_add
+from ..threads import kernel
 
 LAW_NONE, LAW_COULOMB, LAW_CRITICAL_LOAD, LAW_CRITICAL_LOAD_INF = 0, 1, 2, 3
 BOUND_SHIFTED, BOUND_PLAIN = 0, 1
 
 
-@njit(cache=True)
-def increment_stretch(pi, pj, nvec, dvec, state, radius, vel, rate, dt, xt_old, xt, vslip_out):
-    """ξ_t = ξ_t^old + v_slip dt with the *current* (pre-move) geometry (spec §5.2).
-
-    ``vel`` are non-affine velocities (N, 6); the affine relative velocity of j's image
-    is rate·d_z e_x and Ω∞ = (0, rate/2, 0). Only pairs already in contact accumulate.
-    Returns (max |v_slip| over every active contact, state ≥ 1 — LF_DEM's step rule,
-    System::updateInteractions; max over frictional contacts only, state ≥ 2).
-    """
-    vmax = 0.0
-    vmax_fric = 0.0
+def _stretch_pairs(pi, pj, nvec, dvec, state, radius, vel, rate, dt, xt_old, xt, vslip_out):
+    """Per pair: v_slip (into ``vslip_out``, 0 outside contacts) and ξ_t = ξ_t^old + v_slip dt."""
     w = 0.5 * rate
-    for p in range(pi.shape[0]):
+    for p in prange(pi.shape[0]):
         if state[p] == 0:
             vslip_out[p] = 0.0
             continue
@@ -50,17 +44,28 @@ def increment_stretch(pi, pj, nvec, dvec, state, radius, vel, rate, dt, xt_old, 
         xt[p, 0] = xt_old[p, 0] + vx * dt
         xt[p, 1] = xt_old[p, 1] + vy * dt
         xt[p, 2] = xt_old[p, 2] + vz * dt
-        s = np.sqrt(vx * vx + vy * vy + vz * vz)
-        vslip_out[p] = s
-        if s > vmax:
-            vmax = s
-        if state[p] >= 2 and s > vmax_fric:
-            vmax_fric = s
-    return vmax, vmax_fric
+        vslip_out[p] = np.sqrt(vx * vx + vy * vy + vz * vz)
 
 
-@njit(cache=True)
-def friction_law(pi, pj, nvec, xi, state, radius, xt, fn_out, kn, kt, mu_s, mu_d, fcl, law, bound):
+_stretch_pairs_k = kernel(_stretch_pairs)
+
+
+def increment_stretch(pi, pj, nvec, dvec, state, radius, vel, rate, dt, xt_old, xt, vslip_out):
+    """ξ_t = ξ_t^old + v_slip dt with the *current* (pre-move) geometry (spec §5.2).
+
+    ``vel`` are non-affine velocities (N, 6); the affine relative velocity of j's image
+    is rate·d_z e_x and Ω∞ = (0, rate/2, 0). Only pairs already in contact accumulate.
+    Returns (max |v_slip| over every active contact, state ≥ 1 — LF_DEM's step rule,
+    System::updateInteractions; max over frictional contacts only, state ≥ 2).
+    """
+    _stretch_pairs_k(pi, pj, nvec, dvec, state, radius, vel, float(rate), float(dt), xt_old, xt, vslip_out)
+    if not len(vslip_out):
+        return 0.0, 0.0
+    fric = state >= 2
+    return float(vslip_out.max()), float(vslip_out[fric].max()) if fric.any() else 0.0
+
+
+def _friction_law(pi, pj, nvec, xi, state, radius, xt, fn_out, kn, kt, mu_s, mu_d, fcl, law, bound):
     """Contact on/off, projection of ξ_t, normal load and the friction law, in place.
 
     Spec §5.1–§5.4: contact iff ξ ≤ 0 (new contacts start with ξ_t = 0); ξ_t projected on
@@ -68,7 +73,7 @@ def friction_law(pi, pj, nvec, xi, state, radius, xt, fn_out, kn, kt, mu_s, mu_d
     sliding rescales the stored stretch so |F_t| equals the bound.
     """
     n_slide = 0
-    for p in range(pi.shape[0]):
+    for p in prange(pi.shape[0]):
         i, j = pi[p], pj[p]
         abar = 0.5 * (radius[i] + radius[j])
         if xi[p] > 0.0:
@@ -124,14 +129,12 @@ def friction_law(pi, pj, nvec, xi, state, radius, xt, fn_out, kn, kt, mu_s, mu_d
     return n_slide
 
 
-@njit(cache=True)
-def spring_forces(pi, pj, nvec, xi, state, radius, xt, kn, kt):
-    """Spring force on i and torques of every contact (spec §5.1–§5.2, §5.6)."""
+friction_law = kernel(_friction_law)
+
+
+def _spring_forces(pi, pj, nvec, xi, state, radius, xt, kn, kt, f, ti, tj):
     m = pi.shape[0]
-    f = np.zeros((m, 3))
-    ti = np.zeros((m, 3))
-    tj = np.zeros((m, 3))
-    for p in range(m):
+    for p in prange(m):
         if state[p] == 0:
             continue
         i, j = pi[p], pj[p]
@@ -139,17 +142,29 @@ def spring_forces(pi, pj, nvec, xi, state, radius, xt, kn, kt):
         abar = 0.5 * (ai + aj)
         n = nvec[p]
         kn_s = kn * abar * abar * xi[p]
-        ft = np.zeros(3)
+        ft0 = ft1 = ft2 = 0.0
         if state[p] >= 2:
-            for c in range(3):
-                ft[c] = kt * abar * xt[p, c]
-        for c in range(3):
-            f[p, c] = kn_s * n[c] + ft[c]
-        cx = n[1] * ft[2] - n[2] * ft[1]
-        cy = n[2] * ft[0] - n[0] * ft[2]
-        cz = n[0] * ft[1] - n[1] * ft[0]
+            ft0 = kt * abar * xt[p, 0]
+            ft1 = kt * abar * xt[p, 1]
+            ft2 = kt * abar * xt[p, 2]
+        f[p, 0] = kn_s * n[0] + ft0
+        f[p, 1] = kn_s * n[1] + ft1
+        f[p, 2] = kn_s * n[2] + ft2
+        cx = n[1] * ft2 - n[2] * ft1
+        cy = n[2] * ft0 - n[0] * ft2
+        cz = n[0] * ft1 - n[1] * ft0
         ti[p, 0], ti[p, 1], ti[p, 2] = ai * cx, ai * cy, ai * cz
         tj[p, 0], tj[p, 1], tj[p, 2] = aj * cx, aj * cy, aj * cz
+
+
+_spring_forces_k = kernel(_spring_forces)
+
+
+def spring_forces(pi, pj, nvec, xi, state, radius, xt, kn, kt):
+    """Spring force on i and torques of every contact (spec §5.1–§5.2, §5.6)."""
+    m = pi.shape[0]
+    f, ti, tj = np.zeros((m, 3)), np.zeros((m, 3)), np.zeros((m, 3))
+    _spring_forces_k(pi, pj, nvec, xi, state, radius, xt, float(kn), float(kt), f, ti, tj)
     return f, ti, tj
 
 
@@ -171,16 +186,9 @@ def repulsion_forces(pi, pj, nvec, r, radius, amplitude, length, max_length):
     return f
 
 
-@njit(cache=True)
 def scatter(pi, pj, force_i, torque_i, torque_j, out):
     """Add pair forces to the per-particle (N, 6) force/torque vector: F_j = −F_i."""
-    for p in range(pi.shape[0]):
-        i, j = pi[p], pj[p]
-        for c in range(3):
-            out[i, c] += force_i[p, c]
-            out[j, c] -= force_i[p, c]
-            out[i, 3 + c] += torque_i[p, c]
-            out[j, 3 + c] += torque_j[p, c]
+    gather_add(pi, pj, None, np.hstack((force_i, torque_i)), np.hstack((-force_i, torque_j)), out)
 
 
 @njit(cache=True)

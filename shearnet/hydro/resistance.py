@@ -269,35 +269,68 @@ def _strain_vectors(n, rate):
     return en0, en1, en2, e
 
 
-@njit(cache=True)
+def _rhs_strain_pairs(pi, pj, nvec, xi, kind, radius, lub_model, delta, rate, ci, cj):
+    """F^E of every lubricated pair on i (ci[p]) and on j (cj[p])."""
+    m = pi.shape[0]
+    for ch in prange((m + CHUNK - 1) // CHUNK):
+        t = np.empty((9, 4))
+        for p in range(ch * CHUNK, min(m, (ch + 1) * CHUNK)):
+            if kind[p] != KIND_LUB:
+                continue
+            i, j = pi[p], pj[p]
+            pair_scalars_into(radius[i], radius[j], xi[p], kind[p], lub_model, delta, 0.0, 0.0, t)
+            n = nvec[p]
+            en0, en1, en2, e = _strain_vectors(n, rate)
+            xgi = t[XG, II] + t[XG, JI]
+            xgj = t[XG, IJ] + t[XG, JJ]
+            ygi = 2.0 * (t[YG, II] + t[YG, JI])
+            ygj = 2.0 * (t[YG, IJ] + t[YG, JJ])
+            yhi = 2.0 * (t[YH, II] + t[YH, JI])
+            yhj = 2.0 * (t[YH, IJ] + t[YH, JJ])
+            # n × (E∞·n)
+            c0 = n[1] * en2 - n[2] * en1
+            c1 = n[2] * en0 - n[0] * en2
+            c2 = n[0] * en1 - n[1] * en0
+            for a in range(3):
+                ena = en0 if a == 0 else (en1 if a == 1 else en2)
+                cra = c0 if a == 0 else (c1 if a == 1 else c2)
+                tang = ena - e * n[a]
+                ci[p, a] = xgi * e * n[a] + ygi * tang
+                cj[p, a] = xgj * e * n[a] + ygj * tang
+                ci[p, 3 + a] = yhi * cra
+                cj[p, 3 + a] = yhj * cra
+
+
+_rhs_strain_pairs_k = kernel(_rhs_strain_pairs)
+
+
 def rhs_strain(pi, pj, nvec, xi, kind, radius, lub_model, delta, rate, out):
     """Add F^E = R_FE : E∞ of every lubricated pair to ``out`` (N, 6) (spec §4.5)."""
-    t = np.empty((9, 4))
-    for p in range(pi.shape[0]):
-        if kind[p] != KIND_LUB:
-            continue
-        i, j = pi[p], pj[p]
-        pair_scalars_into(radius[i], radius[j], xi[p], kind[p], lub_model, delta, 0.0, 0.0, t)
-        n = nvec[p]
-        en0, en1, en2, e = _strain_vectors(n, rate)
-        en = (en0, en1, en2)
-        xgi = t[XG, II] + t[XG, JI]
-        xgj = t[XG, IJ] + t[XG, JJ]
-        ygi = 2.0 * (t[YG, II] + t[YG, JI])
-        ygj = 2.0 * (t[YG, IJ] + t[YG, JJ])
-        yhi = 2.0 * (t[YH, II] + t[YH, JI])
-        yhj = 2.0 * (t[YH, IJ] + t[YH, JJ])
-        # n × (E∞·n)
-        c0 = n[1] * en[2] - n[2] * en[1]
-        c1 = n[2] * en[0] - n[0] * en[2]
-        c2 = n[0] * en[1] - n[1] * en[0]
-        cr = (c0, c1, c2)
-        for a in range(3):
-            tang = en[a] - e * n[a]
-            out[i, a] += xgi * e * n[a] + ygi * tang
-            out[j, a] += xgj * e * n[a] + ygj * tang
-            out[i, 3 + a] += yhi * cr[a]
-            out[j, 3 + a] += yhj * cr[a]
+    m = pi.shape[0]
+    ci, cj = np.zeros((m, 6)), np.zeros((m, 6))
+    _rhs_strain_pairs_k(pi, pj, nvec, xi, kind, radius, lub_model, float(delta), float(rate), ci, cj)
+    gather_add(pi, pj, kind, ci, cj, out)
+
+
+def _gather_rows(pi, rstart, rpair, ci, cj, out):
+    for k in prange(out.shape[0]):
+        for e in range(rstart[k], rstart[k + 1]):
+            p = rpair[e]
+            c = ci[p] if pi[p] == k else cj[p]
+            for a in range(out.shape[1]):
+                out[k, a] += c[a]
+
+
+_gather_rows_k = kernel(_gather_rows)
+
+
+def gather_add(pi, pj, kind, ci, cj, out):
+    """out[i] += ci[p], out[j] += cj[p] for every pair p with kind[p] ≠ 0 (all pairs if
+    ``kind`` is None); each particle's terms in pair order, the order of a sequential pair
+    loop, whatever the thread count."""
+    n = out.shape[0]
+    rstart, _, rpair = block_rows(n, pi, pj, np.ones(pi.shape[0], np.int8) if kind is None else kind)
+    _gather_rows_k(pi, rstart, rpair, ci, cj, out)
 
 
 @njit(cache=True)

@@ -141,11 +141,15 @@ def scaling(res, figdir):
                "load avg"], rows)
     alpha = fit_exponent(n, cpu) if len(n) > 1 else math.nan
     alpha_w = fit_exponent(n, wall) if len(n) > 1 else math.nan
-    per_particle = (rss[-1] - rss[0]) / (n[-1] - n[0]) if len(n) > 1 else math.nan
+    big = by_test(res, "test_large_run")
+    n_rss = np.append(n, [e["n"] for e in big])
+    rss_all = np.append(rss, [e["maxrss_kb"] * 1024.0 for e in big])
+    lo, hi = int(np.argmin(n_rss)), int(np.argmax(n_rss))
+    per_particle = (rss_all[hi] - rss_all[lo]) / (n_rss[hi] - n_rss[lo]) if hi != lo else math.nan
     t += (f"\n\nFit over N = {int(n.min())} … {int(n.max())}: CPU per step ∝ N^{alpha:.2f} (wall: N^{alpha_w:.2f}); "
           f"between the two ends N^{math.log(cpu[-1] / cpu[0]) / math.log(n[-1] / n[0]):.2f}. "
-          f"Memory: {per_particle / 1024:.1f} kB per particle (slope of the peak resident set).")
-    big = by_test(res, "test_large_run")
+          f"Memory: {per_particle / 1024:.1f} kB per particle (slope of the peak resident set from N = "
+          f"{int(n_rss[lo])} to {int(n_rss[hi])}).")
     if big:
         e = big[-1]
         t += (f"\n\nLarge run: N = {e['n']} (tiles {'×'.join(map(str, e['reps']))}), {e['threads']} threads: built in "
@@ -203,7 +207,7 @@ def threads(res):
 
 def tolerance(res):
     es = sorted(by_test(res, "test_cg_tolerance"), key=lambda e: -e["rtol"])
-    rows = [[f"{e['rtol']:g}" + (" (default)" if e.get("default") else ""), e["steps"], fmt(e["cpu"]),
+    rows = [[f"{e['rtol']:g}" + (" (default)" if e.get("default") else ""), e["steps"] - e["start_steps"], fmt(e["cpu"]),
              fmt(e["cg_iterations_per_solve"]), fmt(e["pos_error"], 2), fmt(e["viscosity_error"], 2),
              fmt(e.get("loadavg"), 2)] for e in es]
     if not rows:
@@ -211,7 +215,7 @@ def tolerance(res):
     e = es[0]
     return table(["CG rtol", "steps", "CPU s", "CG it. / solve", "position difference (RMS / a)",
                   "η_r rel. difference", "load avg"], rows) + (
-        f"\n\nAgainst rtol = {e['reference_rtol']:g} ({e['reference_steps']} steps, "
+        f"\n\nAgainst rtol = {e['reference_rtol']:g} ({e['reference_steps'] - e['start_steps']} steps, "
         f"{fmt(e['reference_iterations'])} it. / solve, {fmt(e['reference_cpu'])} CPU s) over strain "
         f"{e['window']:g} of the thickened N = 500 state.")
 

@@ -83,13 +83,13 @@ RTOL_WINDOW = 0.002 if S.QUICK else 0.01
 def _rtol_run(rtol):
     sim, _ = S.thickened_sim("0.1cl", solver={"rtol": rtol})
     counter = S.use_counting_solver(sim)
-    g0 = sim.state.strain
+    g0, s0 = sim.state.strain, sim.steps
     t0 = time.process_time()
     sim.run(g0 + RTOL_WINDOW)
     cpu = time.process_time() - t0
     smp = sim.sample(per_particle=False)
     return {"pos": sim.state.pos.copy(), "box": sim.state.box.copy(), "offset": sim.state.offset,
-            "viscosity": smp.derived["viscosity"], "cpu": cpu, "steps": sim.steps,
+            "viscosity": smp.derived["viscosity"], "cpu": cpu, "steps": sim.steps, "start_steps": s0,
             "iterations": counter.iterations / max(counter.calls, 1)}
 
 
@@ -106,7 +106,8 @@ def test_cg_tolerance(benchmark, rtol_reference, rtol):
     benchmark.pedantic(lambda: res.update(_rtol_run(rtol)), rounds=1, iterations=1)
     ref = rtol_reference
     benchmark.extra_info.update(
-        rtol=rtol, window=RTOL_WINDOW, cpu=res["cpu"], steps=res["steps"], cg_iterations_per_solve=res["iterations"],
+        rtol=rtol, window=RTOL_WINDOW, cpu=res["cpu"], steps=res["steps"], start_steps=res["start_steps"],
+        cg_iterations_per_solve=res["iterations"],
         pos_error=_pos_error(res, ref), viscosity_error=abs(res["viscosity"] / ref["viscosity"] - 1),
         reference_rtol=1e-10, reference_cpu=ref["cpu"], reference_iterations=ref["iterations"],
         reference_steps=ref["steps"], default=math.isclose(rtol, 1e-6), loadavg=S.provenance()["loadavg_1min"])

@@ -34,11 +34,7 @@ def start_path():
 
 
 def _cfg(method: str, disp_max: float = 1e-3, dt: float | None = None):
-    # "predictor_corrector/frictional": the step rule over frictional contacts only (slip_rule)
-    method, _, rule = method.partition("/")
     integ = {"method": method, "tol": disp_max} if method == "adaptive_heun" else {"method": method, "disp_max": disp_max}
-    if rule:
-        integ["slip_rule"] = rule
     if dt is not None:
         integ.update(fixed_dt=True, dt=dt)
     return S.packing_config(N, 0.56, rate=0.1, seed=1, integrator=integ)
@@ -88,7 +84,6 @@ SETTINGS = ([("euler", 1e-3, None), ("euler", 1e-4, None), ("predictor_corrector
              ("predictor_corrector", 1e-4, None)] if S.QUICK else
             [("euler", d, None) for d in (3e-3, 1e-3, 3e-4, 1e-4)]
             + [("predictor_corrector", d, None) for d in (1e-2, 3e-3, 1.5e-3, 1e-3, 3e-4, 1e-4)]
-            + [("predictor_corrector/frictional", d, None) for d in (1e-3, 3e-4, 1e-4)]
             + [(m, 1e-3, dt) for m in ("euler", "predictor_corrector") for dt in (1e-4, 3e-5)]
             + [("adaptive_heun", tol, None) for tol in (1e-3, 1e-4, 1e-5)])
 
@@ -97,15 +92,14 @@ def _id(s):
     m, d, dt = s
     if m == "adaptive_heun":
         return f"adaptive-tol{d:g}"
-    rule = "-frictional" if m.endswith("/frictional") else ""
-    return f"{'pc' if m.startswith('pred') else 'euler'}{rule}-" + (f"dt{dt:g}" if dt else f"disp{d:g}")
+    return f"{'pc' if m.startswith('pred') else 'euler'}-" + (f"dt{dt:g}" if dt else f"disp{d:g}")
 
 
 def _have(method):
     from shearnet.plugins import get_registry
 
     try:
-        get_registry().create("integrator", method.partition("/")[0], {})
+        get_registry().create("integrator", method, {})
         return True
     except Exception:  # noqa: BLE001 - plugin not installed
         return False
@@ -125,8 +119,7 @@ def test_short_trajectory_error(benchmark, reference, setting):
             res.update(error=str(exc))
 
     benchmark.pedantic(run, rounds=1, iterations=1)
-    info = {"method": method, "slip_rule": method.partition("/")[2] or "active", "disp_max": disp, "fixed_dt": dt,
-            "default": method == "predictor_corrector"
+    info = {"method": method, "disp_max": disp, "fixed_dt": dt, "default": method == "predictor_corrector"
             and disp == 1e-3 and dt is None, "reference_disp_max": REF_DISP, "reference_cpu": reference["cpu"],
             "reference_steps": reference["steps"], "start_steps": reference["start_steps"], "n": N,
             "window": [START, START + SHORT]}
@@ -144,7 +137,7 @@ def test_short_trajectory_error(benchmark, reference, setting):
 LONG_SETTINGS = ([("euler", 1e-3), ("predictor_corrector", 1e-3)] if S.QUICK else
                  [("euler", 3e-3), ("euler", 1e-3),
                   ("predictor_corrector", 1e-2), ("predictor_corrector", 3e-3), ("predictor_corrector", 1e-3),
-                  ("predictor_corrector", 3e-4), ("predictor_corrector/frictional", 1e-3)])
+                  ("predictor_corrector", 3e-4)])
 
 
 @pytest.mark.parametrize("setting", LONG_SETTINGS, ids=[_id((m, d, None)) for m, d in LONG_SETTINGS])
@@ -168,5 +161,5 @@ def test_mean_viscosity(benchmark, setting):
                    viscosity_block_error=block_error(eta), window=[START, START + LONG])
 
     benchmark.pedantic(run, rounds=1, iterations=1)
-    benchmark.extra_info.update(method=method, slip_rule=method.partition("/")[2] or "active", disp_max=disp, n=N, **res,
+    benchmark.extra_info.update(method=method, disp_max=disp, n=N, **res,
                                 default=method == "predictor_corrector" and disp == 1e-3)

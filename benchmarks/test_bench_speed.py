@@ -1,9 +1,10 @@
-"""Per-step cost of the thickened N = 500 state (issue 11): each step rule, thread scaling,
-and the CG tolerance's effect on the trajectory.
+"""Per-step cost of the thickened N = 500 state (issue 11), thread scaling, and the CG
+tolerance's effect on the trajectory.
 
 * ``test_step_rule``: from the thickened checkpoint (γ = 0.6 at 0.1 cl), one thread, a window
-  of strain W with each ``slip_rule`` ("active": LF_DEM's rule, the default; "frictional": the
-  old one): ms per step, steps and CPU s per unit strain, CG iterations per solve, breakdown.
+  of strain W: ms per step, steps and CPU s per unit strain, CG iterations per solve, breakdown
+  (``rule`` names the step rule: LF_DEM's, v_slip over every active contact; the results file
+  of the run that removed the frictional-only rule keeps its row too).
 * ``test_thread_scaling``: the same state (N = 500) and the state tiled 2×2×2 (N = 4000):
   STEPS steps on 1 and 2 threads, rounds interleaved (1, 2, 1, 2, …), the fastest round per
   thread count kept; the viscosity after the steps is recorded per thread count (it must be
@@ -23,12 +24,9 @@ import pytest
 import _scenes as S
 
 WINDOW = 0.004 if S.QUICK else 0.02
-RULES = ("active", "frictional")
-
-
-@pytest.mark.parametrize("rule", RULES)
-def test_step_rule(benchmark, rule):
-    sim, _ = S.thickened_sim("0.1cl", integrator={"slip_rule": rule})
+def test_step_rule(benchmark):
+    rule = "active"
+    sim, _ = S.thickened_sim("0.1cl")
     counter = S.use_counting_solver(sim)
     S.measure_window(sim, 0.0, steps=2)
     it0, c0 = counter.iterations, counter.calls

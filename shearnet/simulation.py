@@ -128,15 +128,15 @@ class Simulation:
         self.translational = (self._lub != HR.LUB_TANGENTIAL and self.contact.ct == 0.0 and not self.tangential
                               and not self.rolling and 3 in getattr(self.solver, "block_sizes", (6,)))
         #: largest slip speed of the last interaction update: over every active contact (LF_DEM's
-        #: step rule) and over frictional contacts only (the ``slip_rule = "frictional"`` option)
+        #: step rule)
         self.max_slip = 0.0
-        self.max_slip_frictional = 0.0
         self.step_rate = self.state.rate
         #: candidate pairs within r_c + skin, refreshed only when the skin may have been crossed
         self.neighbours = VerletList(run.neighbour_skin)
         self._last_move: np.ndarray | None = None
         self._vel: np.ndarray | None = None  # cached non-affine velocity at the current state
         self._vel_guess: np.ndarray | None = None
+        self._extrapolation: tuple[np.ndarray, float] | None = None  # (velocity, dt) of the last predictor
         self._components: dict[str, np.ndarray] | None = None
         self._last_components: dict[str, np.ndarray] | None = None
         self.writers: list[tuple[Trigger, Any]] = []
@@ -194,7 +194,7 @@ class Simulation:
         if self.tangential and len(pl):
             if save_old:
                 pl.xt_old[:] = pl.xt
-            self.max_slip, self.max_slip_frictional = CK.increment_stretch(pl.i, pl.j, pl.n, pl.d, pl.state, st.radius, vel, self.step_rate, dt,
+            self.max_slip = CK.increment_stretch(pl.i, pl.j, pl.n, pl.d, pl.state, st.radius, vel, self.step_rate, dt,
                                                  pl.xt_old, pl.xt, pl.vslip)
             if self.rolling:
                 if save_old:
@@ -240,6 +240,16 @@ class Simulation:
         self.boundary.wrap(pos)
         st.pos = pos
         self._invalidate()
+
+    def extrapolate_guess(self, vel: np.ndarray, dt: float) -> None:
+        """Start the next solve from vel + (vel − vel_prev) dt/dt_prev, vel_prev and dt_prev those
+        of the previous call: the corrector's velocities at t + dt extrapolated from the
+        predictor's at t − dt_prev and t (thickened N = 500: the corrector's CG iterations
+        66 → 44 from the same tolerance, docs/benchmarks.md §1b)."""
+        prev = self._extrapolation
+        if prev is not None and prev[1] > 0 and prev[0].shape == vel.shape:
+            self._vel_guess = vel + (vel - prev[0]) * (dt / prev[1])
+        self._extrapolation = (vel.copy(), float(dt))
 
     def _invalidate(self) -> None:
         if self._vel is not None:
@@ -451,6 +461,8 @@ class Simulation:
         arrays["box"] = st.box.copy()
         if self._vel_guess is not None:
             arrays["velocity_guess"] = self._vel_guess.copy()
+        if self._extrapolation is not None:
+            arrays["velocity_extrapolation"] = self._extrapolation[0].copy()
         if self._vel is not None:
             arrays["velocity"] = self._vel.copy()
         for k, v in (self._last_components or {}).items():  # warm start of the next component solve
@@ -458,8 +470,8 @@ class Simulation:
         scalars = {
             "strain": st.strain, "time": st.time, "offset": st.offset, "rate": st.rate, "dt": st.dt,
             "boundary_strain": self.boundary.strain, "steps": self.steps, "max_slip": self.max_slip,
-            "max_slip_frictional": self.max_slip_frictional,
             "dt_sum": self._dt_sum, "dt_count": self._dt_count, "initialized": self._initialized,
+            "extrapolation_dt": self._extrapolation[1] if self._extrapolation is not None else 0.0,
         }
         return arrays, scalars
 
@@ -471,7 +483,6 @@ class Simulation:
         st.rate, st.dt = scalars["rate"], scalars["dt"]
         self.boundary.strain, self.boundary.offset = scalars["boundary_strain"], scalars["offset"]
         self.steps, self.max_slip = int(scalars["steps"]), scalars["max_slip"]
-        self.max_slip_frictional = scalars.get("max_slip_frictional", self.max_slip)
         self._dt_sum, self._dt_count = scalars["dt_sum"], int(scalars["dt_count"])
         stored = {k[6:]: np.array(v) for k, v in arrays.items() if k.startswith("pairs_")}
         m = len(stored["i"])
@@ -482,6 +493,8 @@ class Simulation:
                 stored[name] = np.zeros((m,) + proto.shape[1:], dtype=proto.dtype)
         self.pairs = PairList(**stored)
         self._vel_guess = np.array(arrays["velocity_guess"]) if "velocity_guess" in arrays else None
+        self._extrapolation = ((np.array(arrays["velocity_extrapolation"]), float(scalars["extrapolation_dt"]))
+                               if "velocity_extrapolation" in arrays else None)
         self._vel = np.array(arrays["velocity"]) if "velocity" in arrays else None
         self.neighbours.invalidate()
         self._last_move = None

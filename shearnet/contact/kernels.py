@@ -55,14 +55,11 @@ def increment_stretch(pi, pj, nvec, dvec, state, radius, vel, rate, dt, xt_old, 
 
     ``vel`` are non-affine velocities (N, 6); the affine relative velocity of j's image
     is rate·d_z e_x and Ω∞ = (0, rate/2, 0). Only pairs already in contact accumulate.
-    Returns (max |v_slip| over every active contact, state ≥ 1 — LF_DEM's step rule,
-    System::updateInteractions; max over frictional contacts only, state ≥ 2).
+    Returns max |v_slip| over every active contact, state ≥ 1 — LF_DEM's step rule,
+    System::updateInteractions (0 outside contacts).
     """
     _stretch_pairs_k(pi, pj, nvec, dvec, state, radius, vel, float(rate), float(dt), xt_old, xt, vslip_out)
-    if not len(vslip_out):
-        return 0.0, 0.0
-    fric = state >= 2
-    return float(vslip_out.max()), float(vslip_out[fric].max()) if fric.any() else 0.0
+    return float(vslip_out.max()) if len(vslip_out) else 0.0
 
 
 def _friction_law(pi, pj, nvec, xi, state, radius, xt, fn_out, kn, kt, mu_s, mu_d, fcl, law, bound):

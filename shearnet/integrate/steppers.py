@@ -20,25 +20,18 @@ class _Stepper(Integrator):
     ``[dt_min, dt_max]`` when those are > 0, and shortened to land exactly on the next
     output (spec §7.2). ``fixed_dt`` uses ``dt`` as given (in strain units).
 
-    ``slip_rule`` says which contacts v_slip,max runs over: ``"active"`` (default) every
-    active contact, frictionless ones included, as LF_DEM does (System::updateInteractions
-    loops over ``contact.is_active()``); ``"frictional"`` only sticking/sliding ones (state ≥ 2),
-    fewer and longer steps (docs/benchmarks.md compares the two).
+    v_slip,max runs over every active contact, frictionless ones included, as LF_DEM does
+    (System::updateInteractions loops over ``contact.is_active()``; docs/physics.md).
     """
 
-    param_names: ClassVar[tuple[str, ...]] = ("disp_max", "fixed_dt", "dt", "dt_min", "dt_max", "slip_rule")
+    param_names: ClassVar[tuple[str, ...]] = ("disp_max", "fixed_dt", "dt", "dt_min", "dt_max")
     param_units: ClassVar[dict[str, str]] = {"disp_max": "a", "dt": "strain", "dt_min": "strain", "dt_max": "strain"}
-    SLIP_RULES: ClassVar[tuple[str, ...]] = ("active", "frictional")
 
     def __init__(self, disp_max: float = 1e-3, fixed_dt: bool = False, dt: float = 1e-4,
-                 dt_min: float = -1.0, dt_max: float = -1.0, slip_rule: str = "active") -> None:
+                 dt_min: float = -1.0, dt_max: float = -1.0) -> None:
         for k, v in (("disp_max", disp_max), ("dt", dt)):
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ConfigError(f"integrator parameter {k} must be a positive number, got {v!r}")
-        if slip_rule not in self.SLIP_RULES:
-            raise ConfigError(f"[integrator] slip_rule must be one of {', '.join(map(repr, self.SLIP_RULES))}, "
-                              f"got {slip_rule!r}")
-        self.slip_rule = slip_rule
         self.disp_max = float(disp_max)
         self.fixed_dt = bool(fixed_dt)
         self.dt = float(dt)
@@ -54,7 +47,7 @@ class _Stepper(Integrator):
             dt = self.dt
         else:
             vmax = float(np.sqrt((vel[:, :3] ** 2).sum(axis=1)).max()) if len(vel) else 0.0
-            v = max(vmax, sim.max_slip if self.slip_rule == "active" else sim.max_slip_frictional)
+            v = max(vmax, sim.max_slip)
             dt = self.disp_max / v if v > 0 else math.inf
             if rate > 0:
                 dt = min(dt, self.disp_max / rate)
@@ -96,6 +89,7 @@ class PredictorCorrector(_Stepper):
         sim.advance_cell(dt)
         sim.displace(x0, vel_m, dt)
         sim.update_interactions(vel_m, dt, save_old=True)
+        sim.extrapolate_guess(vel_m, dt)
         vel_p = sim.velocities()
         vel = 0.5 * (vel_m + vel_p)
         sim.displace(x0, vel, dt, predictor_vel=vel_m)

@@ -220,26 +220,20 @@ def test_step_rule_takes_slip_of_every_active_contact():
                      units=Units("cl", 0.3))
     sim.initialize()
     dominated = 0
+    disp = sim.integrator.disp_max
     for _ in range(100):
         vel = sim.velocities()
-        dt_active = sim.integrator.choose_dt(sim, vel, 1.0)
-        sim.integrator.slip_rule = "frictional"
-        dt_fric = sim.integrator.choose_dt(sim, vel, 1.0)
-        sim.integrator.slip_rule = "active"
-        sim.integrator.step(sim, 1.0)
         pl = sim.pairs
-        on = pl.state >= 1
-        # the kernel's two maxima are those of the stored per-contact slip speeds
-        assert sim.max_slip == pytest.approx(pl.vslip[on].max() if on.any() else 0.0, rel=1e-12)
-        assert sim.max_slip_frictional <= sim.max_slip
-        assert dt_active <= dt_fric
-        dominated += dt_active < dt_fric * (1 - 1e-9)
+        on, fric = pl.state >= 1, pl.state >= 2
+        # slip speeds of the last interaction update, per contact
+        v_all = pl.vslip[on].max() if on.any() else 0.0
+        v_fric = pl.vslip[fric].max() if fric.any() else 0.0
+        assert sim.max_slip == pytest.approx(v_all, rel=1e-12)
+        vmax = np.sqrt((vel[:, :3] ** 2).sum(1)).max()
+        dt = sim.integrator.choose_dt(sim, vel, 1.0)
+        assert dt == pytest.approx(min(disp / max(vmax, v_all), disp / sim.state.rate), rel=1e-12)
+        # a frictionless contact is the fastest slider: a frictional-only maximum would give a longer step
+        dominated += v_all > max(vmax, v_fric) * (1 + 1e-9)
+        sim.integrator.step(sim, 1.0)
     # frictionless contacts slide faster than anything else in some steps (10 of 100 here)
     assert dominated >= 5
-
-
-def test_slip_rule_is_validated():
-    from shearnet.errors import ConfigError
-    from shearnet.integrate.steppers import PredictorCorrector
-    with pytest.raises(ConfigError, match="slip_rule"):
-        PredictorCorrector(slip_rule="frictionless")

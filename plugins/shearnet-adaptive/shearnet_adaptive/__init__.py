@@ -71,6 +71,7 @@ class AdaptiveHeun(Integrator):
             sim.advance_cell(dt)
             sim.displace(x0, vel_m, dt)
             sim.update_interactions(vel_m, dt, save_old=True)
+            sim.extrapolate_guess(vel_m, dt)  # the corrector's CG start, as the engine's predictor–corrector
             vel_p = sim.velocities()
             err = self.error(sim, vel_m, vel_p, dt)
             if err <= self.tol or dt <= self.dt_min * (1 + 1e-12):

@@ -97,10 +97,10 @@ def test_sample_operations_vs_step(benchmark, tmp_path):
     rep = 3 if S.QUICK else 6
 
     def sample():
-        sim._invalidate()  # force the component solves, as at a real sample instant
+        sim.hydrosystem.invalidate()  # force the component solves, as at a real sample instant
         # from a cold start: repeated on one state, the warm start would be the exact answer
         # (a real sample starts from the previous sample's solutions, 0.01 strain earlier)
-        sim._last_components = None
+        sim.hydrosystem.last_components = None
         return sim.sample(per_particle=True)
 
     out = {}

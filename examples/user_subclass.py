@@ -5,10 +5,10 @@ the brushes, thickness L), added to frictionless contacts. Run:  python examples
 """
 import numpy as np
 
-from shearnet.contact.models import FrictionlessContact
+from shearnet.models.contact import FrictionlessContact
 from shearnet.interfaces import ForceModel, PairForces
 from shearnet.packing import random_packing
-from shearnet.simulation import Simulation
+from shearnet.engine import Simulation
 from shearnet.units import Units
 
 

@@ -3,11 +3,11 @@ from __future__ import annotations
 
 
 def register(registry) -> None:
-    from .boundary.sheared_cube import LeesEdwards
-    from .contact.models import CoulombContact, CriticalLoadContact, FrictionlessContact
-    from .contact.repulsion import Repulsion
+    from .models.boundaries import LeesEdwards
+    from .models.contact import CoulombContact, CriticalLoadContact, FrictionlessContact
+    from .models.repulsion import Repulsion
     from .hydro.solver import SOLVERS
-    from .integrate.steppers import Euler, PredictorCorrector
+    from .models.integrators import Euler, PredictorCorrector
 
     for cls in (FrictionlessContact, CoulombContact, CriticalLoadContact, Repulsion):
         registry.add("force_model", cls)

@@ -1,5 +1,5 @@
 """Run configuration: TOML schema, validation with "did you mean", and building a
-:class:`~shearnet.simulation.Simulation` from it.
+:class:`~shearnet.engine.Simulation` from it.
 
 Sections (every key optional; defaults reproduce LF_DEM, spec §12)::
 
@@ -191,7 +191,7 @@ def build_simulation(cfg: dict[str, Any], registry=None, initial=None):
     replaces the initial configuration (a resume takes it from the checkpoint).
     """
     from .plugins import get_registry
-    from .simulation import HydroParams, Simulation
+    from .engine import HydroParams, Simulation
     from .units import Units
 
     reg = registry or get_registry()

@@ -12,7 +12,7 @@ One module, four contracts (plus the linear solver):
 
 Implementations register themselves through the pluggy hooks of
 :mod:`shearnet.plugins` and are chosen by name from the configuration, or passed as
-instances to :class:`shearnet.simulation.Simulation` directly (subclassing in user code).
+instances to :class:`shearnet.engine.Simulation` directly (subclassing in user code).
 """
 from __future__ import annotations
 
@@ -23,8 +23,8 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .simulation import Simulation
-    from .state import PairList, State
+    from .engine.simulation import Simulation
+    from .engine.state import PairList, State
 
 
 class Configurable:
@@ -139,7 +139,7 @@ class Boundary(Configurable, ABC):
 
 
 class Integrator(Configurable, ABC):
-    """Advances a :class:`~shearnet.simulation.Simulation` by one time step (spec §7)."""
+    """Advances a :class:`~shearnet.engine.Simulation` by one time step (spec §7)."""
 
     @abstractmethod
     def step(self, sim: "Simulation", strain_cap: float) -> float:

@@ -14,7 +14,7 @@ from .hdf5 import RunWriter
 from .sample import FrameSample, RheologySample
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ..simulation import Sample, Simulation
+    from ..engine import Sample, Simulation
 
 GROUPS = ("hydro", "contact", "dashpot", "repulsion")
 

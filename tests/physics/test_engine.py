@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 
 from shearnet.boundary.lees_edwards import pair_separations
-from shearnet.contact.models import CoulombContact, CriticalLoadContact, FrictionlessContact
-from shearnet.contact.repulsion import Repulsion
+from shearnet.models.contact import CoulombContact, CriticalLoadContact, FrictionlessContact
+from shearnet.models.repulsion import Repulsion
 from shearnet.hydro import resistance as HR
 from shearnet.hydro.solver import CGSolver, DenseSolver, DirectSolver, to_csr
 from shearnet.packing import random_packing
-from shearnet.simulation import HydroParams, Simulation
+from shearnet.engine import HydroParams, Simulation
 from shearnet.units import Units
 
 
@@ -23,7 +23,7 @@ def test_isolated_spheres_stokes_drag():
     sim = _sim(pos, rad, [20.0, 20.0, 20.0], hydro=HydroParams(sd_coeff=1.0))
     sim.initialize()
     assert len(sim.pairs) == 0
-    kind, diag, offd = sim._system()
+    kind, diag, offd = sim.hydrosystem.assemble()
     F = np.zeros((2, 6))
     F[0, :3] = [1.0, -2.0, 0.5]
     F[1, 3:] = [0.3, 0.1, -0.2]
@@ -44,11 +44,11 @@ def test_assembled_matrix_spd_and_solvers_agree(dense_packing):
     pos, rad, box = dense_packing
     sim = _sim(pos, rad, box)
     sim.initialize()
-    kind, diag, offd = sim._system()
+    kind, diag, offd = sim.hydrosystem.assemble()
     A = to_csr(diag, offd, sim.pairs.i, sim.pairs.j, kind).toarray()
     assert np.abs(A - A.T).max() <= 1e-12 * np.abs(A).max()
     assert np.linalg.eigvalsh(A).min() > 0
-    rhs = sim._rhs(kind)["hydro"]
+    rhs = sim.hydrosystem.rhs(kind)["hydro"]
     x_cg = CGSolver(rtol=1e-12).solve_blocks(diag, offd, sim.pairs.i, sim.pairs.j, kind, rhs)
     x_lu = DirectSolver().solve_blocks(diag, offd, sim.pairs.i, sim.pairs.j, kind, rhs)
     x_d = DenseSolver().solve_blocks(diag, offd, sim.pairs.i, sim.pairs.j, kind, rhs)
@@ -66,7 +66,7 @@ def test_pair_forces_sum_to_zero(dense_packing):
     sim.pairs.xt[:] = 0.01 * np.cross(sim.pairs.n, [0.0, 1.0, 0.0])
     sim.pairs.state[sim.pairs.state > 0] = 2
     kind = HR.pair_kinds(sim.pairs.xi, sim.pairs.active, 0.5, 2, True)
-    rhs = sim._rhs(kind)
+    rhs = sim.hydrosystem.rhs(kind)
     for group, F in rhs.items():
         np.testing.assert_allclose(F[:, :3].sum(axis=0), 0.0, atol=1e-10 * max(1.0, np.abs(F).max()), err_msg=group)
 
@@ -240,6 +240,6 @@ def test_step_rule_takes_slip_of_every_active_contact():
 
 def test_slip_rule_is_validated():
     from shearnet.errors import ConfigError
-    from shearnet.integrate.steppers import PredictorCorrector
+    from shearnet.models.integrators import PredictorCorrector
     with pytest.raises(ConfigError, match="slip_rule"):
         PredictorCorrector(slip_rule="frictionless")

@@ -4,12 +4,12 @@ It must be the same physics as the full 6N solve, and it must be used exactly wh
 import numpy as np
 import pytest
 
-from shearnet.contact.models import CoulombContact, FrictionlessContact
-from shearnet.contact.repulsion import Repulsion
+from shearnet.models.contact import CoulombContact, FrictionlessContact
+from shearnet.models.repulsion import Repulsion
 from shearnet.hydro import resistance as HR
 from shearnet.hydro.solver import CGSolver, DenseSolver, DirectSolver, to_csr
 from shearnet.packing import random_packing
-from shearnet.simulation import HydroParams, Simulation
+from shearnet.engine import HydroParams, Simulation
 from shearnet.units import Units
 
 
@@ -32,14 +32,14 @@ def sheared(packing):
     """Sheared into contact so that dashpots, springs and lubrication all enter."""
     sim = _sim(packing)
     sim.run(0.1)
-    assert (sim.pairs.state > 0).sum() > 30 and (sim._kind == HR.KIND_LUB).sum() > 200
+    assert (sim.pairs.state > 0).sum() > 30 and (sim.hydrosystem.kind == HR.KIND_LUB).sum() > 200
     return sim
 
 
 def test_translational_block_is_the_uu_corner_of_the_full_matrix(sheared):
     sim = sheared
-    kind, d6, o6 = sim._system()
-    _, d3, o3 = sim._system(kind, translational=True)
+    kind, d6, o6 = sim.hydrosystem.assemble()
+    _, d3, o3 = sim.hydrosystem.assemble(kind, translational=True)
     pl = sim.pairs
     A6 = to_csr(d6, o6, pl.i, pl.j, kind).toarray()
     A3 = to_csr(d3, o3, pl.i, pl.j, kind).toarray()
@@ -55,9 +55,9 @@ def test_translational_block_is_the_uu_corner_of_the_full_matrix(sheared):
 
 def test_3x3_solvers_agree_with_dense(sheared):
     sim = sheared
-    kind = sim._pair_kinds()
-    _, d3, o3 = sim._system(kind, translational=True)
-    rhs = np.ascontiguousarray(sum(sim._rhs(kind).values())[:, :3])
+    kind = sim.hydrosystem.pair_kinds()
+    _, d3, o3 = sim.hydrosystem.assemble(kind, translational=True)
+    rhs = np.ascontiguousarray(sum(sim.hydrosystem.rhs(kind).values())[:, :3])
     pl = sim.pairs
     x_d = DenseSolver().solve_blocks(d3, o3, pl.i, pl.j, kind, rhs)
     A3 = to_csr(d3, o3, pl.i, pl.j, kind).toarray()
@@ -100,11 +100,11 @@ def test_full_system_whenever_rotations_couple(packing, case):
     # a force model with torques: the reduction is valid for the matrix, not for this RHS
     assert sim.translational
     sim.run(0.02)
-    kind = sim._pair_kinds()
-    rhs = sim._rhs(kind)
+    kind = sim.hydrosystem.pair_kinds()
+    rhs = sim.hydrosystem.rhs(kind)
     rhs["contact"][0, 3] = 1.0  # a torque on particle 0
-    sim._rhs = lambda kind, _r=rhs: _r
-    sim._invalidate()
+    sim.hydrosystem.rhs = lambda kind, _r=rhs: _r
+    sim.hydrosystem.invalidate()
     vel = sim.velocities()
     assert abs(vel[0, 3]) > 0  # solved in the full system: the torque turns the particle
 

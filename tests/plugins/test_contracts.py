@@ -16,12 +16,12 @@ import numpy as np
 import pytest
 
 from shearnet.analysis.backends import GraphBackend
-from shearnet.contact.models import FrictionlessContact
+from shearnet.models.contact import FrictionlessContact
 from shearnet.errors import ConfigError
 from shearnet.interfaces import Boundary, Configurable, ForceModel, GraphAnalyzer, Integrator, LinearSolver
 from shearnet.packing import random_packing
 from shearnet.plugins import KINDS, Registry
-from shearnet.simulation import Simulation
+from shearnet.engine import Simulation
 from shearnet.units import Units
 
 pytestmark = pytest.mark.entry_points

@@ -17,9 +17,9 @@ import math
 import numpy as np
 import pytest
 
-from shearnet.contact.models import CoulombContact, CriticalLoadContact, FrictionlessContact
+from shearnet.models.contact import CoulombContact, CriticalLoadContact, FrictionlessContact
 from shearnet.packing import random_packing
-from shearnet.simulation import Simulation
+from shearnet.engine import Simulation
 from shearnet.units import Units
 
 KN, KT = "10000cl", "5000cl"

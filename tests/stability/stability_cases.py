@@ -113,7 +113,7 @@ class _Checker:
         st = sim.state
         if not np.isfinite(st.pos).all():
             self._bad("non-finite positions")
-        v = sim._vel_guess if sim._vel is None else sim._vel
+        v = sim.hydrosystem.velocity_guess if sim.hydrosystem.velocity is None else sim.hydrosystem.velocity
         if v is not None and not np.isfinite(v).all():
             self._bad("non-finite velocities")
         ov = sim.max_overlap_fraction()

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from shearnet.config import build_simulation, default_config, merge
-from shearnet.contact.models import CriticalLoadContact
+from shearnet.models.contact import CriticalLoadContact
 from shearnet.errors import ConfigError
-from shearnet.integrate.steppers import PredictorCorrector
+from shearnet.models.integrators import PredictorCorrector
 from shearnet.packing import random_packing
 from shearnet.plugins import Registry
-from shearnet.simulation import Simulation
+from shearnet.engine import Simulation
 from shearnet.units import Units
 
 shearnet_adaptive = pytest.importorskip("shearnet_adaptive")

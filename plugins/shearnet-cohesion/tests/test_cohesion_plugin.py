@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 from shearnet.config import build_simulation, default_config, merge
-from shearnet.contact.models import FrictionlessContact
+from shearnet.models.contact import FrictionlessContact
 from shearnet.errors import ConfigError
 from shearnet.packing import random_packing
 from shearnet.plugins import Registry
-from shearnet.simulation import Simulation
+from shearnet.engine import Simulation
 from shearnet.units import Units
 
 shearnet_cohesion = pytest.importorskip("shearnet_cohesion")

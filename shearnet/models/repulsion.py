@@ -7,7 +7,7 @@ from typing import ClassVar
 from ..errors import ConfigError
 from ..interfaces import ForceModel, PairForces
 from ..units import parse_quantity
-from . import kernels as K
+from ..contact import kernels as K
 
 
 class Repulsion(ForceModel):

@@ -15,10 +15,10 @@ import numpy as np
 from ..errors import ConfigError
 from ..interfaces import ForceModel, PairForces
 from ..units import parse_quantity
-from . import kernels as K
+from ..contact import kernels as K
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ..simulation import Simulation
+    from ..engine.simulation import Simulation
 
 
 def _positive(name: str, value: float) -> float:

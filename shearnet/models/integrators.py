@@ -10,7 +10,7 @@ from ..errors import ConfigError
 from ..interfaces import Integrator
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ..simulation import Simulation
+    from ..engine.simulation import Simulation
 
 
 class _Stepper(Integrator):

@@ -6,7 +6,7 @@ from typing import ClassVar
 import numpy as np
 
 from ..interfaces import Boundary
-from .lees_edwards import wrap_positions
+from ..boundary.lees_edwards import wrap_positions
 
 
 class LeesEdwards(Boundary):

@@ -5,8 +5,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .boundary.lees_edwards import pair_separations
-from .errors import InstabilityError
+from ..boundary.lees_edwards import pair_separations
+from ..errors import InstabilityError
 
 PAIR_ARRAYS = ("i", "j", "d", "sz", "r", "n", "xi", "state", "xt", "xt_old", "xr", "xr_old", "fn", "vslip", "active")
 

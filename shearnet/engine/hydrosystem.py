@@ -1,0 +1,205 @@
+"""The hydrodynamic system R u = F of one configuration (spec §4): pair kinds, assembly of
+the resistance matrix, the right-hand side by force group, the solve and the velocities.
+
+Rate control solves the summed right-hand side once (components only at samples); stress
+control (spec §7.5, :mod:`.stress_control`) solves the rate-independent and the
+rate-proportional parts separately every step. Velocities are cached until the state
+changes (:meth:`HydroSystem.invalidate`) and warm-start the next solve.
+"""
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..contact import kernels as CK
+from ..errors import ConfigError, InstabilityError
+from ..hydro import resistance as HR
+from ..interfaces import PairForces
+from ..stress import ROT_YH, ROT_YM
+from .stress_control import RATE_PROPORTIONAL, controlled_rate
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .simulation import Simulation
+
+LUB_CODES = {"none": HR.LUB_NONE, "normal": HR.LUB_NORMAL, "tangential": HR.LUB_TANGENTIAL}
+
+
+@dataclass
+class HydroParams:
+    """Hydrodynamic model (spec §4): lubrication model, δ, cut-off, Stokes drag."""
+
+    lubrication: str = "tangential"
+    delta: float = 1e-3
+    lub_max_gap: float = 0.5
+    sd_coeff: float = 1.0
+    interaction_range: float = -1.0
+    #: LF_DEM quirk switches (spec §13): "YM" reproduces LF_DEM, "YH" is textbook
+    rotational_stresslet: str = "YM"
+    #: add the one-body Einstein stresslet (10/9) a³ Ê (off in LF_DEM)
+    einstein_stresslet: bool = False
+    #: remove the trace of the lubrication stresslets (LF_DEM keeps it, spec §4.6 item 2)
+    traceless_stresslet: bool = False
+    #: torques of the dashpot's affine forcing: "lever" (LF_DEM's contact-point rule) or
+    #: "block" (the block product, consistent with the matrix), spec §4.7
+    dashpot_torque: str = "lever"
+
+    def __post_init__(self) -> None:
+        if self.lubrication not in LUB_CODES:
+            raise ConfigError(f"lubrication must be one of {', '.join(LUB_CODES)}, got {self.lubrication!r}")
+        for k in ("delta", "lub_max_gap"):
+            v = getattr(self, k)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ConfigError(f"{k} must be a positive number, got {v!r}")
+        if not (isinstance(self.sd_coeff, (int, float)) and self.sd_coeff > 0 and math.isfinite(self.sd_coeff)):
+            raise ConfigError(f"sd_coeff must be > 0 (Stokes drag keeps R positive definite), got {self.sd_coeff!r}")
+        if self.lubrication == "tangential" and self.lub_max_gap >= 1:
+            raise ConfigError("lub_max_gap must be < 1 with tangential lubrication (the log terms change sign)")
+        if self.rotational_stresslet not in ("YM", "YH"):
+            raise ConfigError(f"rotational_stresslet must be 'YM' (LF_DEM) or 'YH', got {self.rotational_stresslet!r}")
+        if self.dashpot_torque not in ("lever", "block"):
+            raise ConfigError(f"dashpot_torque must be 'lever' (LF_DEM) or 'block', got {self.dashpot_torque!r}")
+
+    @property
+    def lub_code(self) -> int:
+        return LUB_CODES[self.lubrication]
+
+    @property
+    def rot_code(self) -> int:
+        return ROT_YM if self.rotational_stresslet == "YM" else ROT_YH
+
+
+class HydroSystem:
+    """R, F and u of the simulation's current configuration (spec §4.7–§4.9, §7.5)."""
+
+    def __init__(self, sim: "Simulation") -> None:
+        #: the simulation whose state, pairs, models, parameters (``sim.hydro``) and solver
+        #: (``sim.solver``) this system reads
+        self.sim = sim
+        self.lub = sim.hydro.lub_code
+        #: pair kinds of the last assembly (HR.KIND_*), read by the stresslets of that instant
+        self.kind = np.zeros(0, np.int8)
+        #: forces of every force model at the last right-hand side, by ``id(model)``
+        self.pair_forces: dict[int, PairForces] = {}
+        #: non-affine velocities (N, 6) at the current state (None: not solved since the last move)
+        self.velocity: np.ndarray | None = None
+        #: the last solution, a warm start for the next solve
+        self.velocity_guess: np.ndarray | None = None
+        #: velocities by group at the current state (None: not solved since the last move)
+        self.components: dict[str, np.ndarray] | None = None
+        #: the last component solve (rate-proportional parts at γ̇ = 1 under stress control)
+        self.last_components: dict[str, np.ndarray] | None = None
+
+    def invalidate(self) -> None:
+        """The state changed: the cached velocities are stale (kept as the next warm start)."""
+        if self.velocity is not None:
+            self.velocity_guess = self.velocity
+        self.velocity = None
+        self.components = None
+
+    def pair_kinds(self) -> np.ndarray:
+        pl = self.sim.pairs
+        return HR.pair_kinds(pl.xi, pl.active, self.sim.hydro.lub_max_gap, self.lub, True)
+
+    def assemble(self, kind: np.ndarray | None = None, translational: bool = False):
+        """(kind, diag, offd) of R; of its translational 3N block R_UU when ``translational``."""
+        sim = self.sim
+        st, pl, hp = sim.state, sim.pairs, sim.hydro
+        kind = self.pair_kinds() if kind is None else kind
+        return kind, *HR.assemble(pl.i, pl.j, pl.n, pl.xi, kind, st.radius, hp.sd_coeff, self.lub,
+                                  hp.delta, sim.contact.cn, sim.contact.ct, translational)
+
+    def solve(self, diag: np.ndarray, offd: np.ndarray, kind: np.ndarray, rhs: np.ndarray,
+              x0: np.ndarray | None) -> np.ndarray:
+        """Solve R u = rhs (rhs (…, N, 6)); with a 3×3-block system only u is solved and ω = 0."""
+        pl = self.sim.pairs
+        if diag.shape[1] == 6:
+            return self.sim.solver.solve_blocks(diag, offd, pl.i, pl.j, kind, rhs, x0)
+        u = self.sim.solver.solve_blocks(diag, offd, pl.i, pl.j, kind, np.ascontiguousarray(rhs[..., :3]),
+                                     None if x0 is None else np.ascontiguousarray(x0[..., :3]))
+        out = np.zeros(rhs.shape)
+        out[..., :3] = u
+        return out
+
+    def rhs(self, kind: np.ndarray) -> dict[str, np.ndarray]:
+        """Right-hand side by force group (spec §4.9)."""
+        sim = self.sim
+        st, pl, hp = sim.state, sim.pairs, sim.hydro
+        N = st.n
+        comps: dict[str, np.ndarray] = {}
+        h = np.zeros((N, 6))
+        HR.rhs_strain(pl.i, pl.j, pl.n, pl.xi, kind, st.radius, self.lub, hp.delta, st.rate, h)
+        comps["hydro"] = h
+        dsh = np.zeros((N, 6))
+        HR.rhs_dashpot(pl.i, pl.j, pl.n, pl.d, kind, st.radius, sim.contact.cn, sim.contact.ct, st.rate, dsh,
+                       hp.dashpot_torque == "lever")
+        comps["dashpot"] = dsh
+        self.pair_forces = {}
+        for m in sim.models:
+            pf = m.forces(st, pl)
+            self.pair_forces[id(m)] = pf
+            out = comps.setdefault(m.group, np.zeros((N, 6)))
+            CK.scatter(pl.i, pl.j, pf.force, pf.torque_i, pf.torque_j, out)
+        return comps
+
+    def velocities(self, components: bool = False):
+        """Non-affine velocities (N, 6) at the current state; with ``components`` a dict by group.
+
+        Rate control: one solve of the summed RHS (components only when asked, at samples).
+        Stress control (spec §7.5): the rate-independent (contact, repulsion, ...) and
+        rate-proportional (hydro, dashpot at γ̇ = 1) parts are solved separately, the shear
+        rate follows from σ_xz = σ0_xz + γ̇ σ1_xz = target, and u = u0 + γ̇ u1.
+        """
+        if components and self.components is not None:
+            return self.components
+        if not components and self.velocity is not None:
+            return self.velocity
+        sim = self.sim
+        st, timers = sim.state, sim.timers
+        stress_control = sim.units.stress_control
+        st.rate = 1.0 if stress_control else sim.boundary.shear_rate(st.time)
+        t0 = _time.perf_counter()
+        kind = self.pair_kinds()
+        rhs = self.rhs(kind)
+        # the 3N system is exact only without torques on the right (R is block diagonal, so ω = 0)
+        reduce = sim.translational and not any(v[:, 3:].any() for v in rhs.values())
+        _, diag, offd = self.assemble(kind, reduce)
+        self.kind = kind
+        t1 = _time.perf_counter()
+        timers["assembly"] += t1 - t0
+        if components or stress_control:
+            names = [k for k in rhs if np.any(rhs[k])]
+            comp = {k: np.zeros_like(v) for k, v in rhs.items()}
+            if names:
+                # warm start from the previous component solve (the last sample, or the last step
+                # under stress control)
+                prev = self.last_components
+                x0 = None
+                if prev is not None and all(k in prev and prev[k].shape == rhs[k].shape for k in names):
+                    x0 = np.stack([prev[k] for k in names])
+                sols = self.solve(diag, offd, kind, np.stack([rhs[k] for k in names]), x0)
+                for k, x in zip(names, sols):
+                    comp[k] = x
+            timers["solve"] += _time.perf_counter() - t1
+            raw = comp  # solutions of this RHS (rate-proportional parts at γ̇ = 1 under stress control)
+            if stress_control:
+                raw = dict(comp)
+                st.rate = controlled_rate(sim, comp)
+                for g in RATE_PROPORTIONAL:
+                    comp[g] = comp[g] * st.rate
+            self.components = comp
+            self.last_components = {k: v.copy() for k, v in raw.items()}
+            vel = sum(comp.values())
+        else:
+            total = sum(rhs.values())
+            guess = self.velocity_guess
+            guess = guess if guess is not None and guess.shape == total.shape else None
+            vel = self.solve(diag, offd, kind, total, guess)
+            timers["solve"] += _time.perf_counter() - t1
+        if not np.isfinite(vel).all():
+            raise InstabilityError(f"non-finite velocities at strain {st.strain:.6g}")
+        self.velocity = vel
+        return self.components if components else vel

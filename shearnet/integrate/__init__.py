@@ -1,1 +1,0 @@
-"""Time integrators (spec §7): Euler and predictor–corrector with the adaptive step."""

@@ -40,7 +40,7 @@ def stresslets(sim: "Simulation", comps: dict[str, np.ndarray], vel: np.ndarray,
     """
     st, pl, hp, hs = sim.state, sim.pairs, sim.hydro, sim.hydrosystem
     kind, lub = hs.kind, hs.lub
-    rot = hp.rot_code
+    rot = hs.rot
     N = st.n
     S = {g: np.zeros((N, 6)) for g in sorted(set(GROUPS) | set(comps))}  # fixed order: bit-identical sums
     for g, v in comps.items():

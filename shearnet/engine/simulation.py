@@ -37,9 +37,10 @@ from ..interfaces import Boundary, ForceModel, Integrator, LinearSolver
 from ..models.boundaries import LeesEdwards
 from ..models.contact import ContactModel
 from ..models.integrators import PredictorCorrector
+from ..schema import HydroParams, RunParams
 from ..units import Units
 from . import health
-from .hydrosystem import HydroParams, HydroSystem
+from .hydrosystem import HydroSystem
 from .operations import Operation, Operations
 from .sampling import Sample, measure
 from .state import PAIR_ARRAYS, PairList, State
@@ -62,10 +63,9 @@ class Simulation:
         boundary: Boundary | None = None,
         hydro: HydroParams | None = None,
         units: Units | None = None,
+        run: RunParams | None = None,
         strain: float = 0.0,
         le_offset: float = 0.0,
-        max_overlap: float = 0.1,
-        neighbour_skin: float = 0.3,
     ) -> None:
         pos = np.array(positions, dtype=float, copy=True)
         rad = np.array(radius, dtype=float, copy=True)
@@ -76,10 +76,9 @@ class Simulation:
             raise ConfigError(f"need at least N = 2 particles, got {pos.shape[0]}")
         if not np.isfinite(pos).all() or not np.isfinite(rad).all() or (rad <= 0).any():
             raise ConfigError("positions must be finite and radii positive")
-        if not (max_overlap > 0):
-            raise ConfigError(f"max_overlap must be > 0 (a fraction of the radius), got {max_overlap!r}")
         self.units = units or Units()
         self.hydro = hydro or HydroParams()
+        run = run or RunParams()
         self.boundary = boundary or LeesEdwards()
         self.boundary.setup(boxa, strain, le_offset)
         self.state = State(pos=pos, radius=rad, box=boxa, strain=float(strain), offset=self.boundary.offset)
@@ -108,14 +107,14 @@ class Simulation:
         #: the rate of this step's affine flow (LE offset, positions, slip), fixed by the predictor
         self.step_rate = self.state.rate
         #: candidate pairs within r_c + skin, refreshed only when the skin may have been crossed
-        self.neighbours = VerletList(neighbour_skin)
+        self.neighbours = VerletList(run.neighbour_skin)
         self._last_move: np.ndarray | None = None
         #: writers, analysers and checkpoint callbacks, each on its trigger
         self.operations = Operations()
         self.steps = 0
         self.timers: dict[str, float] = {k: 0.0 for k in ("search", "geometry", "contacts", "assembly", "solve", "stress", "output")}
         #: largest overlap |h| / min(a_i, a_j) tolerated before the run stops (spec §3.4)
-        self.max_overlap = float(max_overlap)
+        self.max_overlap = float(run.max_overlap)
         #: snapshot (checkpoint_state) of the last sample instant, saved if the run goes unstable
         self.last_good: tuple[dict[str, np.ndarray], dict[str, Any]] | None = None
         self._initialized = False

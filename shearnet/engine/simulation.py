@@ -97,7 +97,7 @@ class Simulation:
         self.rolling = "rolling" in self.needs
         #: rotations decouple from translations (hydro/resistance.py): no tangential lubrication,
         #: no tangential dashpot, no friction; the 3N system is solved whenever no torque acts
-        self.translational = (self.hydro.lub_code != HR.LUB_TANGENTIAL and self.contact.ct == 0.0
+        self.translational = (self.hydrosystem.lub != HR.LUB_TANGENTIAL and self.contact.ct == 0.0
                               and not self.tangential and not self.rolling
                               and 3 in getattr(self.solver, "block_sizes", (6,)))
         #: largest slip speed of the last interaction update: over every active contact (LF_DEM's

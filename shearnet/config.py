@@ -130,9 +130,16 @@ def validate(cfg: dict[str, Any], source: str = "config") -> None:
     tables = [(f"[{sec}]", cfg[sec], CONTACT_SCALES if sec == "contact" else {}) for sec in OPEN_SECTIONS]
     tables += [(f"[[forces]] entry {k + 1}:", f, {}) for k, f in enumerate(cfg["forces"])]
     for where, table, extra in tables:
-        for key, v in table.items():
-            if isinstance(v, str) and _QUANTITY_LIKE.match(v):
-                parse_quantity(v, f"{source}: {where} {key} = {v!r}", {**units.defined(), **extra})
+        check_units(table, f"{source}: {where}", units, extra)
+
+
+def check_units(params: dict[str, Any], where: str, units, extra: dict[str, str], note: str = "") -> None:
+    """Every string parameter that starts like a number is a quantity whose suffix the run
+    defines (``units`` and ``extra``): else a :class:`ConfigError` naming ``where``, the key and
+    the units defined."""
+    for key, v in params.items():
+        if isinstance(v, str) and _QUANTITY_LIKE.match(v):
+            parse_quantity(v, f"{where} {key} = {v!r}{note}", {**units.defined(), **extra})
 
 
 def apply_overrides(cfg: dict[str, Any], *, phi=None, rate=None, strain=None, n=None, seed=None) -> dict[str, Any]:
@@ -162,6 +169,10 @@ def build_simulation(cfg: dict[str, Any], registry=None, initial=None):
         name = section[selector]
         cls = reg.get(kind, name)
         check_param_types(cls, params, f"{where} {name!r}")
+        # the model's own defaults must be in units this run defines, too (e.g. "1r")
+        defaults_used = {k: d for k, (d, _) in model_parameters(cls).items() if k not in params}
+        check_units(defaults_used, f"{where} {name!r}:", units, CONTACT_SCALES if where == "[contact] model" else {},
+                    " (its default)")
         try:
             return reg.create(kind, name, params)
         except (ConfigError, PluginError) as exc:

@@ -17,7 +17,7 @@ Units of a field (``metadata["unit"]``, spec §1):
 from __future__ import annotations
 
 import math
-from dataclasses import MISSING, dataclass, field, fields
+from dataclasses import MISSING, dataclass, field, fields, make_dataclass
 from typing import Any, ClassVar
 
 from .errors import ConfigError, suggest
@@ -162,40 +162,22 @@ class HydroParams(Section):
                               f"change sign), got {self.lub_max_gap!r}")
 
 
-@dataclass
-class ContactSection(Section):
-    """The contact model (registry kind ``force_model``); its parameters follow in the table."""
-
-    section: ClassVar[str] = "contact"
-    kind: ClassVar[str] = "force_model"
-    model: str = key("critical_load", "contact model")
-
-
-@dataclass
-class IntegratorSection(Section):
-    """The time integrator (spec §7); its parameters follow in the table."""
-
-    section: ClassVar[str] = "integrator"
-    kind: ClassVar[str] = "integrator"
-    method: str = key("predictor_corrector", "integration method")
+def _open_section(section: str, kind: str, selector: str, default: str, what: str, doc: str) -> type[Section]:
+    """A section that names a registered model of ``kind`` by ``selector``; the other keys of
+    the table are that model's parameters (checked by the model)."""
+    name = f"{section.title()}Section"
+    return make_dataclass(name, [(selector, "str", key(default, what))], bases=(Section,),
+                          namespace={"section": section, "kind": kind, "__doc__": doc, "__module__": __name__})
 
 
-@dataclass
-class SolverSection(Section):
-    """The linear solver of the resistance problem; its parameters follow in the table."""
-
-    section: ClassVar[str] = "solver"
-    kind: ClassVar[str] = "solver"
-    name: str = key("cg", "linear solver")
-
-
-@dataclass
-class BoundarySection(Section):
-    """The boundary conditions; their parameters follow in the table."""
-
-    section: ClassVar[str] = "boundary"
-    kind: ClassVar[str] = "boundary"
-    name: str = key("lees_edwards", "boundary conditions")
+ContactSection = _open_section("contact", "force_model", "model", "critical_load", "contact model",
+                               "The contact model (registry kind `force_model`); its parameters follow in the table.")
+IntegratorSection = _open_section("integrator", "integrator", "method", "predictor_corrector", "integration method",
+                                  "The time integrator (spec §7); its parameters follow in the table.")
+SolverSection = _open_section("solver", "solver", "name", "cg", "linear solver",
+                              "The linear solver of the resistance problem; its parameters follow in the table.")
+BoundarySection = _open_section("boundary", "boundary", "name", "lees_edwards", "boundary conditions",
+                                "The boundary conditions; their parameters follow in the table.")
 
 
 @dataclass

@@ -160,3 +160,19 @@ def test_bare_critical_load_and_repulsion_are_in_the_runs_unit():
                                    "forces": [{"model": "repulsion", "amplitude": 0.5}]})
     sim = build_simulation(cfg)
     assert sim.contact.fcl_i == pytest.approx(4.0) and sim.forces[0].amplitude_i == pytest.approx(1.0)
+
+
+def test_a_model_default_in_a_unit_the_run_lacks_is_named():
+    """The repulsion's default amplitude is "1r": in a run stated in F_CL that scale is undefined."""
+    cfg = merge(default_config(), {**SMALL, "forces": [{"model": "repulsion"}]})
+    with pytest.raises(ConfigError) as ei:
+        build_simulation(cfg)
+    assert str(ei.value) == ("[[forces]] entry 1: model 'repulsion': amplitude = '1r' (its default): unit 'r' "
+                             "(repulsion amplitude F_R) is not defined; the units defined in this run are h "
+                             "(hydrodynamic force F_H = 6πη0a²γ̇; the internal unit), cl (critical load F_CL = 10 h)")
+    # and in a run stated in F_R, the critical-load contact's default critical_load = "1cl" is the one
+    cfg = merge(default_config(), {**SMALL, "flow": {"rate": "0.1r"}, "forces": [{"model": "repulsion"}]})
+    with pytest.raises(ConfigError, match=r"^\[contact\] model 'critical_load': critical_load = '1cl' \(its default\)"):
+        build_simulation(cfg)
+    cfg = merge(cfg, {"contact": {"model": "frictionless"}})
+    assert build_simulation(cfg).forces[0].amplitude_i == pytest.approx(10.0)

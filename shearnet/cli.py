@@ -18,6 +18,7 @@ SUBCOMMANDS = (
     ("analyze", "shearnet.analysis.cli"),
     ("sweep", "shearnet.sweep.cli"),
     ("figures", "shearnet.plots.cli"),
+    ("plot", "shearnet.plots.cli_plot"),
     ("export", "shearnet.export.cli"),
 )
 

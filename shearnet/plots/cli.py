@@ -28,14 +28,20 @@ def main(args) -> int:
     return run_subcommand("figures", _main, args)
 
 
+def parse_formats(text: str) -> tuple[str, ...]:
+    """``--formats png,pdf`` → ``("png", "pdf")``; one clear error for anything else."""
+    fmts = tuple(f.strip().lower() for f in text.split(",") if f.strip())
+    bad = [f for f in fmts if f not in ("png", "pdf", "svg")]
+    if bad or not fmts:
+        raise ConfigError(f"--formats: unsupported {bad or text!r} (png, pdf, svg)")
+    return fmts
+
+
 def _main(args) -> int:
     from .data import load_sweep_dir, write_points_csv
     from .figures import make_figures
 
-    fmts = tuple(f.strip().lower() for f in args.formats.split(",") if f.strip())
-    bad = [f for f in fmts if f not in ("png", "pdf", "svg")]
-    if bad or not fmts:
-        raise ConfigError(f"--formats: unsupported {bad or args.formats!r} (png, pdf, svg)")
+    fmts = parse_formats(args.formats)
     sd = load_sweep_dir(args.sweep_dir, discard=args.discard_strain, min_frames=args.min_frames)
     print(f"{sd.name}: {len(sd.points)} points with data ({sd.n_done} of {sd.n_planned} finished)"
           + (f" - {sd.note()}" if sd.partial else ""))

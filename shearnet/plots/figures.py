@@ -403,13 +403,34 @@ FIGURES: dict[str, Callable] = {
 }
 
 
-def _tidy(fig) -> None:
-    """No labels on minor log ticks (they overlap at these figure sizes)."""
+def tidy_log_axes(fig) -> None:
+    """Enough labelled ticks on every log axis: at 1, 2 and 5 × 10^n when it spans less
+    than 2.5 decades (a 20–600 axis reads 20, 50, 100, 200, 500), every decade up to 6,
+    matplotlib's choice beyond; minor ticks unlabelled."""
     for ax in fig.axes:
         for axis, scale, lim in ((ax.xaxis, ax.get_xscale(), ax.get_xlim()), (ax.yaxis, ax.get_yscale(), ax.get_ylim())):
             lo, hi = sorted(lim)
-            if scale == "log" and lo > 0 and hi / lo > 10:
-                axis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+            if scale != "log" or lo <= 0:
+                continue
+            decades = math.log10(hi / lo)
+            if decades < 2.5:
+                axis.set_major_locator(matplotlib.ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+                axis.set_major_formatter(matplotlib.ticker.FuncFormatter(_tick_label))
+            elif decades <= 6:
+                axis.set_major_locator(matplotlib.ticker.LogLocator(base=10, subs=(1.0,), numticks=12))
+            axis.set_minor_locator(matplotlib.ticker.LogLocator(base=10, subs=np.arange(2, 10) * 1.0, numticks=12))
+            axis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+
+
+def _tick_label(v: float, _pos=None) -> str:
+    """Plain numbers on log axes (0.005, 20, 500); powers of ten beyond 10^±5."""
+    if v <= 0:
+        return ""
+    e = math.floor(math.log10(v) + 1e-9)
+    if -5 <= e <= 5:
+        return f"{v:.{max(0, -e)}f}" if e < 0 else f"{v:.0f}"
+    m = v / 10 ** e
+    return rf"${m:g}\times10^{{{e}}}$" if abs(m - 1) > 1e-9 else rf"$10^{{{e}}}$"
 
 
 def make_figures(sd, out: str | Path, formats=("png", "pdf"), only: list[str] | None = None,
@@ -433,7 +454,7 @@ def make_figures(sd, out: str | Path, formats=("png", "pdf"), only: list[str] | 
                 continue
             files = []
             try:
-                _tidy(fig)
+                tidy_log_axes(fig)
                 for fmt in formats:
                     f = out / f"{name}.{fmt}"
                     fig.savefig(f, dpi=dpi)

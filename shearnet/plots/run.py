@@ -1,0 +1,227 @@
+"""One figure sheet for one run: ``shearnet plot RUN.h5`` / :func:`plot_run`.
+
+Panels against strain: η_r, the flow history (imposed γ̇ or σ and the response), ⟨Z⟩, n and
+f_k; P(Z_i) over the averaging window; for oscillatory runs (a ``/oscillatory`` group) the
+elastic and viscous Lissajous curves of the last cycles and G′, G″ per cycle. The run file is
+read with :func:`shearnet.sweep.averages.load_point` (its ``/analysis``, or the network
+analysis computed on the spot), so finished, interrupted and live runs alike.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ..analysis.run import RunStatistics  # noqa: E402
+from ..errors import InputFileError  # noqa: E402
+from ..io.hdf5 import open_run  # noqa: E402
+from ..sweep.averages import load_point  # noqa: E402
+from .figures import K_COLORS, STYLE, tidy_log_axes  # noqa: E402
+
+#: cycles drawn in the Lissajous panels (the last ones: the steady response)
+LISSAJOUS_CYCLES = 3
+
+
+def _cycle_bounds(rate: np.ndarray) -> list[tuple[int, int]]:
+    """Sample ranges of full cycles: from one maximum of γ (γ̇ turning from + to −) to the next."""
+    s = np.sign(rate)
+    turns = np.nonzero((s[:-1] > 0) & (s[1:] <= 0))[0] + 1
+    return [(int(a), int(b) + 1) for a, b in zip(turns[:-1], turns[1:])]
+
+
+def lissajous(time: np.ndarray, rate: np.ndarray, stress: np.ndarray, cycles: int = LISSAJOUS_CYCLES) -> list[dict]:
+    """Normalised Lissajous curves of the last ``cycles`` full cycles.
+
+    γ(t) = ∫ γ̇ dt (trapezoid), then γ/γ₀, γ̇/γ̇₀ and σ/σ₀ about the mid-range of the cycle, with
+    γ₀, γ̇₀, σ₀ its half peak-to-peak amplitudes (so no time unit enters). For σ = σ₀ sin(ωt + δ) and γ = γ₀ sin ωt
+    the elastic loop (σ/σ₀ against γ/γ₀) encloses the area π sin δ (π for a viscous response,
+    0 for an elastic one): the energy dissipated per cycle, π γ₀ σ₀ sin δ, in reduced units.
+    """
+    gamma = np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(time))])
+    out = []
+    for a, b in _cycle_bounds(rate)[-cycles:]:
+        out.append({"gamma": _unit(gamma[a:b]), "rate": _unit(rate[a:b]), "stress": _unit(stress[a:b]),
+                    "samples": (a, b)})
+    return out
+
+
+def _unit(x: np.ndarray) -> np.ndarray:
+    """x about its mid-range, divided by its half peak-to-peak amplitude."""
+    half = 0.5 * (x.max() - x.min())
+    return (x - 0.5 * (x.max() + x.min())) / (half if half > 0 else 1.0)
+
+
+def loop_area(x: np.ndarray, y: np.ndarray) -> float:
+    """|Area| enclosed by the closed polygon (x, y) (shoelace)."""
+    return 0.5 * abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1))))
+
+
+def run_sheet_data(path: str | Path, discard: float | None = None) -> dict[str, Any]:
+    """The numbers of the sheet (tests check these, not pixels)."""
+    path = Path(path)
+    pd = load_point(path) if discard is None else load_point(path, discard)
+    with open_run(path, live=True) as rd:
+        rh = rd.rheology()
+        cfg = rd.config
+        osc = None
+        if "oscillatory" in rd.file:
+            osc = {k: ds[()] for k, ds in rd.file["oscillatory"].items() if hasattr(ds, "shape")}
+    net = pd.net
+    st = RunStatistics(discard_strain=pd.discard).compute(net)
+    flow = cfg.get("flow", {})
+    control = flow.get("control", "rate")
+    d: dict[str, Any] = {
+        "path": path, "N": pd.N, "phi": pd.phi, "seed": cfg.get("system", {}).get("seed"),
+        "control": control, "unit": flow.get("unit", ""), "protocol": flow.get("protocol", "steady"),
+        "complete": pd.complete, "discard": pd.discard, "frames_averaged": int(pd.fsel.sum()),
+        "strain": pd.strain, "viscosity": pd.viscosity, "stress": pd.stress,
+        "shear_rate": np.asarray(rh["shear_rate"], float), "time": np.asarray(rh["time"], float),
+        "net_strain": net.strain, "Z": net.Z, "n": net.n, "f_k": net.f_k,
+        "degree_distribution": st.degree_distribution,
+        "mean": {"viscosity": float(np.mean(pd.viscosity[pd.rsel])) if pd.rsel.any() else math.nan,
+                 "Z": st.mean["Z"], "n": st.mean["n"]},
+        "oscillatory": osc,
+    }
+    if osc is not None:
+        d["lissajous"] = lissajous(d["time"], d["shear_rate"], d["stress"])
+    return d
+
+
+def _window(ax, d) -> None:
+    ax.axvspan(d["discard"], max(float(d["strain"].max()) if len(d["strain"]) else d["discard"], d["discard"]),
+               color="0.85", alpha=0.5, lw=0, zorder=0)
+
+
+def draw_run_sheet(d: dict[str, Any]):
+    """The figure of :func:`run_sheet_data`'s numbers."""
+    osc = d["oscillatory"] is not None
+    rows = 3 if osc else 2
+    fig, axes = plt.subplots(rows, 3, figsize=(11.0, 3.1 * rows))
+    unit = d["unit"]
+    rate_lbl = rf"$\dot\gamma$ [$F_{{{unit.upper()}}}/(6\pi\eta_0 a^2)$]"
+    stress_lbl = rf"$\sigma_{{xz}}$ [$F_{{{unit.upper()}}}/(6\pi a^2)$]"
+    strain_lbl = r"strain $\gamma$"
+    win = f"averaging window γ ≥ {d['discard']:.3g} (shaded)"
+
+    ax = axes[0, 0]
+    _window(ax, d)
+    ax.plot(d["strain"], d["viscosity"], "-", color="black", lw=0.9, label=r"$\eta_r(\gamma)$")
+    if math.isfinite(d["mean"]["viscosity"]):
+        ax.axhline(d["mean"]["viscosity"], color="tab:red", ls="--", lw=1,
+                   label=rf"mean {d['mean']['viscosity']:.3g} over the window")
+    pos = d["viscosity"][d["viscosity"] > 0]
+    if len(pos) and pos.max() / pos.min() > 10:
+        ax.set_yscale("log")
+    ax.set_xlabel(strain_lbl)
+    ax.set_ylabel(r"$\eta_r$ (relative viscosity)")
+    ax.legend(loc="best")
+
+    ax = axes[0, 1]
+    imposed = "stress" if d["control"] == "stress" else "rate"
+    ax.plot(d["strain"], d["shear_rate"], "-", color="tab:blue", lw=0.9,
+            label=r"$\dot\gamma$" + (" (imposed)" if imposed == "rate" else " (response)"))
+    ax.set_xlabel(strain_lbl)
+    ax.set_ylabel(rate_lbl, color="tab:blue")
+    ax2 = ax.twinx()
+    ax2.plot(d["strain"], d["stress"], "-", color="tab:orange", lw=0.9,
+             label=r"$\sigma_{xz}$" + (" (imposed)" if imposed == "stress" else " (response)"))
+    ax2.set_ylabel(stress_lbl, color="tab:orange")
+    ax2.grid(False)
+    for a, y in ((ax, d["shear_rate"]), (ax2, d["stress"])):  # zero on the scale: a constant reads as one
+        if len(y) and np.all(np.isfinite(y)):
+            a.set_ylim(min(0.0, 1.1 * float(y.min())), max(0.0, 1.1 * float(y.max())) or 1.0)
+    h1, l1 = ax.get_legend_handles_labels()
+    h2, l2 = ax2.get_legend_handles_labels()
+    ax.legend(h1 + h2, l1 + l2, loc="best")
+    ax.set_title(f"flow history ({d['protocol']}, {imposed} control)")
+
+    ax = axes[0, 2]
+    P = d["degree_distribution"]
+    z = np.arange(len(P))
+    ax.semilogy(z, np.where(P > 0, P, np.nan), "o-", color="black")
+    ax.set_xlim(-0.5, max(len(P) - 0.5, 1.5))
+    ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
+    ax.set_xlabel(r"$Z_i$ (frictional contacts of a particle)")
+    ax.set_ylabel(r"$P(Z_i)$")
+    ax.set_title(f"over the window ({d['frames_averaged']} frames)")
+
+    for ax, key, lbl in ((axes[1, 0], "Z", r"$Z$ (frictional contacts / particle)"),
+                         (axes[1, 1], "n", r"$n$ (fraction in the network)")):
+        _window(ax, d)
+        ax.plot(d["net_strain"], d[key], "-", color="black", lw=0.9, label="per frame")
+        ax.axhline(d["mean"][key], color="tab:red", ls="--", lw=1, label=f"mean {d['mean'][key]:.3g} over the window")
+        ax.set_xlabel(strain_lbl)
+        ax.set_ylabel(lbl)
+        ax.legend(loc="best")
+
+    ax = axes[1, 2]
+    _window(ax, d)
+    fk = d["f_k"]
+    for k in range(fk.shape[1]):
+        ax.plot(d["net_strain"], fk[:, k], "-", lw=0.9, color=K_COLORS.get(k, f"C{k}"),
+                label=f"k = {k}" + (" (outside the LCC)" if k == 0 else ""))
+    ax.set_xlabel(strain_lbl)
+    ax.set_ylabel(r"$f_k$ (fraction with coreness k)")
+    ax.set_ylim(-0.02, 1.02)
+    ax.legend(loc="best", ncol=2)
+
+    if osc:
+        cmap = plt.get_cmap("viridis")
+        loops = d["lissajous"]
+        for j, (key, xl) in enumerate((("gamma", r"$\gamma/\gamma_0$"), ("rate", r"$\dot\gamma/\dot\gamma_0$"))):
+            ax = axes[2, j]
+            for i, c in enumerate(loops):
+                ax.plot(c[key], c["stress"], "-", color=cmap(i / max(len(loops) - 1, 1)),
+                        label=f"cycle ending at γ = {d['strain'][c['samples'][1] - 1]:.3g}")
+            ax.set_xlabel(xl)
+            ax.set_ylabel(r"$\sigma/\sigma_0$")
+            ax.set_title("elastic Lissajous" if key == "gamma" else "viscous Lissajous")
+            ax.set_aspect("equal", adjustable="datalim")
+            if loops:
+                ax.legend(loc="upper left", fontsize=7)
+        ax = axes[2, 2]
+        o = d["oscillatory"]
+        cyc = o.get("cycle", np.arange(len(o.get("storage_modulus", []))))
+        for key, lbl, col in (("storage_modulus", r"$G'$", "tab:blue"), ("loss_modulus", r"$G''$", "tab:red")):
+            if key in o:
+                ax.plot(cyc, o[key], "o-", color=col, label=lbl)
+        ax.set_xlabel("cycle")
+        ax.set_ylabel(r"moduli [$F_{%s}/(6\pi a^2)$]" % unit.upper())
+        ax.legend(loc="best")
+
+    seed = f", seed {d['seed']}" if d["seed"] is not None else ""
+    state = "" if d["complete"] else " — INCOMPLETE (running or interrupted)"
+    fig.suptitle(f"{d['path'].name}: N = {d['N']}, φ = {d['phi']:g}{seed}, strain 0–{float(d['strain'].max()):.3g}, "
+                 f"{win}{state}", fontsize=9, color="black" if d["complete"] else "tab:red")
+    tidy_log_axes(fig)
+    return fig
+
+
+def plot_run(path: str | Path, out: str | Path | None = None, formats=("png", "pdf"), dpi: int = 100,
+             discard: float | None = None):
+    """The figure sheet of run file ``path``; with ``out`` (a folder) also written there as
+    ``<run name>.png`` / ``.pdf``. Returns ``(figure, files)``."""
+    if not Path(path).exists():
+        raise InputFileError(f"run file {path} does not exist")
+    with plt.rc_context({**STYLE, "figure.constrained_layout.use": True}):
+        try:
+            d = run_sheet_data(path, discard)
+        except ValueError as exc:  # load_point: no frames yet
+            raise InputFileError(str(exc)) from None
+        fig = draw_run_sheet(d)
+        files = []
+        if out is not None:
+            out = Path(out)
+            out.mkdir(parents=True, exist_ok=True)
+            for fmt in formats:
+                f = out / f"{Path(path).stem}.{fmt}"
+                fig.savefig(f, dpi=dpi)
+                files.append(f)
+    return fig, files

@@ -1,0 +1,112 @@
+"""``shearnet plot`` / ``shearnet.plots.plot_run``: the single-run sheet.
+
+A simulated run (N = 40, strain 0.05) for the steady panels; a synthetic oscillatory file
+(σ = σ₀ sin(ωt + δ) against γ = γ₀ sin ωt, 100 samples per cycle) for the Lissajous curves,
+whose normalised elastic loop must enclose π sin δ.
+"""
+from __future__ import annotations
+
+import h5py
+import numpy as np
+import pytest
+
+pytest.importorskip("matplotlib")
+
+from shearnet.cli import main as cli  # noqa: E402
+from shearnet.config import default_config, merge  # noqa: E402
+from shearnet.io.hdf5 import RunWriter  # noqa: E402
+from shearnet.io.sample import FrameSample, RheologySample  # noqa: E402
+from shearnet.plots import plot_run  # noqa: E402
+from shearnet.plots.run import loop_area, run_sheet_data  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def sim(tmp_path_factory):
+    from shearnet.runner import run_config
+
+    cfg = merge(default_config(), {"system": {"N": 40, "phi": 0.6, "seed": 3}, "flow": {"rate": 1.0, "unit": "cl"},
+                                   "contact": {"model": "critical_load", "mu": 1.0, "kn": "50000h", "kt": "25000h"},
+                                   "run": {"strain": 0.05, "sample_interval": 0.005, "frame_interval": 0.005},
+                                   "analysis": {"network": True}})
+    h5 = tmp_path_factory.mktemp("sheet") / "sim.h5"
+    run_config(cfg, h5)
+    return h5
+
+
+def test_sheet_numbers_are_the_run_file(sim):
+    d = run_sheet_data(sim, discard=0.02)
+    with h5py.File(sim, "r") as f:
+        strain = f["rheology/strain"][()]
+        eta = f["rheology/viscosity"][()]
+        Z = f["analysis/Z"][()]
+        fstrain = f["analysis/strain"][()]
+        fk = f["analysis/f_k"][()]
+    assert d["N"] == 40 and d["phi"] == pytest.approx(0.6) and d["seed"] == 3 and d["complete"]
+    assert np.array_equal(d["viscosity"], eta) and np.array_equal(d["Z"], Z)
+    assert d["mean"]["viscosity"] == pytest.approx(eta[strain >= 0.02 - 1e-12].mean())
+    win = fstrain >= 0.02 - 1e-12
+    assert d["frames_averaged"] == win.sum() == 7
+    assert d["mean"]["Z"] == pytest.approx(Z[win].mean())
+    P = d["degree_distribution"]  # normalised by N T; its first moment is the window's <Z>
+    assert P.sum() == pytest.approx(1.0) and (np.arange(len(P)) * P).sum() == pytest.approx(Z[win].mean())
+    assert np.allclose(d["f_k"].sum(axis=1), 1.0) and np.array_equal(d["f_k"], fk)
+    assert d["oscillatory"] is None
+
+
+def test_plot_run_writes_png_and_pdf(sim, tmp_path, capsys):
+    fig, files = plot_run(sim, tmp_path / "a")
+    assert [f.name for f in files] == ["sim.png", "sim.pdf"] and all(f.stat().st_size > 5000 for f in files)
+    assert len([ax for ax in fig.axes if ax.get_label() != "<colorbar>"]) == 7  # 6 panels + the twin axis
+    title = fig._suptitle.get_text()
+    assert "N = 40" in title and "φ = 0.6" in title and "seed 3" in title and "γ ≥" in title
+    assert cli(["plot", str(sim), "--out", str(tmp_path / "b"), "--formats", "png"]) == 0
+    assert (tmp_path / "b" / "sim.png").exists() and not (tmp_path / "b" / "sim.pdf").exists()
+    capsys.readouterr()
+    for args, msg in (([str(tmp_path / "none.h5")], "does not exist"),
+                      ([str(sim), "--formats", "gif"], "unsupported")):
+        assert cli(["plot", *args]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("shearnet plot: error:") and msg in err and "\n" not in err
+
+
+@pytest.fixture(scope="module")
+def oscillatory(tmp_path_factory):
+    """5 cycles, ω = 2π/T₀ with T₀ = 2, γ₀ = 0.1, phase δ = 30°; G′, G″ per cycle."""
+    path = tmp_path_factory.mktemp("osc") / "osc.h5"
+    T0, gamma0, delta, n = 2.0, 0.1, np.pi / 6, 100
+    w = 2 * np.pi / T0
+    t = np.arange(5 * n + 1) * T0 / n
+    rng = np.random.default_rng(1)
+    with RunWriter(path, config=merge(default_config(), {}), radius=np.ones(8), box=(5.0, 5.0, 5.0), phi=0.3,
+                   force_unit="cl", rate_in_force_units=gamma0 * w, flush_interval=None) as wr:
+        for k, tk in enumerate(t):
+            rate = gamma0 * w * np.cos(w * tk)
+            stress = 3.0 * np.sin(w * tk + delta) + 7.0  # an offset the normalisation must remove
+            wr.append_rheology(RheologySample(strain=gamma0 * w * tk, time=tk, shear_rate=rate, viscosity=1.0,
+                                              stress=np.array([0, 0, stress, 0, 0, 0.0])))
+            if k % 50 == 0:
+                wr.append_frame(FrameSample(strain=gamma0 * w * tk, time=tk, shear_rate=rate, le_offset=0.0,
+                                            positions=rng.random((8, 3)) * 5.0,
+                                            particle_stress={"total": np.zeros((8, 6))}))
+    with h5py.File(path, "a") as f:
+        g = f.create_group("oscillatory")
+        g["cycle"] = np.arange(1, 6)
+        g["storage_modulus"] = np.full(5, 3.0 / gamma0 * np.cos(delta))
+        g["loss_modulus"] = np.full(5, 3.0 / gamma0 * np.sin(delta))
+    return path, delta
+
+
+def test_lissajous_loops(oscillatory, tmp_path):
+    path, delta = oscillatory
+    d = run_sheet_data(path, discard=0.0)
+    loops = d["lissajous"]
+    assert len(loops) == 3  # the last three full cycles (maximum of γ to maximum)
+    for c in loops:
+        assert len(c["gamma"]) in (100, 101)  # one period (and its closing sample when the turn is sampled late)
+        assert np.max(np.abs(c["gamma"])) == pytest.approx(1.0) and np.max(np.abs(c["stress"])) == pytest.approx(1.0)
+        # elastic loop: area π sin δ (dissipated energy); viscous loop: π cos δ
+        assert loop_area(c["gamma"], c["stress"]) == pytest.approx(np.pi * np.sin(delta), rel=2e-3)
+        assert loop_area(c["rate"], c["stress"]) == pytest.approx(np.pi * np.cos(delta), rel=2e-3)
+    fig, files = plot_run(path, tmp_path, formats=("png",), discard=0.0)
+    assert len([ax for ax in fig.axes]) == 10  # 9 panels + the twin axis
+    assert files[0].stat().st_size > 5000

@@ -10,9 +10,10 @@ from ..errors import ConfigError
 def add_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "figures", help="draw the paper's figures from a sweep folder",
-        description="Figures 1-19 of the k-core paper (and a 3-D snapshot coloured by coreness) from the "
-                    "points of a sweep folder; finished points and the flushed data of running ones "
-                    "(labelled as partial).")
+        description="Figures 1-19 of the k-core paper (Figs. 10-11 as 3-D snapshots coloured by coreness) "
+                    "from the points of a sweep folder, and FIGDIR/captions.md (every figure, or why it was "
+                    "skipped, with N, phi, seeds and the averaging window); finished points and the flushed "
+                    "data of running ones (labelled as partial).")
     p.add_argument("sweep_dir", help="output folder of `shearnet sweep` (with index.json)")
     p.add_argument("--out", required=True, help="folder for the figures")
     p.add_argument("--formats", default="png,pdf", help="comma-separated formats (default png,pdf)")

@@ -358,22 +358,51 @@ def pick_core_stress_points(sd: SweepData) -> dict[str, dict[float, PointData]]:
     return out
 
 
-# ------------------------------------------------------------------ snapshot (Figs. 10-11)
-def snapshot(sd: SweepData) -> dict[str, Any]:
-    """The frame with the largest 3-core (else largest max coreness) of the point with the
-    largest mean 3-core fraction: positions, radii, coreness, box."""
+# ------------------------------------------------------------------ snapshots (Figs. 10-11)
+def snapshot(sd: SweepData, k: int = 3) -> dict[str, Any]:
+    """The frame (after the transient) whose largest coreness is exactly ``k`` and whose
+    k-core is the largest, over all points: positions, radii, coreness, box (paper Fig. 10 is
+    such a frame with k = 2, Fig. 11 with k = 3). ConfigError if no frame has max coreness k."""
     from ..io.hdf5 import open_run
 
-    best = max(sd.points, key=lambda p: (float(p.net.core_fraction[p.fsel][:, -1].mean()) if p.net.kmax >= 1 else 0.0,
-                                         p.net.kmax, p.rate))
-    f = np.nonzero(best.fsel)[0]
-    score = best.net.core_fraction[f][:, best.net.kmax] + best.net.max_coreness[f]
-    t = int(f[np.argmax(score)])
-    with open_run(best.path, live=True) as rd:
-        fr = rd.frame(t)
-        pos, rad, box = np.asarray(fr.positions), rd.radius, rd.box
-    return {"positions": pos, "radii": rad, "coreness": best.net.coreness[t], "box": box,
-            "strain": float(best.net.strain[t]), "phi": best.phi, "rate": best.rate, "frame": t}
+    best, score = None, -1.0
+    for p in sd.points:
+        if p.net.kmax < k:
+            continue
+        f = np.nonzero(p.fsel & (p.net.max_coreness == k))[0]
+        if len(f):
+            i = f[np.argmax(p.net.core_fraction[f, k])]
+            if p.net.core_fraction[i, k] > score:
+                best, score = (p, int(i)), float(p.net.core_fraction[i, k])
+    if best is None:
+        raise ConfigError(f"no frame after the transient has maximum coreness {k}")
+    p, t = best
+    with open_run(p.path, live=True) as rd:
+        pos, rad, box = np.asarray(rd.frame(t).positions), rd.radius, rd.box
+    return {"positions": pos, "radii": rad, "coreness": p.net.coreness[t], "box": box, "k": k,
+            "strain": float(p.net.strain[t]), "phi": p.phi, "rate": p.rate, "frame": t, "core_fraction": score}
+
+
+# ------------------------------------------------------------------ what every figure states
+def describe(sd: SweepData) -> str:
+    """N, φ, seeds and the averaging window of the loaded points, for every figure's footer
+    and caption: e.g. ``N = 500; φ = 0.54, 0.56; 1 seed per point (seed 1); averages over
+    strain ≥ 1 of runs to 3–6 (200–500 frames per point)``."""
+    Ns = sorted({p.N for p in sd.points})
+    seeds = sorted({r.get("seed") for r in sd.rows if r.get("seed") is not None})
+    per = {}
+    for p, r in zip(sd.points, sd.rows):
+        per.setdefault((key(p.phi), p.rate), set()).add(r.get("seed"))
+    nseed = sorted({len(v) for v in per.values()})
+    ends = [float(p.strain.max()) for p in sd.points if len(p.strain)]
+    disc = sorted({round(p.discard, 6) for p in sd.points})
+    frames = [int(p.fsel.sum()) for p in sd.points]
+    rng = (lambda a: f"{min(a):g}" if min(a) == max(a) else f"{min(a):g}–{max(a):g}")
+    seed_txt = (f"{rng(nseed)} seed{'s' if max(nseed) > 1 else ''} per point"
+                + (f" (seed {', '.join(str(x) for x in seeds)})" if len(seeds) <= 4 else ""))
+    return (f"N = {', '.join(str(n) for n in Ns)}; φ = {', '.join(f'{x:g}' for x in sd.phis)}; {seed_txt}; "
+            f"averages over strain ≥ {rng(disc)} of runs to {rng([round(e, 2) for e in ends])} "
+            f"({rng(frames)} frames per point)")
 
 
 # ------------------------------------------------------------------ small CSV of per-point averages

@@ -8,6 +8,7 @@ and core-averaged stress σ̄^k in F_CL·a/(6π); lengths as fractions of the bo
 from __future__ import annotations
 
 import math
+import textwrap
 from pathlib import Path
 from typing import Callable
 
@@ -24,7 +25,9 @@ RATE = r"$\dot\gamma$  [$F_{CL}/(6\pi\eta_0 a^2)$]"
 STRESS = r"$\sigma_{xz}$  [$F_{CL}/(6\pi a^2)$]"
 CORESTRESS = r"$\bar\sigma^k$  [$F_{CL}\,a/(6\pi)$]"
 PHI_COLORS = {0.54: "black", 0.55: "tab:blue", 0.555: "tab:green", 0.56: "tab:red"}
-K_COLORS = {0: "0.55", 1: "black", 2: "tab:blue", 3: "tab:red", 4: "tab:purple"}
+#: coreness colours (Paul Tol's "bright" scheme, told apart with colour-vision deficiencies):
+#: k = 0 light grey (outside the network), 1 green, 2 blue, 3 red, 4 purple
+K_COLORS = {0: "#BBBBBB", 1: "#228833", 2: "#4477AA", 3: "#EE6677", 4: "#AA3377"}
 STYLE = {"figure.dpi": 100, "savefig.dpi": 100, "font.size": 9, "axes.titlesize": 9, "axes.labelsize": 9,
          "legend.fontsize": 8, "lines.markersize": 4.5, "lines.linewidth": 1.2, "axes.grid": True,
          "grid.alpha": 0.25, "figure.constrained_layout.use": True}
@@ -38,12 +41,13 @@ def phi_color(phi: float) -> str:
 
 
 def _label(fig, sd) -> None:
+    """Every figure states N, φ, the seeds and the averaging window (footer), and carries the
+    red PARTIAL DATA note while the sweep is incomplete."""
+    w = max(40, int(fig.get_figwidth() * 16))
+    fig.supxlabel("\n".join(textwrap.wrap(D.describe(sd), w)), fontsize=6.5, color="0.35")
     note = sd.note()
     if not note:
         return
-    import textwrap
-
-    w = max(40, int(fig.get_figwidth() * 16))
     note = "\n".join(textwrap.wrap(note, w))
     st = fig._suptitle  # the note goes into the (constrained-layout managed) suptitle
     if st is not None and st.get_text():
@@ -273,17 +277,21 @@ def fig14_fk_vs_Z(sd):
 
 def fig15_f3_rate_vs_Z(sd):
     zc = D.z_conditioned_by_phi(sd)
-    fig, ax = plt.subplots(figsize=(4.4, 3.4))
+    fig, ax = plt.subplots(figsize=(4.8, 3.9))
     ax2 = ax.twinx()
     for phi, d in zc.items():
         ok = d["count"] >= 3
         f3 = d["core_fraction"][:, 3] if d["core_fraction"].shape[1] > 3 else np.zeros(len(d["Z"]))
         ax.plot(d["Z"][ok], f3[ok], "o-", color=phi_color(phi), label=f"$f_3^Z$, φ = {phi:g}")
         ax2.plot(d["Z"][ok], d["rate"][ok], "s--", color=phi_color(phi), mfc="white", label=f"γ̇^Z, φ = {phi:g}")
-    ax.set_xlabel(r"$Z$")
-    ax.set_ylabel(r"$f_3^Z$ (filled)")
-    ax2.set_ylabel(r"$\dot\gamma^Z$ (open)  [$F_{CL}/(6\pi\eta_0 a^2)$]")
-    ax.legend(loc="upper left")
+    ax.set_xlabel(r"$Z$ (instantaneous mean degree)")
+    ax.set_ylabel(r"$f_3^Z$ (filled circles)")
+    ax2.set_ylabel(r"$\dot\gamma^Z$ (open squares)  [$F_{CL}/(6\pi\eta_0 a^2)$]")
+    ax2.set_yscale("log")
+    ax2.grid(False)
+    h1, l1 = ax.get_legend_handles_labels()
+    h2, l2 = ax2.get_legend_handles_labels()
+    ax.legend(h1 + h2, l1 + l2, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2, fontsize=7)
     ax.grid(True)
     _label(fig, sd)
     return fig
@@ -316,28 +324,29 @@ def _core_stress(sd, which: str, title: str):
     picks = D.pick_core_stress_points(sd)[which]
     if not picks:
         return None
-    fig, axes = plt.subplots(len(picks), 2, figsize=(7.0, 2.6 * len(picks)), squeeze=False)
+    fig, axes = plt.subplots(len(picks), 2, figsize=(8.2, 2.7 * len(picks)), squeeze=False)
     for i, (phi, p) in enumerate(picks.items()):
         cs = D.core_stress_series(p)
         ax = axes[i, 0]
-        ax.semilogy(cs["strain"], np.where(cs["total"] > 0, cs["total"], np.nan), "-", color="0.3", lw=0.8,
-                    label="system Σσ_i")
+        ax.semilogy(cs["strain"], np.where(cs["total"] > 0, cs["total"], np.nan), "-", color="black", lw=0.8)
         for k, v in cs["series"].items():
-            ax.semilogy(cs["strain"], np.where(v > 0, v, np.nan), ".", ms=2, color=K_COLORS.get(k, "k"),
-                        label=f"k = {k}")
+            ax.semilogy(cs["strain"], np.where(v > 0, v, np.nan), ".", ms=2.5, color=K_COLORS.get(k, "k"))
         ax.set_xlabel(r"strain $\gamma$")
         ax.set_ylabel(CORESTRESS)
-        ax.set_title(f"φ = {phi:g}, γ̇ = {p.rate:g}")
-        ax.legend(fontsize=6, markerscale=3, ncol=2)
+        ax.set_title(f"φ = {phi:g}, γ̇ = {p.rate:g}: time series")
         ax = axes[i, 1]
         e = cs["edges"]
         c = np.sqrt(e[1:] * e[:-1])
-        ax.semilogx(c, cs["P"]["total"], "-", color="0.3", label="system")
+        handles = ax.semilogx(c, cs["P"]["total"], "-", color="black",
+                              label=r"system $\sum_i \sigma_i^{xz}$ (all particles)")
         for k in cs["series"]:
-            ax.semilogx(c, cs["P"][k], "o-", ms=3, color=K_COLORS.get(k, "k"), label=f"k = {k}")
+            handles += ax.semilogx(c, cs["P"][k], "o-", ms=3, color=K_COLORS.get(k, "k"),
+                                   label=rf"$\bar\sigma^{k}$, coreness {k}" + (" (outside the LCC)" if k == 0 else ""))
         ax.set_xlabel(CORESTRESS)
-        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.set_ylabel(r"$P(\bar\sigma^k)$ per decade")
+        ax.set_title("distributions (area = fraction of time present)")
+        ax.legend(handles=handles, loc="center left", bbox_to_anchor=(1.02, 0.5), fontsize=7,
+                  title="both panels", title_fontsize=7)
     fig.suptitle(title)
     _label(fig, sd)
     return fig
@@ -355,30 +364,48 @@ def fig19_core_stress_first_3core(sd):
     return _core_stress(sd, "first_3core", "Core-averaged stress at the first 3-core")
 
 
-def fig10_snapshot(sd):
-    s = D.snapshot(sd)
-    fig = plt.figure(figsize=(7.2, 3.4))
-    pos, cor, rad = s["positions"], s["coreness"], s["radii"]
+def _snapshot(sd, k: int):
+    """Paper Figs. 10-11: one frame whose largest coreness is k; all particles, the frictional
+    network (the LCC) and the k-core, coloured by coreness."""
+    s = D.snapshot(sd, k)
+    fig = plt.figure(figsize=(9.6, 3.9), layout="none")
+    pos, cor, rad, box = s["positions"], s["coreness"], s["radii"], s["box"]
+    cols = np.array([K_COLORS.get(int(c), "k") for c in cor], dtype=object)
     for j, (sel, ttl) in enumerate(((np.ones(len(cor), bool), "all particles"),
                                     (cor >= 1, "frictional network (LCC)"),
-                                    (cor >= max(int(cor.max()), 1), f"{max(int(cor.max()), 1)}-core"))):
+                                    (cor >= k, f"{k}-core only"))):
         ax = fig.add_subplot(1, 3, j + 1, projection="3d")
-        cols = np.array([K_COLORS.get(int(k), "k") for k in cor], dtype=object)
-        ax.scatter(pos[sel, 0], pos[sel, 1], pos[sel, 2], s=(rad[sel] * 9) ** 2 / 4, c=list(cols[sel]),
-                   alpha=0.8 if j else 0.5, edgecolors="none")
-        ax.set_xlim(0, s["box"][0])
-        ax.set_ylim(0, s["box"][1])
-        ax.set_zlim(0, s["box"][2])
-        ax.set_xlabel("x / a (flow)", fontsize=7)
-        ax.set_ylabel("y / a", fontsize=7)
-        ax.set_zlabel("z / a (gradient)", fontsize=7)
-        ax.tick_params(labelsize=6)
-        ax.set_title(ttl)
-    handles = [plt.Line2D([], [], marker="o", ls="", color=K_COLORS[k], label=f"coreness {k}") for k in range(4)]
-    fig.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, 0.04), ncol=4, fontsize=7)
-    fig.suptitle(f"φ = {s['phi']:g}, γ̇ = {s['rate']:g}, strain {s['strain']:.2f}: coloured by coreness")
-    _label(fig, sd)
+        # markers at about half the spheres' diameter on the ~3 in (216 pt) panel: the inside stays visible
+        size = (0.3 * 216 * 2 * rad[sel] / float(np.max(box))) ** 2
+        ax.scatter(pos[sel, 0], pos[sel, 1], pos[sel, 2], s=size, c=list(cols[sel]),
+                   alpha=0.85, edgecolors="0.3" if j else "none", linewidths=0.2, depthshade=False)
+        ax.set_xlim(0, box[0])
+        ax.set_ylim(0, box[1])
+        ax.set_zlim(0, box[2])
+        ax.set_box_aspect(tuple(box))
+        ax.set_xlabel("x / a  (flow)", fontsize=7, labelpad=-6)
+        ax.set_ylabel("y / a  (vorticity)", fontsize=7, labelpad=-6)
+        ax.set_zlabel("z / a  (gradient)", fontsize=7, labelpad=-6)
+        ax.tick_params(labelsize=5.5, pad=-2)
+        ax.set_title(f"{ttl}: {int(sel.sum())} particles", fontsize=8, pad=0)
+    fig.subplots_adjust(left=0.0, right=0.97, bottom=0.2, top=0.86, wspace=0.12)
+    handles = [plt.Line2D([], [], marker="o", ls="", ms=7, color=K_COLORS[c],
+                          label=f"coreness {c}" + (" (not in the LCC)" if c == 0 else "")) for c in range(k + 1)]
+    fig.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, 0.07), ncol=k + 1, fontsize=7)
+    fig.suptitle(f"φ = {s['phi']:g}, γ̇ = {s['rate']:g}, strain {s['strain']:.2f}: a frame with maximum "
+                 f"coreness {k} ({100 * s['core_fraction']:.0f} % of the particles in the {k}-core)", fontsize=9)
+    fig.text(0.5, 0.01, "\n".join(textwrap.wrap(D.describe(sd), 150)), ha="center", fontsize=6.5, color="0.35")
+    if sd.note():
+        fig.text(0.5, 0.93, sd.note(), ha="center", fontsize=7, color="tab:red")
     return fig
+
+
+def fig10_snapshot(sd):
+    return _snapshot(sd, 2)
+
+
+def fig11_snapshot(sd):
+    return _snapshot(sd, 3)
 
 
 FIGURES: dict[str, Callable] = {
@@ -391,7 +418,8 @@ FIGURES: dict[str, Callable] = {
     "fig07_lcc_size": fig07_lcc_size,
     "fig08_lcc_extent": fig08_lcc_extent,
     "fig09_f_s_vs_Z": fig09_f_s_vs_Z,
-    "fig10_snapshot_coreness": fig10_snapshot,
+    "fig10_snapshot_2core": fig10_snapshot,
+    "fig11_snapshot_3core": fig11_snapshot,
     "fig12_fk_vs_rate": fig12_fk_vs_rate,
     "fig13_fk_distribution": fig13_fk_distribution,
     "fig14_fk_vs_Z": fig14_fk_vs_Z,
@@ -403,10 +431,55 @@ FIGURES: dict[str, Callable] = {
 }
 
 
+#: one-line captions (the paper's figure and what is drawn); make_figures writes them with the
+#: data description of :func:`~shearnet.plots.data.describe` to FIGDIR/captions.md
+CAPTIONS = {
+    "fig01_degree_distribution": "Fig. 1: P(Z_i), the distribution of frictional contacts per particle, one curve per shear rate, one panel per φ.",
+    "fig02_n_Z_viscosity": "Fig. 2: ⟨n⟩ (fraction of particles in the frictional network), ⟨Z⟩ and η_r against γ̇ (error bars: block standard errors).",
+    "fig03_n_distribution": "Fig. 3: temporal distribution P(n) per rate: colour map against γ̇ (top) and curves (bottom; bimodal ones marked).",
+    "fig04_Z_distribution": "Fig. 4: temporal distribution P(Z) per rate, as Fig. 3.",
+    "fig05_Z_vs_stress": "Fig. 5: instantaneous Z against σ_xz, every frame of every rate; dotted: the paper's Z_c = 0.28.",
+    "fig06_Z_net": "Fig. 6: ⟨Z_net⟩ = ⟨Z/n⟩ and η_r against γ̇.",
+    "fig07_lcc_size": "Fig. 7: largest cluster (LCC) size over N and over the network size nN against γ̇.",
+    "fig08_lcc_extent": "Fig. 8: LCC size and its extent along flow x, vorticity y and gradient z (fractions of the box) against γ̇.",
+    "fig09_f_s_vs_Z": "Fig. 9: Z-binned LCC fraction f, Molloy–Reed s and γ̇; dashed: paper Z_c = 0.28, dotted: divergence of s.",
+    "fig10_snapshot_2core": "Fig. 10: a frame whose largest coreness is 2 (the largest such 2-core): all particles, the frictional network (LCC), the 2-core.",
+    "fig11_snapshot_3core": "Fig. 11: a frame whose largest coreness is 3 (the largest such 3-core): all particles, the frictional network (LCC), the 3-core.",
+    "fig12_fk_vs_rate": "Fig. 12: ⟨f_k⟩ (fraction with coreness k within the LCC, k = 1, 2, 3) and η_r against γ̇.",
+    "fig13_fk_distribution": "Fig. 13: P(f_2), P(f_3) at the highest rate of each φ (integral = fraction of time the shell exists).",
+    "fig14_fk_vs_Z": "Fig. 14: Z-conditioned shell occupancy f_k^Z, all rates of a φ together.",
+    "fig15_f3_rate_vs_Z": "Fig. 15: Z-conditioned 3-core fraction f_3^Z (left axis) and rate γ̇^Z (right axis).",
+    "fig16_f3_chi": "Fig. 16: ⟨f_3⟩ and χ_σ = ∂σ/∂γ̇ against γ̇; ringed: the first rate with a 3-core.",
+    "fig17_core_stress_onset": "Fig. 17: core-averaged stress σ̄^k(γ) and P(σ̄^k) at the onset of thickening (lowest rate with a 2-shell in ≥ 1 % of the frames).",
+    "fig18_core_stress_below_3core": "Fig. 18: as Fig. 17, one rate below the first 3-core.",
+    "fig19_core_stress_first_3core": "Fig. 19: as Fig. 17, at the first 3-core.",
+}
+
+
+def write_captions(sd, done: dict, out: Path) -> Path:
+    """FIGDIR/captions.md: every figure written (or why not) with its caption and the data it shows."""
+    lines = ["# Figures", "", f"Data: {sd.name} — {D.describe(sd)}.", ""]
+    if sd.note():
+        lines += [f"**{sd.note()}**", ""]
+    lines += ["Units: γ̇ in F_CL/(6πη₀a²), σ in F_CL/(6πa²), σ̄^k in F_CL·a/(6π).", ""]
+    f = out / "captions.md"
+    entries = {}
+    if f.exists():  # a call with --only keeps the captions of the figures it did not draw
+        for ln in f.read_text().splitlines():
+            if ln.startswith("* `"):
+                entries[ln[3:ln.index("`", 3)]] = ln
+    for name, res in done.items():
+        entries[name] = f"* `{name}`: {CAPTIONS.get(name, '')}" + ("" if isinstance(res, list) else f" — *{res}*")
+    lines += [entries[n] for n in FIGURES if n in entries]
+    f.write_text("\n".join(lines) + "\n")
+    return f
+
+
 def tidy_log_axes(fig) -> None:
     """Enough labelled ticks on every log axis: at 1, 2 and 5 × 10^n when it spans less
-    than 2.5 decades (a 20–600 axis reads 20, 50, 100, 200, 500), every decade up to 6,
-    matplotlib's choice beyond; minor ticks unlabelled."""
+    than 2.5 decades (a 20–600 axis reads 20, 50, 100, 200, 500), at every 1…9 × 10^n when
+    even that gives fewer than three, every decade up to 6 decades, matplotlib's choice
+    beyond; minor ticks unlabelled."""
     for ax in fig.axes:
         for axis, scale, lim in ((ax.xaxis, ax.get_xscale(), ax.get_xlim()), (ax.yaxis, ax.get_yscale(), ax.get_ylim())):
             lo, hi = sorted(lim)
@@ -414,7 +487,13 @@ def tidy_log_axes(fig) -> None:
                 continue
             decades = math.log10(hi / lo)
             if decades < 2.5:
-                axis.set_major_locator(matplotlib.ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+                for subs in ((1.0, 2.0, 5.0), tuple(float(m) for m in range(1, 10))):
+                    loc = matplotlib.ticker.LogLocator(base=10, subs=subs)
+                    if sum(lo <= v <= hi for v in loc.tick_values(lo, hi)) >= 3:
+                        break
+                else:
+                    continue  # a sliver of a decade: matplotlib labels it itself
+                axis.set_major_locator(loc)
                 axis.set_major_formatter(matplotlib.ticker.FuncFormatter(_tick_label))
             elif decades <= 6:
                 axis.set_major_locator(matplotlib.ticker.LogLocator(base=10, subs=(1.0,), numticks=12))
@@ -467,4 +546,5 @@ def make_figures(sd, out: str | Path, formats=("png", "pdf"), only: list[str] | 
             finally:
                 plt.close(fig)
             done[name] = files
+    write_captions(sd, done, out)
     return done

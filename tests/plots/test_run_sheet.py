@@ -1,6 +1,6 @@
 """``shearnet plot`` / ``shearnet.plots.plot_run``: the single-run sheet.
 
-A simulated run (N = 40, strain 0.05) for the steady panels; a synthetic oscillatory file
+A simulated run (N = 40, strain 0.05, ``sim`` in conftest.py) for the steady panels; a synthetic oscillatory file
 (σ = σ₀ sin(ωt + δ) against γ = γ₀ sin ωt, 100 samples per cycle) for the Lissajous curves,
 whose normalised elastic loop must enclose π sin δ.
 """
@@ -18,19 +18,6 @@ from shearnet.io.hdf5 import RunWriter  # noqa: E402
 from shearnet.io.sample import FrameSample, RheologySample  # noqa: E402
 from shearnet.plots import plot_run  # noqa: E402
 from shearnet.plots.run import loop_area, run_sheet_data  # noqa: E402
-
-
-@pytest.fixture(scope="module")
-def sim(tmp_path_factory):
-    from shearnet.runner import run_config
-
-    cfg = merge(default_config(), {"system": {"N": 40, "phi": 0.6, "seed": 3}, "flow": {"rate": 1.0, "unit": "cl"},
-                                   "contact": {"model": "critical_load", "mu": 1.0, "kn": "50000h", "kt": "25000h"},
-                                   "run": {"strain": 0.05, "sample_interval": 0.005, "frame_interval": 0.005},
-                                   "analysis": {"network": True}})
-    h5 = tmp_path_factory.mktemp("sheet") / "sim.h5"
-    run_config(cfg, h5)
-    return h5
 
 
 def test_sheet_numbers_are_the_run_file(sim):

@@ -206,7 +206,12 @@ def test_figures_are_written(sweep, sd, tmp_path):
     done = make_figures(sd, tmp_path / "figs", formats=("png",), dpi=40)
     assert set(done) == set(FIGURES)
     written = [n for n, v in done.items() if isinstance(v, list)]
-    assert len(written) >= len(FIGURES) - 2, done  # 17-19 may lack a suitable point in a tiny sweep
+    skipped = {n: v for n, v in done.items() if not isinstance(v, list)}
+    # a tiny sweep may lack a frame with a 2- or 3-core (snapshots) or a point for 17-19: said, not silent
+    assert set(skipped) <= {"fig10_snapshot_2core", "fig11_snapshot_3core", "fig17_core_stress_onset",
+                            "fig18_core_stress_below_3core", "fig19_core_stress_first_3core"}, skipped
+    assert all(v.startswith("skipped: ") for v in skipped.values())
+    assert len(written) >= 14, done
     for n in written:
         f = tmp_path / "figs" / f"{n}.png"
         assert f.exists() and f.stat().st_size > 1000

@@ -14,7 +14,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     "from the points of a sweep folder, and FIGDIR/captions.md (every figure, or why it was "
                     "skipped, with N, phi, seeds and the averaging window); finished points and the flushed "
                     "data of running ones (labelled as partial).")
-    p.add_argument("sweep_dir", help="output folder of `shearnet sweep` (with index.json)")
+    p.add_argument("sweep_dir", nargs="?", help="output folder of `shearnet sweep` (with index.json)")
+    p.add_argument("--from-csv", metavar="POINTS.csv",
+                   help="instead of a sweep folder: the per-point averages of an earlier --csv (e.g. "
+                        "study/reduced_points.csv); draws the figures of averages only (fig02, 06, 07, 08, 12)")
     p.add_argument("--out", required=True, help="folder for the figures")
     p.add_argument("--formats", default="png,pdf", help="comma-separated formats (default png,pdf)")
     p.add_argument("--dpi", type=int, default=100)
@@ -39,11 +42,18 @@ def parse_formats(text: str) -> tuple[str, ...]:
 
 
 def _main(args) -> int:
-    from .data import load_sweep_dir, write_points_csv
+    from .data import load_points_csv, load_sweep_dir, write_points_csv
     from .figures import make_figures
 
     fmts = parse_formats(args.formats)
-    sd = load_sweep_dir(args.sweep_dir, discard=args.discard_strain, min_frames=args.min_frames)
+    if (args.sweep_dir is None) == (args.from_csv is None):
+        raise ConfigError("give a sweep folder (shearnet figures SWEEP_DIR) or --from-csv POINTS.csv, not both")
+    if args.from_csv:
+        if args.csv or args.discard_strain is not None:
+            raise ConfigError("--csv and --discard-strain need the run files; a points CSV is already averaged")
+        sd = load_points_csv(args.from_csv)
+    else:
+        sd = load_sweep_dir(args.sweep_dir, discard=args.discard_strain, min_frames=args.min_frames)
     print(f"{sd.name}: {len(sd.points)} points with data ({sd.n_done} of {sd.n_planned} finished)"
           + (f" - {sd.note()}" if sd.partial else ""))
     if args.csv:

@@ -388,21 +388,22 @@ def describe(sd: SweepData) -> str:
     """N, φ, seeds and the averaging window of the loaded points, for every figure's footer
     and caption: e.g. ``N = 500; φ = 0.54, 0.56; 1 seed per point (seed 1); averages over
     strain ≥ 1 of runs to 3–6 (200–500 frames per point)``."""
-    Ns = sorted({p.N for p in sd.points})
-    seeds = sorted({r.get("seed") for r in sd.rows if r.get("seed") is not None})
+    Ns = sorted({int(a["N"]) for a in sd.averages})
+    seeds = sorted({r.get("seed") for r in sd.rows if r.get("seed") not in (None, "")})
     per = {}
     for p, r in zip(sd.points, sd.rows):
         per.setdefault((key(p.phi), p.rate), set()).add(r.get("seed"))
     nseed = sorted({len(v) for v in per.values()})
-    ends = [float(p.strain.max()) for p in sd.points if len(p.strain)]
-    disc = sorted({round(p.discard, 6) for p in sd.points})
-    frames = [int(p.fsel.sum()) for p in sd.points]
-    rng = (lambda a: f"{min(a):g}" if min(a) == max(a) else f"{min(a):g}–{max(a):g}")
+
+    def rng(a):
+        return f"{min(a):g}" if min(a) == max(a) else f"{min(a):g}–{max(a):g}"
+
     seed_txt = (f"{rng(nseed)} seed{'s' if max(nseed) > 1 else ''} per point"
-                + (f" (seed {', '.join(str(x) for x in seeds)})" if len(seeds) <= 4 else ""))
+                + (f" (seed {', '.join(str(x) for x in seeds)})" if 0 < len(seeds) <= 4 else ""))
     return (f"N = {', '.join(str(n) for n in Ns)}; φ = {', '.join(f'{x:g}' for x in sd.phis)}; {seed_txt}; "
-            f"averages over strain ≥ {rng(disc)} of runs to {rng([round(e, 2) for e in ends])} "
-            f"({rng(frames)} frames per point)")
+            f"averages over strain ≥ {rng([round(float(a['averaged_from']), 6) for a in sd.averages])} of runs to "
+            f"{rng([round(float(a['strain_end']), 2) for a in sd.averages])} "
+            f"({rng([int(a['frames']) for a in sd.averages])} frames per point)")
 
 
 # ------------------------------------------------------------------ small CSV of per-point averages
@@ -410,6 +411,50 @@ CSV_COLUMNS = ["phi", "rate", "seed", "N", "status", "complete", "strain_end", "
                "wall_per_strain", "viscosity", "viscosity_err", "stress", "stress_err", "n", "n_err", "Z", "Z_err",
                "Z_net", "lcc_fraction", "lcc_fraction_net", "lcc_extent_x", "lcc_extent_y", "lcc_extent_z",
                "molloy_reed", "f0", "f1", "f2", "f3", "core3", "presence3", "max_degree", "max_coreness_seen"]
+
+
+@dataclass
+class AveragesOnly:
+    """A point known by its per-point averages only (a row of a points CSV, no run file)."""
+
+    phi: float
+    rate: float
+    N: int
+    complete: bool
+    strain: np.ndarray  # (strain_end,): what the partial-data note quotes
+
+
+def load_points_csv(path: str | Path) -> SweepData:
+    """The points of a CSV written by :func:`write_points_csv` (``study/*_points.csv``): enough
+    for the figures of per-point averages (:data:`AVERAGE_FIGURES`), not for per-frame ones."""
+    import csv
+
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: no such points CSV")
+    with path.open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    missing = [c for c in ("phi", "rate", "N", "complete", "strain_end", "averaged_from", "frames") if rows and c not in rows[0]]
+    if not rows or missing:
+        raise ConfigError(f"{path}: not a points CSV of `shearnet figures --csv` "
+                          + (f"(missing columns {missing})" if missing else "(no rows)"))
+
+    def num(v):
+        try:
+            return float(v)
+        except ValueError:
+            return math.nan
+
+    pts, avs, meta = [], [], []
+    for r in rows:
+        a = {k: num(v) for k, v in r.items() if k not in ("status", "complete", "seed")}
+        a["complete"] = r["complete"] == "True"
+        pts.append(AveragesOnly(phi=a["phi"], rate=a["rate"], N=int(a["N"]), complete=a["complete"],
+                                strain=np.array([a["strain_end"]])))
+        avs.append(a)
+        meta.append({"seed": r.get("seed"), "status": r.get("status", "")})
+    return SweepData(out=path.parent, name=path.stem, points=pts, rows=meta, n_planned=len(rows),
+                     discard=min(a["averaged_from"] for a in avs), averages=avs, all_rows=meta)
 
 
 def write_points_csv(sd: SweepData, path: str | Path) -> Path:

@@ -70,7 +70,7 @@ def _rate_plot(ax, rate, y, phi, complete, label=True, err=None, **kw):
 
 def fig01_degree_distribution(sd):
     dd = D.degree_distributions(sd)
-    fig, axes = plt.subplots(1, len(dd), figsize=(3.4 * len(dd), 3.0), squeeze=False)
+    fig, axes = plt.subplots(1, len(dd), figsize=(4.4 * len(dd), 3.0), squeeze=False)
     for ax, (phi, d) in zip(axes[0], dd.items()):
         cmap = plt.get_cmap("viridis")
         for i, (r, P) in enumerate(zip(d["rate"], d["P"])):
@@ -80,7 +80,7 @@ def fig01_degree_distribution(sd):
         ax.set_xlabel(r"$Z_i$ (frictional contacts of a particle)")
         ax.set_ylabel(r"$P(Z_i)$")
         ax.set_title(f"φ = {phi:g}")
-        ax.legend(ncol=2)
+        ax.legend(loc="center left", bbox_to_anchor=(1.02, 0.5), fontsize=6.5)  # beside the panel: 12 rates would cover the curves
     _label(fig, sd)
     return fig
 
@@ -115,7 +115,7 @@ def fig02_growth(sd):
 
 def _temporal(sd, name, xlabel):
     td = D.temporal_distributions(sd, name)
-    fig, axes = plt.subplots(2, len(td), figsize=(3.6 * len(td), 5.6), squeeze=False)
+    fig, axes = plt.subplots(2, len(td), figsize=(4.6 * len(td), 5.6), squeeze=False)
     for j, (phi, d) in enumerate(td.items()):
         e = d["edges"]
         c = 0.5 * (e[1:] + e[:-1])
@@ -135,7 +135,7 @@ def _temporal(sd, name, xlabel):
                     label=f"γ̇ = {r:g}" + (" (bimodal)" if m >= 2 else ""))
         ax.set_xlabel(xlabel)
         ax.set_ylabel(f"P({name})")
-        ax.legend(ncol=1)
+        ax.legend(loc="center left", bbox_to_anchor=(1.02, 0.5), fontsize=6.5)
     _label(fig, sd)
     return fig
 
@@ -187,7 +187,7 @@ def fig08_lcc_extent(sd):
         ax.set_xlabel(RATE)
         ax.set_ylabel("LCC size and extent (fraction)")
         ax.set_title(f"φ = {phi:g}")
-        ax.legend()
+    fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="outside upper center", ncol=4)  # off the data
     _label(fig, sd)
     return fig
 
@@ -261,7 +261,7 @@ def fig13_fk_distribution(sd):
 
 def fig14_fk_vs_Z(sd):
     zc = D.z_conditioned_by_phi(sd)
-    fig, ax = plt.subplots(figsize=(4.4, 3.4))
+    fig, ax = plt.subplots(figsize=(5.6, 3.4))
     for phi, d in zc.items():
         ok = d["count"] >= 3
         for k in range(1, d["f_k"].shape[1]):
@@ -270,7 +270,7 @@ def fig14_fk_vs_Z(sd):
     ax.set_xlabel(r"$Z$ (instantaneous mean degree)")
     ax.set_ylabel(r"$f_k^Z$ (Z-averaged shell occupancy)")
     if ax.get_legend_handles_labels()[0]:  # a sweep without any k ≥ 1 frame has nothing to label
-        ax.legend(fontsize=6, ncol=2)
+        ax.legend(loc="center left", bbox_to_anchor=(1.02, 0.5), fontsize=6.5)
     _label(fig, sd)
     return fig
 
@@ -456,6 +456,10 @@ CAPTIONS = {
 }
 
 
+#: the figures drawn from per-point averages alone (``shearnet figures --from-csv``)
+AVERAGE_FIGURES = ("fig02_n_Z_viscosity", "fig06_Z_net", "fig07_lcc_size", "fig08_lcc_extent", "fig12_fk_vs_rate")
+
+
 def write_captions(sd, done: dict, out: Path) -> Path:
     """FIGDIR/captions.md: every figure written (or why not) with its caption and the data it shows."""
     lines = ["# Figures", "", f"Data: {sd.name} — {D.describe(sd)}.", ""]
@@ -521,6 +525,9 @@ def make_figures(sd, out: str | Path, formats=("png", "pdf"), only: list[str] | 
     with plt.rc_context(STYLE):
         for name, fn in FIGURES.items():
             if only and name not in only and not any(name.startswith(o) for o in only):
+                continue
+            if name not in AVERAGE_FIGURES and any(isinstance(p, D.AveragesOnly) for p in sd.points):
+                done[name] = "skipped: needs the run files (per-frame data); a points CSV holds per-point averages"
                 continue
             try:
                 fig = fn(sd)

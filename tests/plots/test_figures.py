@@ -113,3 +113,27 @@ def test_snapshot_frame_has_the_largest_k_core(one_point, sim):
     assert s["core_fraction"] == pytest.approx(nets.core_fraction[cand, 2].max())
     with pytest.raises(Exception, match="maximum coreness 3"):
         D.snapshot(one_point, 3)
+
+
+def test_points_csv_draws_the_average_figures_like_the_run_files(one_point, tmp_path, capsys):
+    """`shearnet figures --from-csv` (docs/figures without the study's run files): the same
+    per-point averages (6 significant digits in the CSV) and description as the run files."""
+    from shearnet.cli import main as cli
+    from shearnet.plots.figures import AVERAGE_FIGURES
+
+    csv = D.write_points_csv(one_point, tmp_path / "points.csv")
+    sd = D.load_points_csv(csv)
+    assert D.describe(sd) == D.describe(one_point)
+    a, b = D.averages_by_phi(sd)[0.6], D.averages_by_phi(one_point)[0.6]
+    for k in ("rate", "viscosity", "n", "Z", "Z_net", "lcc_fraction", "lcc_extent_z", "f1", "f2"):
+        assert np.allclose(a[k], b[k], rtol=1e-5, equal_nan=True), k
+    assert cli(["figures", "--from-csv", str(csv), "--out", str(tmp_path / "f"), "--formats", "png", "--dpi", "40"]) == 0
+    out = capsys.readouterr().out
+    assert sorted(p.stem for p in (tmp_path / "f").glob("*.png")) == sorted(AVERAGE_FIGURES)
+    assert out.count("skipped: needs the run files") == len(FIGURES) - len(AVERAGE_FIGURES)
+    for args, msg in ((["--out", "x"], "give a sweep folder"),
+                      ([str(tmp_path), "--from-csv", str(csv), "--out", "x"], "not both"),
+                      (["--from-csv", str(tmp_path / "none.csv"), "--out", "x"], "no such points CSV"),
+                      (["--from-csv", str(csv), "--csv", "y.csv", "--out", "x"], "need the run files")):
+        assert cli(["figures", *args]) == 2
+        assert msg in capsys.readouterr().err

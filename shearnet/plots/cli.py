@@ -25,6 +25,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--only", nargs="*", help="figure names or prefixes (e.g. fig02 fig16)")
     p.add_argument("--csv", help="also write the per-point averages to this CSV file")
     p.add_argument("--min-frames", type=int, default=20, help="points with fewer frames after the transient are left out")
+    p.add_argument("--part", help="only the points of this labelled part of the sweep ([[sweep.part]])")
     return p
 
 
@@ -49,11 +50,11 @@ def _main(args) -> int:
     if (args.sweep_dir is None) == (args.from_csv is None):
         raise ConfigError("give a sweep folder (shearnet figures SWEEP_DIR) or --from-csv POINTS.csv, not both")
     if args.from_csv:
-        if args.csv or args.discard_strain is not None:
-            raise ConfigError("--csv and --discard-strain need the run files; a points CSV is already averaged")
+        if args.csv or args.discard_strain is not None or args.part:
+            raise ConfigError("--csv, --discard-strain and --part need the sweep folder; a points CSV is already averaged")
         sd = load_points_csv(args.from_csv)
     else:
-        sd = load_sweep_dir(args.sweep_dir, discard=args.discard_strain, min_frames=args.min_frames)
+        sd = load_sweep_dir(args.sweep_dir, discard=args.discard_strain, min_frames=args.min_frames, part=args.part)
     print(f"{sd.name}: {len(sd.points)} points with data ({sd.n_done} of {sd.n_planned} finished)"
           + (f" - {sd.note()}" if sd.partial else ""))
     if args.csv:

@@ -17,6 +17,7 @@ from ..analysis.run import RunStatistics
 from ..analysis.sweep_measures import RunSummary, first_core_rate, stress_susceptibility, z_conditioned
 from ..errors import ConfigError
 from ..sweep.averages import PointData, averages_of, load_point
+from ..sweep.compact import snapshot_frame
 from ..sweep.driver import read_index
 
 
@@ -75,13 +76,21 @@ def key(phi: float) -> float:
     return round(float(phi), 6)
 
 
-def load_sweep_dir(out: str | Path, discard: float | None = None, min_frames: int = 20) -> SweepData:
-    """Load every point of a sweep folder that has a run file with at least ``min_frames`` frames."""
+def load_sweep_dir(out: str | Path, discard: float | None = None, min_frames: int = 20,
+                   part: str | None = None) -> SweepData:
+    """Load every point of a sweep folder that has a run file with at least ``min_frames`` frames
+    (only those of the labelled ``part`` when given: a sweep of parts mixes scenes)."""
     out = Path(out)
     idx = read_index(out)
     d = float(discard if discard is not None else idx["sweep"].get("discard_strain", 1.0))
+    rows_all = list(idx["points"])
+    if part is not None:
+        labels = sorted({r.get("label", "") for r in rows_all})
+        rows_all = [r for r in rows_all if r.get("label", "") == part]
+        if not rows_all:
+            raise ConfigError(f"{out}: no part labelled {part!r} (parts: {', '.join(map(repr, labels))})")
     pts, rows = [], []
-    for row in idx["points"]:
+    for row in rows_all:
         h5 = out / row["file"]
         if not h5.exists():
             continue
@@ -95,10 +104,10 @@ def load_sweep_dir(out: str | Path, discard: float | None = None, min_frames: in
         rows.append(row)
     if not pts:
         raise ConfigError(f"{out}: no point has data yet (need run files with >= {min_frames} frames)")
-    sd = SweepData(out=out, name=idx["sweep"].get("name", out.name), points=pts, rows=rows,
-                   n_planned=len(idx["points"]), discard=d)
+    sd = SweepData(out=out, name=idx["sweep"].get("name", out.name) + (f" [{part}]" if part else ""), points=pts,
+                   rows=rows, n_planned=len(rows_all), discard=d)
     sd.averages = [averages_of(p) for p in pts]
-    sd.all_rows = list(idx["points"])
+    sd.all_rows = rows_all
     return sd
 
 
@@ -367,18 +376,18 @@ def snapshot(sd: SweepData, k: int = 3) -> dict[str, Any]:
 
     best, score = None, -1.0
     for p in sd.points:
-        if p.net.kmax < k:
-            continue
-        f = np.nonzero(p.fsel & (p.net.max_coreness == k))[0]
-        if len(f):
-            i = f[np.argmax(p.net.core_fraction[f, k])]
-            if p.net.core_fraction[i, k] > score:
-                best, score = (p, int(i)), float(p.net.core_fraction[i, k])
+        t = snapshot_frame(p.net.f_k, p.net.max_coreness, p.net.strain, p.discard, k)
+        if t is not None and p.net.core_fraction[t, k] > score:
+            best, score = (p, t), float(p.net.core_fraction[t, k])
     if best is None:
         raise ConfigError(f"no frame after the transient has maximum coreness {k}")
     p, t = best
     with open_run(p.path, live=True) as rd:
-        pos, rad, box = np.asarray(rd.frame(t).positions), rd.radius, rd.box
+        if rd.compact:  # a compact study copy keeps the positions of the snapshot frames only
+            pos = np.asarray(rd.file[f"snapshot/k{k}/positions"], float)
+        else:
+            pos = np.asarray(rd.frame(t).positions)
+        rad, box = rd.radius, rd.box
     return {"positions": pos, "radii": rad, "coreness": p.net.coreness[t], "box": box, "k": k,
             "strain": float(p.net.strain[t]), "phi": p.phi, "rate": p.rate, "frame": t, "core_fraction": score}
 

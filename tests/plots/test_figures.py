@@ -134,6 +134,21 @@ def test_points_csv_draws_the_average_figures_like_the_run_files(one_point, tmp_
     for args, msg in ((["--out", "x"], "give a sweep folder"),
                       ([str(tmp_path), "--from-csv", str(csv), "--out", "x"], "not both"),
                       (["--from-csv", str(tmp_path / "none.csv"), "--out", "x"], "no such points CSV"),
-                      (["--from-csv", str(csv), "--csv", "y.csv", "--out", "x"], "need the run files")):
+                      (["--from-csv", str(csv), "--csv", "y.csv", "--out", "x"], "need the sweep folder")):
         assert cli(["figures", *args]) == 2
         assert msg in capsys.readouterr().err
+
+
+def test_compact_copy_keeps_both_snapshot_frames(one_point, sim, tmp_path):
+    """sweep.compact keeps the positions of the Fig. 10 (and, when there is one, Fig. 11) frame."""
+    from shearnet.sweep.compact import compact_point
+
+    compact_point(sim, tmp_path / "c.h5", discard=0.02)
+    pd = load_point(tmp_path / "c.h5", discard=0.02)
+    small = D.SweepData(out=tmp_path, name="c", points=[pd], rows=one_point.rows, n_planned=1, discard=0.02,
+                        averages=[averages_of(pd)], all_rows=one_point.rows)
+    a, b = D.snapshot(small, 2), D.snapshot(one_point, 2)
+    assert a["frame"] == b["frame"] and np.array_equal(a["coreness"], b["coreness"])
+    np.testing.assert_allclose(a["positions"], b["positions"], rtol=1e-6, atol=1e-5)
+    with open_run(tmp_path / "c.h5") as rd:
+        assert rd.compact and sorted(rd.file["snapshot"]) == ["k2"]  # this run has no 3-core

@@ -322,7 +322,7 @@ def test_parts_are_labelled_subgrids_interleaved_by_rank():
 def test_compact_copy_regenerates_the_same_figure_data(sweep, sd, tmp_path):
     """shearnet.sweep.compact keeps what the figures need: the same per-point averages, core stress
     series and snapshot from a folder a fraction of the size; dropped arrays are a clear error."""
-    from shearnet.errors import InputFileError
+    from shearnet.errors import ConfigError, InputFileError
     from shearnet.io.hdf5 import open_run
     from shearnet.plots import data as D
     from shearnet.sweep.compact import compact_sweep

@@ -42,8 +42,9 @@ CONTACT_TYPES = {CONTACT_FRICTIONLESS: "frictionless", CONTACT_STICKING: "sticki
 VOIGT_FROM_LFDEM = (0, 4, 5, 1, 2, 3)
 VOIGT_NAMES = ("xx", "yy", "zz", "xy", "xz", "yz")
 
-#: analysis groups whose (frames × N) datasets are exported as per-particle properties
-PARTICLE_GROUPS = ("analysis", "rigidity")
+#: the group whose (frames × N) datasets, subgroups included (e.g. ``/analysis/rigidity/
+#: rigid_cluster``), are exported as per-particle properties named by the dataset
+PARTICLE_GROUP = "analysis"
 
 
 def folded_offset(offset: float, lx: float) -> float:
@@ -96,7 +97,7 @@ class ViewerRun:
     types: list[str]
     typeid: np.ndarray
     n_frames: int
-    #: (frames × N) arrays from /analysis (coreness, degree, ...) and /rigidity when present
+    #: (frames × N) arrays of /analysis: coreness, degree, rigid_cluster and constraint_coreness when present
     per_frame: dict[str, np.ndarray]
 
     @classmethod
@@ -108,12 +109,13 @@ class ViewerRun:
                 raise InputFileError(f"{path}: the run has no frames to export ([output] frames = false, "
                                      "or nothing flushed yet)")
             per_frame = {}
-            for grp in PARTICLE_GROUPS:
-                if grp not in rd.file:
-                    continue
-                for name, ds in rd.file[grp].items():
-                    if hasattr(ds, "shape") and ds.shape[:2] == (T, N) and len(ds.shape) == 2:
-                        per_frame[name] = ds[()]
+
+            def take(name, obj):
+                if getattr(obj, "shape", None) == (T, N):
+                    per_frame.setdefault(name.rsplit("/", 1)[-1], obj[()])
+
+            if PARTICLE_GROUP in rd.file:
+                rd.file[PARTICLE_GROUP].visititems(take)
         if "coreness" not in per_frame:  # no (complete) /analysis: the network analysis on the spot
             net = load_point(path).net
             per_frame["coreness"], per_frame["degree"] = net.coreness, net.degree

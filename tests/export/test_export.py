@@ -245,3 +245,24 @@ def test_run_without_frames_is_refused(tmp_path):
               rate_in_force_units=0.1).close()
     with pytest.raises(Exception, match="no frames to export"):
         export_run(p, tmp_path / "e.gsd")
+
+
+def test_rigid_cluster_labels_are_exported(synthetic, tmp_path):
+    """Per-particle (frames × N) datasets of /analysis subgroups, e.g. the rigidity analysis's
+    /analysis/rigidity/rigid_cluster, become particle properties of the same name."""
+    import shutil
+
+    import h5py
+
+    path, frames = synthetic
+    p = tmp_path / "rigid.h5"
+    shutil.copyfile(path, p)
+    labels = np.random.default_rng(3).integers(-1, 4, (len(frames), N)).astype(np.int32)
+    with h5py.File(p, "a") as f:
+        f.create_group("analysis/rigidity")["rigid_cluster"] = labels
+    out, _ = export_run(p, tmp_path / "rigid.gsd")
+    with gsd_hoomd.open(str(out)) as traj:
+        for t, g in enumerate(traj):
+            assert np.array_equal(g.log["particles/rigid_cluster"], labels[t])
+            assert np.array_equal(g.log["particles/coreness"],
+                                  lcc_coreness(frames[t].pairs, frames[t].state, N))  # computed on the spot

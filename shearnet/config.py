@@ -117,16 +117,15 @@ def validate(cfg: dict[str, Any], source: str = "config") -> None:
         if not isinstance(f.get("model"), str) or not f["model"]:
             raise ConfigError(f"{source}: [[forces]] entry {k + 1}: model must be a model name (a string), "
                               f"got {f.get('model')!r}")
+    checked = {}
     for sec, cls in BY_NAME.items():
-        if sec in OPEN_SECTIONS:
-            continue
-        try:
-            obj = cls(**cfg[sec])
-        except ConfigError as exc:
-            raise ConfigError(f"{source}: {exc}") from None
-        if sec == "flow":
-            cfg["flow"] = asdict(obj)
-    units = FlowParams(**cfg["flow"]).units()
+        if sec not in OPEN_SECTIONS:
+            try:
+                checked[sec] = cls(**cfg[sec])
+            except ConfigError as exc:
+                raise ConfigError(f"{source}: {exc}") from None
+    cfg["flow"] = asdict(checked["flow"])
+    units = checked["flow"].units()
     tables = [(f"[{sec}]", cfg[sec], CONTACT_SCALES if sec == "contact" else {}) for sec in OPEN_SECTIONS]
     tables += [(f"[[forces]] entry {k + 1}:", f, {}) for k, f in enumerate(cfg["forces"])]
     for where, table, extra in tables:

@@ -44,6 +44,7 @@ import numpy as np
 from numba import njit
 
 from .errors import ConfigError
+from .io.lfdem.config import Configuration, min_reduced_gap
 
 __all__ = ["PackingResult", "species_counts", "box_length", "random_packing", "PHI_MAX"]
 
@@ -70,8 +71,6 @@ class PackingResult:
 
     def to_configuration(self):
         """As an :class:`shearnet.io.lfdem.config.Configuration` (LE offset 0, no contacts)."""
-        from .io.lfdem.config import Configuration
-
         return Configuration(self.positions.copy(), self.radii.copy(), self.box.copy(), 0.0, self.phi)
 
 
@@ -322,8 +321,6 @@ def random_packing(
             f"(minimum reduced gap {g:.4f} with radii inflated by {inflate:g}, target {target_gap:g}); "
             "this phi is above what the packer reaches; phi <= 0.60 always works, up to about 0.62 for N >= 200"
         )
-    from .io.lfdem.config import min_reduced_gap
-
     box = np.full(3, L)
     gap, i, j = min_reduced_gap(pos, radii, box, 0.0)
     if not gap > 0:

@@ -6,7 +6,7 @@ A sweep file is TOML::
     name = "reduced"                  # label (default: the file name)
     base = "../examples/paper.toml"   # base run configuration (relative to this file); optional
     phi = [0.54, 0.56]                # volume fractions
-    rate = [0.005, 0.01, 0.02]        # shear rates in the base's force unit ([flow] unit)
+    rate = [0.005, 0.01, 0.02]        # shear rates in the base's force unit ([flow] unit; or "0.01cl")
     seed = [1]                        # packing seeds (default [base seed])
     strain = 3                        # end strain of every point (default: the base's)
     N = 500                           # particles (default: the base's)
@@ -49,6 +49,7 @@ from typing import Any
 
 from ..config import default_config, load_toml, merge, read_toml
 from ..errors import ConfigError, ShearnetError, suggest
+from ..units import UNIT_SUFFIXES, parse_quantity
 
 SWEEP_KEYS = {"name", "base", "phi", "rate", "seed", "strain", "N", "model", "discard_strain", "out", "order", "part"}
 #: keys a part may set (the rest belong to the whole sweep)
@@ -99,10 +100,14 @@ class SweepSpec:
                 "sweep": self.raw}
 
 
-def _list(v, key: str, source: str, kind=float) -> list:
+def _list(v, key: str, source: str, kind=float, unit: str | None = None) -> list:
+    """Numbers (``kind``); with ``unit``, strings with that suffix too (``"0.02cl"``, spec §1)."""
     vals = v if isinstance(v, list) else [v]
     out = []
     for x in vals:
+        if unit is not None and isinstance(x, str):
+            x, _ = parse_quantity(x, f"{source}: [sweep] {key} = {x!r}", {unit: UNIT_SUFFIXES[unit]},
+                                  "the base configuration's force unit is")
         if isinstance(x, bool) or not isinstance(x, (int, float)) or (kind is int and not isinstance(x, int)):
             raise ConfigError(f"{source}: [sweep] {key} must be {'integers' if kind is int else 'numbers'}, got {x!r}")
         out.append(kind(x))
@@ -196,7 +201,7 @@ def _part_points(sw: dict[str, Any], base: dict[str, Any], label: str, source: s
         if key not in sw:
             raise ConfigError(f"{source}: [sweep] needs '{key}' (a list of values)")
     phis = _list(sw["phi"], "phi", source)
-    rates = _list(sw["rate"], "rate", source)
+    rates = _list(sw["rate"], "rate", source, unit=base["flow"]["unit"])
     seeds = _list(sw.get("seed", base["system"]["seed"]), "seed", source, int)
     strain = float(sw.get("strain", base["run"]["strain"]))
     N = sw.get("N", base["system"]["N"])

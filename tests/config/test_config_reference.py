@@ -14,6 +14,7 @@ from shearnet.errors import ConfigError, InputFileError
 from shearnet.io.lfdem.params import convert_units, parse_lfdem_params
 from shearnet.schema import HydroParams, RunParams
 from shearnet.simulation import Simulation
+from shearnet.sweep.spec import expand
 from shearnet.units import Units
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -176,3 +177,12 @@ def test_a_model_default_in_a_unit_the_run_lacks_is_named():
         build_simulation(cfg)
     cfg = merge(cfg, {"contact": {"model": "frictionless"}})
     assert build_simulation(cfg).forces[0].amplitude_i == pytest.approx(10.0)
+
+
+def test_sweep_rates_take_the_base_unit_suffix():
+    spec = expand({"sweep": {"phi": [0.5], "rate": ["0.1cl", 0.2], "N": 30}})
+    assert [p.rate for p in spec.points] == [0.1, 0.2]
+    with pytest.raises(ConfigError) as ei:
+        expand({"sweep": {"phi": [0.5], "rate": ["0.1r"], "N": 30}}, source="s.toml")
+    assert str(ei.value) == ("s.toml: [sweep] rate = '0.1r': unit 'r' (repulsion amplitude F_R) is not defined; "
+                             "the base configuration's force unit is cl (critical load F_CL)")

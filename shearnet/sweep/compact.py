@@ -5,8 +5,8 @@
 Each point keeps what the figures and intervals need — the run attributes and configuration,
 ``/rheology`` (every sample), ``/analysis`` (every per-frame network measure, per-particle
 degree and coreness), the per-frame scalars of ``/frames`` — and drops positions, per-particle
-stresslets, the contact lists and the checkpoint; ``/snapshot`` keeps the positions of the one
-frame the coreness snapshot (Figs. 10–11) draws. The copies open with ``shearnet.io.hdf5.open_run``
+stresslets, the contact lists and the checkpoint; ``/snapshot/k2``, ``/snapshot/k3`` keep the positions
+of the frames the coreness snapshots (Figs. 10 and 11) draw. The copies open with ``shearnet.io.hdf5.open_run``
 (root attribute ``compact``: asking for a dropped frame array is a clear error), and
 ``shearnet figures study/data/NAME`` works on the folder. Re-running updates changed points only.
 """
@@ -20,6 +20,7 @@ import h5py
 import numpy as np
 
 from ..io.hdf5.layout import COMMITTED
+from .averages import effective_discard
 from .driver import read_index
 from .point import paths, write_json
 
@@ -43,13 +44,21 @@ def _copy(src: h5py.Group, dst: h5py.Group) -> None:
             d.attrs[k] = v
 
 
-def snapshot_frame(f: h5py.File, discard: float) -> int:
-    """The frame after the transient with the largest top core and coreness (the choice of
-    shearnet.plots.data.snapshot)."""
-    a = f["analysis"]
-    score = a["f_k"][()][:, -1] + a["max_coreness"][()]
-    score[a["strain"][()] < discard] = -np.inf
-    return int(np.argmax(score)) if np.isfinite(score).any() else len(score) - 1
+#: the cores of the snapshots (Figs. 10 and 11) whose frames a compact copy keeps
+SNAPSHOT_CORES = (2, 3)
+
+
+def snapshot_frame(f_k: np.ndarray, max_coreness: np.ndarray, strain: np.ndarray, discard: float, k: int) -> int | None:
+    """The frame after the transient whose largest coreness is exactly ``k`` with the largest
+    k-core (then f_k[:, k] is the k-core fraction): the frame of the k-core snapshot
+    (shearnet.plots.data.snapshot). None if no frame has maximum coreness k."""
+    if f_k.shape[1] <= k:
+        return None
+    ok = (np.asarray(strain) >= discard - 1e-12) & (np.asarray(max_coreness) == k)
+    if not ok.any():
+        return None
+    score = np.where(ok, f_k[:, k], -np.inf)
+    return int(np.argmax(score))
 
 
 def compact_point(src: Path, dst: Path, discard: float = 1.0) -> None:
@@ -57,7 +66,7 @@ def compact_point(src: Path, dst: Path, discard: float = 1.0) -> None:
     with h5py.File(src, "r") as f, h5py.File(tmp, "w") as g:
         for k, v in f.attrs.items():
             g.attrs[k] = v
-        g.attrs["compact"] = "shearnet.sweep.compact: no positions, stresslets or contact lists; /snapshot keeps one frame"
+        g.attrs["compact"] = "shearnet.sweep.compact: no positions, stresslets or contact lists; /snapshot keeps the snapshot frames"
         for grp in ("particles", "rheology", "analysis"):
             if grp in f:
                 _copy(f[grp], g.create_group(grp))
@@ -72,10 +81,15 @@ def compact_point(src: Path, dst: Path, discard: float = 1.0) -> None:
         c.attrs[COMMITTED] = 0
         c.create_dataset("offsets", data=np.zeros(n + 1, np.int64))
         if "analysis" in f and n:
-            t = snapshot_frame(f, discard)
+            a = f["analysis"]
             s = g.create_group("snapshot")
-            s.attrs["frame"] = t
-            s.create_dataset("positions", data=f["frames/positions"][t].astype(np.float32), **GZ)
+            for k in SNAPSHOT_CORES:
+                t = snapshot_frame(a["f_k"][()], a["max_coreness"][()], a["strain"][()],
+                                   effective_discard(float(np.max(f["rheology/strain"][()])), discard), k)
+                if t is not None:
+                    sk = s.create_group(f"k{k}")
+                    sk.attrs["frame"] = t
+                    sk.create_dataset("positions", data=f["frames/positions"][t].astype(np.float32), **GZ)
     tmp.replace(dst)
 
 

@@ -206,7 +206,12 @@ def test_figures_are_written(sweep, sd, tmp_path):
     done = make_figures(sd, tmp_path / "figs", formats=("png",), dpi=40)
     assert set(done) == set(FIGURES)
     written = [n for n, v in done.items() if isinstance(v, list)]
-    assert len(written) >= len(FIGURES) - 2, done  # 17-19 may lack a suitable point in a tiny sweep
+    skipped = {n: v for n, v in done.items() if not isinstance(v, list)}
+    # a tiny sweep may lack a frame with a 2- or 3-core (snapshots) or a point for 17-19: said, not silent
+    assert set(skipped) <= {"fig10_snapshot_2core", "fig11_snapshot_3core", "fig17_core_stress_onset",
+                            "fig18_core_stress_below_3core", "fig19_core_stress_first_3core"}, skipped
+    assert all(v.startswith("skipped: ") for v in skipped.values())
+    assert len(written) >= 14, done
     for n in written:
         f = tmp_path / "figs" / f"{n}.png"
         assert f.exists() and f.stat().st_size > 1000
@@ -317,7 +322,7 @@ def test_parts_are_labelled_subgrids_interleaved_by_rank():
 def test_compact_copy_regenerates_the_same_figure_data(sweep, sd, tmp_path):
     """shearnet.sweep.compact keeps what the figures need: the same per-point averages, core stress
     series and snapshot from a folder a fraction of the size; dropped arrays are a clear error."""
-    from shearnet.errors import InputFileError
+    from shearnet.errors import ConfigError, InputFileError
     from shearnet.io.hdf5 import open_run
     from shearnet.plots import data as D
     from shearnet.sweep.compact import compact_sweep
@@ -335,10 +340,17 @@ def test_compact_copy_regenerates_the_same_figure_data(sweep, sd, tmp_path):
         assert sorted(a) == sorted(b) and all(np.array_equal(a[k], b[k], equal_nan=True) for k in b)
         assert np.array_equal(p.net.coreness, q.net.coreness) and np.array_equal(p.net.degree, q.net.degree)
         assert p.path.stat().st_size < q.path.stat().st_size / 2
-    s_small, s_full = D.snapshot(small), D.snapshot(sd)
-    assert s_small["frame"] == s_full["frame"]
-    np.testing.assert_allclose(s_small["positions"], s_full["positions"], rtol=1e-6, atol=1e-5)
-    assert np.array_equal(s_small["coreness"], s_full["coreness"])
+    for k in (2, 3):  # the snapshots of Figs. 10-11 (tests/plots checks one with a 2-core)
+        try:
+            s_full = D.snapshot(sd, k)
+        except ConfigError:
+            with pytest.raises(ConfigError, match=f"maximum coreness {k}"):
+                D.snapshot(small, k)
+            continue
+        s_small = D.snapshot(small, k)
+        assert s_small["frame"] == s_full["frame"]
+        np.testing.assert_allclose(s_small["positions"], s_full["positions"], rtol=1e-6, atol=1e-5)
+        assert np.array_equal(s_small["coreness"], s_full["coreness"])
     with open_run(small.points[0].path) as rd:
         assert rd.compact
         with pytest.raises(InputFileError, match="compact study copy"):

@@ -17,9 +17,7 @@ import time
 import numpy as np
 import pytest
 
-from shearnet.analysis.backends import NumbaBackend, get_backend
-from shearnet.analysis.frames import Frame, Frames
-from shearnet.analysis.run import RunStatistics
+from shearnet.analysis import Frame, Frames, NumbaBackend, RunStatistics, analyze, get_backend
 
 from _scenes import LFDEM_REFERENCE
 
@@ -58,7 +56,7 @@ def big_frame() -> Frame:
 
 
 def _full_run(backend, frames):
-    res = backend.analyze(frames)
+    res = analyze(frames, backend)
     st = RunStatistics().compute(res)
     st.mean, st.sem, st.degree_distribution
     for k in range(res.kmax + 1):
@@ -72,7 +70,7 @@ def test_bench_paper_run(benchmark, paper_run, name):
     be = _backend(name)
     benchmark.group = "run N=500 T=2000"
     if name == "numba":
-        be.analyze(paper_run)  # JIT
+        analyze(paper_run, be)  # JIT
         res = benchmark.pedantic(_full_run, args=(be, paper_run), rounds=10, warmup_rounds=1)
     else:
         res = benchmark.pedantic(_full_run, args=(be, paper_run), rounds=1)
@@ -83,7 +81,7 @@ def test_bench_paper_run(benchmark, paper_run, name):
 def test_bench_paper_run_serial(benchmark, paper_run, name):
     be = NumbaBackend(threads=1)
     benchmark.group = "run N=500 T=2000"
-    be.analyze(paper_run)
+    analyze(paper_run, be)
     res = benchmark.pedantic(_full_run, args=(be, paper_run), rounds=10, warmup_rounds=1)
     assert res.T == 2000
 
@@ -94,8 +92,8 @@ def test_bench_frame_1e5(benchmark, big_frame, name):
     benchmark.group = "one frame N=1e5"
     rounds = 10 if name == "numba" else 2
     if name == "numba":
-        be.analyze(big_frame)
-    res = benchmark.pedantic(be.analyze, args=(big_frame,), rounds=rounds)
+        analyze(big_frame, be)
+    res = benchmark.pedantic(analyze, args=(big_frame, be), rounds=rounds)
     assert res.lcc_size[0] > 0
 
 

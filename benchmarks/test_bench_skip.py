@@ -17,7 +17,8 @@ import time
 import numpy as np
 
 import _scenes as S
-from shearnet.io.output import HDF5Output, OnlineNetworkAnalysis, _Frames, _Rheology
+from shearnet.analysis import OnlineNetworkAnalysis
+from shearnet.io.output import HDF5Output, _Frames, _Rheology
 
 STEPS = 4 if S.QUICK else 8
 CONTACT = {"kn": "50000h", "kt": "25000h", "contact_relaxation_time": "-1h", "contact_relaxation_time_tan": "-1h"}

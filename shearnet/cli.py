@@ -114,7 +114,8 @@ def _progress(target: float, quiet: bool):
 
 
 def _execute(cfg, out: Path, args, resume: bool = False, end_strain=None) -> int:
-    from .runner import run_config, summarize
+    from .analysis.run import run_summary, window_text
+    from .runner import run_config
 
     target = float(end_strain if end_strain is not None else cfg["run"]["strain"])
     prog, update = _progress(target, args.quiet)
@@ -130,16 +131,18 @@ def _execute(cfg, out: Path, args, resume: bool = False, end_strain=None) -> int
         print(f"run already complete at strain {res['strain']:.4g}: nothing to do "
               f"(give --strain S beyond it to continue)\n  output: {Path(out).resolve()}")
         return 0
-    summ = summarize(out)
+    summ = run_summary(out)
     status = "interrupted (checkpoint written; continue with --resume)" if res["interrupted"] else "finished"
     print(f"run {status}: strain {res['strain']:.4f}, {res['steps']} steps in {res['wall']:.1f} s "
           f"({res['steps'] / max(res['wall'], 1e-9):.0f} steps/s)")
     print(f"  relative viscosity <eta_r> = {summ['viscosity']:.4g} ± {summ['viscosity_err']:.2g}  "
           f"frictional contacts per particle <Z> = {summ['frictional_Z']:.3g} ± {summ['frictional_Z_err']:.2g}  "
-          f"(averaged over strain >= {summ['averaged_from']:.3g}, {summ['samples']} samples)")
-    if "n" in summ:
-        print(f"  frictional network: <n> = {summ['n']:.3g}, <Z> = {summ['Z_network']:.3g}, largest cluster "
-              f"{summ['lcc_fraction']:.3g} of N, max coreness {summ['max_coreness']}, <f_3> = {summ['f3']:.3g}")
+          f"({window_text(summ['averaged_from'], summ['samples'])})")
+    if "network" in summ:
+        nw = summ["network"]
+        print(f"  frictional network: <n> = {nw['n']:.3g}, <Z> = {nw['Z']:.3g}, largest cluster "
+              f"{nw['lcc_fraction']:.3g} of N, max coreness {nw['max_coreness']}, <f_3> = {nw['f3']:.3g}  "
+              f"({window_text(nw['averaged_from'], nw['frames'], 'frames')})")
     print(f"  output: {Path(out).resolve()}")
     return 130 if res["interrupted"] else 0
 

@@ -24,8 +24,9 @@ import time
 from pathlib import Path
 from typing import Any, Callable
 
-import numpy as np
 
+from .analysis.backends import get_backend
+from .analysis.online import OnlineNetworkAnalysis
 from .config import build_simulation
 from .errors import ConfigError, InstabilityError, OutputError
 
@@ -147,8 +148,6 @@ def prepare_run(cfg: dict[str, Any], out: str | Path, *, overwrite: bool = False
     if checkpoint is not None:
         sim.restore_state(checkpoint.arrays, checkpoint.scalars)
     if cfg["analysis"]["network"]:
-        from .analysis.backends import get_backend
-
         get_backend(cfg["analysis"]["backend"])
     analysis_frames = checkpoint.n_frames if checkpoint is not None else 0
     if before_writer is not None:
@@ -248,82 +247,11 @@ def _attach_analysis(sim, cfg, h5=None, n_frames: int = 0):
     written once at the end, covers every frame of the run."""
     if not cfg["analysis"]["network"]:
         return None
-    from .io.output import OnlineNetworkAnalysis
-
     a = OnlineNetworkAnalysis(backend=cfg["analysis"]["backend"])
     if h5 is not None and n_frames:
-        _replay_frames(a, sim, h5, n_frames)
+        a.replay(h5, n_frames, sim.state.radius, sim.state.box)
     sim.add_analyzer(a, cfg["run"]["frame_interval"], cfg["run"]["frame_phase"])
     return a
-
-
-def _replay_frames(a, sim, h5, n_frames: int) -> None:
-    """Feed stored frames to the analyser exactly as :meth:`OnlineNetworkAnalysis.on_frame`
-    builds them during a run (same arrays, same dtypes: the result is bit-identical)."""
-    from .analysis.frames import Frame
-
-    fr = h5["frames"]
-    off = fr["contacts/offsets"][: n_frames + 1]
-    pairs, state = fr["contacts/pairs"], fr["contacts/state"]
-    radius, box = sim.state.radius, sim.state.box
-
-    def ps(name, t):
-        return fr[name][t] if name in fr else None
-
-    for t in range(n_frames):
-        lo, hi = int(off[t]), int(off[t + 1])
-        a.acc.on_frame(Frame(positions=fr["positions"][t], radii=radius, box=box, pairs=pairs[lo:hi],
-                             state=state[lo:hi], le_offset=float(fr["le_offset"][t]),
-                             strain=float(fr["strain"][t]), stress=ps("particle_stress", t),
-                             stress_hydro=ps("particle_stress_hydro", t),
-                             stress_contact=ps("particle_stress_contact", t),
-                             shear_rate=float(fr["shear_rate"][t]), time=float(fr["time"][t])))
-
-
-def summarize(path: str | Path, transient: float = 1.0) -> dict[str, float]:
-    """Mean relative viscosity and frictional contacts after the transient (block error)."""
-    from .io.hdf5 import open_run
-
-    with open_run(path) as rd:
-        strain = np.asarray(rd.rheology("strain"))
-        eta = np.asarray(rd.rheology("viscosity"))
-        zf = np.asarray(rd.rheology("frictional_contacts_per_particle"))
-        strain_end = float(strain.max()) if len(strain) else 0.0
-        cut = min(transient, strain_end / 2)
-        network = _network_summary(rd.file, cut)
-    keep = strain >= cut
-    out = {"samples": int(len(strain)), "strain_end": strain_end,
-           "averaged_from": float(strain[keep].min()) if keep.any() else math.nan}
-    for name, x in (("viscosity", eta[keep]), ("frictional_Z", zf[keep])):
-        out[name] = float(np.mean(x)) if len(x) else math.nan
-        out[name + "_err"] = block_error(x)
-    out.update(network)
-    return out
-
-
-def _network_summary(f, transient: float) -> dict[str, float]:
-    """Time averages of the /analysis group of the open run file ``f`` (if it has one) after the transient."""
-    if "analysis" not in f or "strain" not in f["analysis"]:
-        return {}
-    g = f["analysis"]
-    keep = g["strain"][:] >= transient
-    if not keep.any():
-        return {}
-    fk = g["f_k"][:][keep]
-    return {"n": float(g["n"][:][keep].mean()), "Z_network": float(g["Z"][:][keep].mean()),
-            "lcc_fraction": float(g["lcc_fraction"][:][keep].mean()),
-            "max_coreness": int(g["coreness"][:][keep].max()),
-            "f3": float(fk[:, 3].mean()) if fk.shape[1] > 3 else 0.0}
-
-
-def block_error(x: np.ndarray, blocks: int = 10) -> float:
-    """Standard error of the mean from ``blocks`` contiguous block averages."""
-    x = np.asarray(x, dtype=float)
-    if len(x) < 2 * blocks:
-        return float(np.std(x, ddof=1) / math.sqrt(len(x))) if len(x) > 1 else math.nan
-    b = np.array_split(x, blocks)
-    m = np.array([v.mean() for v in b])
-    return float(m.std(ddof=1) / math.sqrt(blocks))
 
 
 def config_json(cfg: dict[str, Any]) -> str:

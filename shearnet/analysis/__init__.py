@@ -1,30 +1,30 @@
 """Frictional contact network analysis (paper §III–IV).
 
-Degrees, connected components and percolation through the Lees–Edwards images,
-Molloy–Reed susceptibility, k-core decomposition within the largest component, stress by
-core, run statistics and sweep measures; backends ``numba`` (default), ``networkx`` and
-(plugin shearnet-igraph) ``igraph``. See ``docs/analysis.md``.
+Backends (``numba`` default, ``networkx``, plugin ``igraph``) supply graph primitives —
+degrees, components, coreness, k-core clusters, Lees–Edwards geometry — and one measure layer
+(:mod:`.measures`) assembles every result from them: degrees, Molloy–Reed susceptibility,
+the largest cluster and its percolation, k-cores, stress by core; then run statistics under
+one averaging rule (:mod:`.run`) and sweep measures. freud-style analysers (:mod:`.analyzers`)
+compute only what they report. See ``docs/analysis.md``.
 """
 from __future__ import annotations
 
-from .backends import GraphBackend, NetworkxBackend, NumbaBackend, get_backend
+from .analyzers import (ANALYZERS, CoreStress, Degrees, KCore, LargestCluster, MolloyReed, NetworkAnalysis,
+                        degree_distribution)
+from .backends import GraphBackend, NetworkxBackend, NumbaBackend, Primitives, get_backend
 from .frames import FRICTIONAL_STATES, Frame, Frames
-from .measures import (ANALYZERS, CoreStress, Degrees, KCore, LargestCluster, MolloyReed,
-                       NetworkAnalysis, NetworkAnalysisWriter, degree_distribution)
-from .results import NetworkResult
-from .run import RunStatistics
+from .measures import MEASURES, Measure, analyze, measure
+from .online import NetworkAnalysisWriter, OnlineNetworkAnalysis
+from .results import NetworkResult, Series
+from .run import DISCARD_STRAIN, RunStatistics, averaging_start, run_summary
 
 __all__ = [
-    "Frame", "Frames", "FRICTIONAL_STATES", "GraphBackend", "NumbaBackend", "NetworkxBackend",
-    "get_backend", "Degrees", "MolloyReed", "LargestCluster", "KCore", "CoreStress",
-    "NetworkAnalysis", "NetworkAnalysisWriter", "NetworkResult", "RunStatistics",
-    "degree_distribution", "analyze", "register",
+    "Frame", "Frames", "FRICTIONAL_STATES", "GraphBackend", "NumbaBackend", "NetworkxBackend", "Primitives",
+    "get_backend", "Degrees", "MolloyReed", "LargestCluster", "KCore", "CoreStress", "NetworkAnalysis",
+    "NetworkAnalysisWriter", "OnlineNetworkAnalysis", "NetworkResult", "Series", "Measure", "MEASURES",
+    "measure", "RunStatistics", "DISCARD_STRAIN", "averaging_start", "run_summary", "degree_distribution",
+    "analyze", "register",
 ]
-
-
-def analyze(frames, backend: str = "numba", coreness_scope: str = "lcc") -> NetworkResult:
-    """Every measure of a run (or frame) as a :class:`NetworkResult`."""
-    return get_backend(backend).analyze(frames, lcc_only=coreness_scope == "lcc")
 
 
 def register(registry) -> None:

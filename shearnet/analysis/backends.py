@@ -1,34 +1,127 @@
-"""Graph backends: who runs the graph algorithms (components, k-cores, BFS).
+"""Graph backends: who runs the graph algorithms, and the primitives they supply.
 
-A backend provides four primitives on its own graph object::
+A backend implements four operations on its own graph object::
 
     g = backend.build(n, ei, ej)               # n nodes, undirected edges
     backend.components(g, mask)                # canonical labels of the induced subgraph
     backend.core_numbers(g)                    # coreness of every node
     backend.bfs_tree(g, root)                  # (order, parent) of root's component
 
-and inherits :meth:`GraphBackend.analyze`, which turns them into every measure of a run
-(geometry — Lees–Edwards unwrapping and percolation — uses the shared numba kernels on the
-tree the backend returns; the percolation flags and extents do not depend on the tree).
-The ``numba`` backend overrides :meth:`analyze` with one compiled call for all frames.
+and inherits :meth:`GraphBackend.primitives`, which turns them into the :class:`Primitives`
+of a run — degrees, components, coreness, k-core clusters, LCC geometry — computing only
+what the requested measures need. The geometry (Lees–Edwards unwrapping and percolation)
+uses the shared numba kernels on the tree the backend returns. The measure layer
+(:mod:`shearnet.analysis.measures`) assembles every result from the primitives, whatever the
+backend. The ``numba`` backend overrides :meth:`primitives` with one compiled call per
+frame range.
 
 Built in: ``numba`` (default) and ``networkx``. ``igraph`` lives in the shearnet-igraph
 plugin. Results are identical across backends (integers exactly, floats to round-off).
 """
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from functools import cached_property
 from typing import Any, ClassVar
 
 import numpy as np
 
 from ..errors import ConfigError, InputFileError
 from ..interfaces import Configurable
+from ..plugins import get_registry
 from . import kernels as K
 from .frames import FRICTIONAL_STATES, Frame, Frames
-from .results import NetworkResult
 
 _ERRMSG = {K.ERR_RANGE: "particle index out of range", K.ERR_SELF: "a particle in contact with itself",
            K.ERR_DUP: "the same contact listed twice"}
+
+#: the primitives a backend can supply (degrees always come with the graph)
+PRIMITIVES = ("components", "coreness", "core_clusters", "geometry")
+#: what each primitive is built on
+_REQUIRES = {"core_clusters": ("coreness",), "coreness": ("components",), "geometry": ("components",)}
+
+
+def closure(needs) -> frozenset[str]:
+    """``needs`` with everything they are built on (coreness within the LCC needs the components)."""
+    out = set(needs)
+    unknown = out - set(PRIMITIVES) - {"degree", "stress"}
+    if unknown:
+        raise ConfigError(f"unknown primitive(s) {sorted(unknown)}; available: degree, stress, {', '.join(PRIMITIVES)}")
+    todo = list(out)
+    while todo:
+        for r in _REQUIRES.get(todo.pop(), ()):
+            if r not in out:
+                out.add(r)
+                todo.append(r)
+    return frozenset(out)
+
+
+@dataclass
+class Primitives:
+    """What a backend supplies for T frames of N particles (``None`` where not computed).
+
+    ``degree`` (T, N) Z_i; ``labels`` (T, N) canonical component labels of the network
+    (particles with Z_i > 0; -1 for the others), ``n_clusters`` (T) their number, ``lcc``
+    (T) the label of the largest (ties: the one holding the smallest particle; -1 for an
+    empty network), ``lcc_size`` (T); ``coreness`` (T, N) within the scope (the LCC for
+    ``lcc_only``, paper §IV; 0 outside it); ``core_clusters`` (frame, k, size) of every
+    connected component of every k-core of the scope; ``extent``, ``percolating`` (T, 3) of
+    the LCC through the Lees–Edwards images (NaN / False without positions).
+    """
+
+    frames: Frames
+    use_state: np.ndarray
+    lcc_only: bool
+    degree: np.ndarray
+    labels: np.ndarray | None = None
+    n_clusters: np.ndarray | None = None
+    lcc: np.ndarray | None = None
+    lcc_size: np.ndarray | None = None
+    coreness: np.ndarray | None = None
+    core_clusters: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+    extent: np.ndarray | None = None
+    percolating: np.ndarray | None = None
+
+    @property
+    def T(self) -> int:
+        return len(self.frames)
+
+    @property
+    def N(self) -> int:
+        return self.frames.n
+
+    @cached_property
+    def K(self) -> int:
+        """Width of the per-k arrays: max coreness over the frames + 1."""
+        if self.coreness is None:
+            raise ConfigError("the per-k measures need the 'coreness' primitive")
+        return int(self.coreness.max()) + 1 if self.coreness.size else 1
+
+    @cached_property
+    def n_active(self) -> np.ndarray:
+        """Particles with Z_i > 0, per frame."""
+        return np.count_nonzero(self.degree, axis=1)
+
+    @cached_property
+    def zsum(self) -> np.ndarray:
+        """Σ_i Z_i per frame."""
+        return self.degree.sum(axis=1, dtype=np.int64)
+
+    @cached_property
+    def z2sum(self) -> np.ndarray:
+        """Σ_i Z_i² per frame."""
+        return np.einsum("ij,ij->i", self.degree, self.degree, dtype=np.int64)
+
+    @cached_property
+    def shell_size(self) -> np.ndarray:
+        """N_k, particles with coreness exactly k, (T, K)."""
+        return K.shell_counts(self.coreness, self.K)
+
+    def edges(self, t: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(ei, ej)`` of the network's edges (frictional contacts) in frame ``t``."""
+        return frame_edges(self.frames, t, self.use_state)
 
 
 def as_frames(frames: Frame | Frames) -> Frames:
@@ -41,13 +134,29 @@ def as_frames(frames: Frame | Frames) -> Frames:
     raise TypeError(f"expected a Frame or Frames, got {type(frames).__name__}")
 
 
-def _use_state(states) -> np.ndarray:
+def use_state_mask(states) -> np.ndarray:
+    """Bool mask over contact states 0..7: which are edges of the network."""
     use = np.zeros(8, dtype=np.bool_)
     for s in states:
         if not 0 <= int(s) < 8:
-            raise ValueError(f"contact state {s} outside 0..7")
+            raise ConfigError(f"contact state {s} outside 0..7")
         use[int(s)] = True
     return use
+
+
+def edge_rows(frames: Frames, t: int, use_state: np.ndarray) -> np.ndarray:
+    """Rows of ``frames.pairs`` that are edges of frame ``t`` (state selected by ``use_state``)."""
+    a, b = frames.offsets[t], frames.offsets[t + 1]
+    st = frames.state[a:b].astype(np.int64)
+    sel = (st >= 0) & (st < len(use_state))
+    sel[sel] = use_state[st[sel]]
+    return np.flatnonzero(sel) + a
+
+
+def frame_edges(frames: Frames, t: int, use_state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(ei, ej)`` of the contacts of frame ``t`` whose state is an edge (``use_state``)."""
+    rows = edge_rows(frames, t, use_state)
+    return np.ascontiguousarray(frames.pairs[rows, 0]), np.ascontiguousarray(frames.pairs[rows, 1])
 
 
 def _raise_graph_error(frames: Frames, code: int, t: int, e: int) -> None:
@@ -64,7 +173,7 @@ class GraphBackend(Configurable):
     name: ClassVar[str] = ""
     param_names: ClassVar[tuple[str, ...]] = ()
 
-    # -- primitives ---------------------------------------------------------------------
+    # -- operations on one graph (what a backend implements) ---------------------------
     def build(self, n: int, ei: np.ndarray, ej: np.ndarray) -> Any:  # pragma: no cover - abstract
         raise NotImplementedError
 
@@ -83,138 +192,85 @@ class GraphBackend(Configurable):
         p = frame.pairs[sel]
         return self.build(frame.n, np.ascontiguousarray(p[:, 0]), np.ascontiguousarray(p[:, 1]))
 
-    # -- the analysis -------------------------------------------------------------------
-    def analyze(self, frames: Frame | Frames, *, lcc_only: bool = True,
-                states=FRICTIONAL_STATES) -> NetworkResult:
-        """Every per-frame measure of ``frames``, frame by frame with the primitives."""
-        frames = as_frames(frames)
+    # -- the primitives of a run ---------------------------------------------------------
+    def primitives(self, frames: Frames, needs=PRIMITIVES, *, lcc_only: bool = True,
+                   states=FRICTIONAL_STATES) -> Primitives:
+        """The :class:`Primitives` in ``needs`` (closed under :func:`closure`), frame by frame."""
+        needs = closure(needs)
         n, T = frames.n, len(frames)
-        use = _use_state(states)
-        sxz, have_stress = frames.stress_xz()
+        use = use_state_mask(states)
         have_pos = frames.positions is not None
-        raw: dict[str, list] = {k: [] for k in (
-            "degree", "coreness", "n_active", "zsum", "z2sum", "n_clusters", "lcc_size", "extent",
-            "perc", "kmax", "shell", "stress", "ncc", "lcc_k", "clf", "clk", "cls")}
+        p = _empty_primitives(frames, use, lcc_only, needs)
+        cls: list[tuple[int, int, np.ndarray]] = []
         for t in range(T):
-            a, b = frames.offsets[t], frames.offsets[t + 1]
-            st = frames.state[a:b].astype(np.int64)
-            sel = (st >= 0) & (st < len(use))
-            sel[sel] = use[st[sel]]
-            rows = np.flatnonzero(sel) + a
+            rows = edge_rows(frames, t, use)
             ei = np.ascontiguousarray(frames.pairs[rows, 0])
             ej = np.ascontiguousarray(frames.pairs[rows, 1])
             _, _, code, bad = K.build_csr(n, ei, ej)
             if code != K.ERR_OK:
                 _raise_graph_error(frames, code, t, rows[bad])
             deg = np.bincount(ei, minlength=n) + np.bincount(ej, minlength=n)
-            active = deg > 0
+            p.degree[t] = deg
+            if "components" not in needs:
+                continue
             g = self.build(n, ei, ej)
-            labels = K.canonical_labels(self.components(g, active))
+            labels = K.canonical_labels(self.components(g, deg > 0))
             nc = int(labels.max()) + 1 if labels.size else 0
             sizes = np.bincount(labels[labels >= 0], minlength=nc)
             best = int(np.argmax(sizes)) if nc else -1
             in_lcc = labels == best if best >= 0 else np.zeros(n, bool)
-            core = np.asarray(self.core_numbers(g), dtype=np.int64)
-            scope = in_lcc if lcc_only else active
-            core = np.where(scope, core, 0)
-            km = int(core.max()) if n else 0
-            shell = np.bincount(core, minlength=km + 1)
-            cs = np.full((3, km + 1), np.nan)
-            if have_stress:
-                for gi in range(3):
-                    sums = np.bincount(core, weights=sxz[gi, t], minlength=km + 1)
-                    np.divide(sums * n, shell, out=cs[gi], where=shell > 0)
-            ncc = np.zeros(km + 1, np.int64)
-            lgc = np.zeros(km + 1, np.int64)
+            p.labels[t], p.n_clusters[t], p.lcc[t] = labels, nc, best
+            p.lcc_size[t] = sizes[best] if best >= 0 else 0
+            if "geometry" in needs and have_pos:
+                if best >= 0:
+                    order, parent = self.bfs_tree(g, int(np.flatnonzero(in_lcc)[0]))
+                    pos, off = frames.positions[t], float(frames.le_offset[t])
+                    u = K.unwrap_tree(np.asarray(order, np.int64), np.asarray(parent, np.int64), pos,
+                                      frames.box, off)
+                    p.extent[t], p.percolating[t] = K.cluster_geometry(ei, ej, in_lcc, u, pos, frames.box, off)
+                else:
+                    p.extent[t] = 0.0
+            if "coreness" not in needs:
+                continue
+            scope = in_lcc if lcc_only else deg > 0
+            core = np.where(scope, np.asarray(self.core_numbers(g), dtype=np.int64), 0)
+            p.coreness[t] = core
+            if "core_clusters" not in needs:
+                continue
             # k = 0, 1: the k-core of the scope is the scope itself (its components)
             scope_sizes = sizes[best:best + 1] if lcc_only else sizes
+            km = int(core.max()) if n else 0
             for k in range(min(km, 1) + 1):
-                ncc[k] = len(scope_sizes)
-                lgc[k] = scope_sizes.max() if len(scope_sizes) else 0
-                raw["clf"].append(np.full(len(scope_sizes), t))
-                raw["clk"].append(np.full(len(scope_sizes), k))
-                raw["cls"].append(scope_sizes)
+                cls.append((t, k, scope_sizes))
             for k in range(2, km + 1):
-                sub = scope & (core >= k)
-                lab_k = K.canonical_labels(self.components(g, sub))
+                lab_k = K.canonical_labels(self.components(g, scope & (core >= k)))
                 nk = int(lab_k.max()) + 1 if (lab_k >= 0).any() else 0
-                sz = np.bincount(lab_k[lab_k >= 0], minlength=nk)
-                ncc[k] = nk
-                lgc[k] = sz.max() if nk else 0
-                raw["clf"].append(np.full(nk, t))
-                raw["clk"].append(np.full(nk, k))
-                raw["cls"].append(sz)
-            ext = np.full(3, np.nan)
-            pc = np.zeros(3, bool)
-            if have_pos:
-                if best >= 0:
-                    root = int(np.flatnonzero(in_lcc)[0])
-                    order, parent = self.bfs_tree(g, root)
-                    pos = frames.positions[t]
-                    u = K.unwrap_tree(np.asarray(order, np.int64), np.asarray(parent, np.int64), pos,
-                                      frames.box, float(frames.le_offset[t]))
-                    ext, pc = K.cluster_geometry(ei, ej, in_lcc, u, pos, frames.box, float(frames.le_offset[t]))
-                else:
-                    ext = np.zeros(3)
-            raw["degree"].append(deg)
-            raw["coreness"].append(core)
-            raw["n_active"].append(int(active.sum()))
-            raw["zsum"].append(int(deg.sum()))
-            raw["z2sum"].append(int((deg.astype(np.int64) ** 2).sum()))
-            raw["n_clusters"].append(nc)
-            raw["lcc_size"].append(int(sizes[best]) if best >= 0 else 0)
-            raw["extent"].append(ext)
-            raw["perc"].append(pc)
-            raw["kmax"].append(km)
-            raw["shell"].append(shell)
-            raw["stress"].append(cs)
-            raw["ncc"].append(ncc)
-            raw["lcc_k"].append(lgc)
-        Kc = max(raw["kmax"], default=0) + 1
-
-        def stackk(lst, fill, dtype):
-            out = np.full((T, Kc), fill, dtype=dtype)
-            for t, a in enumerate(lst):
-                out[t, : len(a)] = a
-            return out
-
-        core_stress = np.full((3, T, Kc), np.nan)
-        for t, a in enumerate(raw["stress"]):
-            core_stress[:, t, : a.shape[1]] = a
-        cat = lambda key: np.concatenate(raw[key]) if raw[key] else np.zeros(0, np.int64)  # noqa: E731
-        return NetworkResult.assemble(
-            N=n, volume=float(np.prod(frames.box)), strain=frames.strain, shear_rate=_rates(frames),
-            degree=np.array(raw["degree"]).reshape(T, n), coreness=np.array(raw["coreness"]).reshape(T, n),
-            n_active=np.array(raw["n_active"]), zsum=np.array(raw["zsum"]), z2sum=np.array(raw["z2sum"]),
-            n_clusters=np.array(raw["n_clusters"]), lcc_size=np.array(raw["lcc_size"]),
-            lcc_extent=np.array(raw["extent"]).reshape(T, 3), percolating=np.array(raw["perc"]).reshape(T, 3),
-            max_coreness=np.array(raw["kmax"]), shell_size=stackk(raw["shell"], 0, np.int64),
-            core_stress=core_stress, n_core_clusters=stackk(raw["ncc"], 0, np.int64),
-            largest_core_cluster=stackk(raw["lcc_k"], 0, np.int64),
-            core_cluster_frame=cat("clf"), core_cluster_k=cat("clk"), core_cluster_size=cat("cls"),
-            sigma_xz=_sigma(frames, sxz, have_stress), meta=_meta(self, frames, lcc_only, states),
-        )
+                cls.append((t, k, np.bincount(lab_k[lab_k >= 0], minlength=nk)))
+        if "core_clusters" in needs:
+            p.core_clusters = (np.array([t for t, _, s in cls for _ in s], np.int64),
+                               np.array([k for _, k, s in cls for _ in s], np.int64),
+                               np.concatenate([s for _, _, s in cls]).astype(np.int64) if cls
+                               else np.zeros(0, np.int64))
+        return p
 
 
-def _rates(frames: Frames) -> np.ndarray:
-    if frames.shear_rate is None:
-        return np.full(len(frames), np.nan)
-    return np.asarray(frames.shear_rate, float)
-
-
-def _sigma(frames: Frames, sxz: np.ndarray, have: bool) -> np.ndarray:
-    if not have:
-        return np.full(len(frames), np.nan)
-    return sxz[0].sum(axis=1) / float(np.prod(frames.box))
-
-
-def _meta(backend: GraphBackend, frames: Frames, lcc_only: bool, states) -> dict[str, Any]:
-    return {"backend": backend.name, "source": frames.source, "coreness_scope": "lcc" if lcc_only else "network",
-            "frictional_states": np.asarray(sorted(states), dtype=np.int64), "box": frames.box}
+def _empty_primitives(frames: Frames, use: np.ndarray, lcc_only: bool, needs) -> Primitives:
+    """:class:`Primitives` with output arrays for ``needs`` (geometry: NaN extent without positions)."""
+    n, T = frames.n, len(frames)
+    p = Primitives(frames=frames, use_state=use, lcc_only=lcc_only, degree=np.zeros((T, n), np.int32))
+    if "components" in needs:
+        p.labels = np.full((T, n), -1, np.int32)
+        p.n_clusters, p.lcc, p.lcc_size = (np.zeros(T, np.int64), np.full(T, -1, np.int64), np.zeros(T, np.int64))
+    if "coreness" in needs:
+        p.coreness = np.zeros((T, n), np.int32)
+    if "geometry" in needs:
+        p.extent = np.full((T, 3), np.nan)
+        p.percolating = np.zeros((T, 3), np.bool_)
+    return p
 
 
 class NumbaBackend(GraphBackend):
-    """shearnet's own kernels; a whole run in one compiled call (default backend).
+    """shearnet's own kernels; the primitives of a whole run in one compiled call (default).
 
     ``threads``: frames are split into that many contiguous ranges analysed in parallel
     threads (the kernel releases the GIL); 0 means one per CPU core, 1 runs serially
@@ -255,51 +311,42 @@ class NumbaBackend(GraphBackend):
         return K.bfs_tree(n, indptr, nbr, int(root))
 
     def _n_threads(self, T: int) -> int:
-        import os
-
         want = self.threads or (os.cpu_count() or 1)
         return max(1, min(want, T // self.min_frames_per_thread))
 
-    def analyze(self, frames, *, lcc_only=True, states=FRICTIONAL_STATES):
-        frames = as_frames(frames)
-        use = _use_state(states)
+    def primitives(self, frames, needs=PRIMITIVES, *, lcc_only=True, states=FRICTIONAL_STATES):
+        needs = closure(needs)
         n, T = frames.n, len(frames)
-        pairs = np.ascontiguousarray(frames.pairs)
-        kcap = K.coreness_cap(n, frames.offsets)
-        stress_args = K.stress_arguments(frames)
-        have_pos = frames.positions is not None
-        pos = np.ascontiguousarray(frames.positions, dtype=np.float64) if have_pos else np.zeros((T, 1, 3))
-        outs = K._alloc_outputs(T, n, kcap)
+        use = use_state_mask(states)
+        p = _empty_primitives(frames, use, lcc_only, needs)
+        geom = "geometry" in needs and frames.positions is not None
+        i64, i32 = np.zeros(1, np.int64), np.zeros((1, 1), np.int32)
+        out = (p.degree, _or(p.labels, i32), _or(p.n_clusters, i64), _or(p.lcc, i64), _or(p.lcc_size, i64),
+               _or(p.coreness, i32), _or(p.extent, np.zeros((1, 3))), _or(p.percolating, np.zeros((1, 3), np.bool_)))
+        graph = (n, frames.pairs, frames.state, frames.offsets, use)
+        pos = frames.positions if geom else np.zeros((1, 1, 3))
+        flags = ("components" in needs, "coreness" in needs, "core_clusters" in needs, geom, bool(lcc_only))
 
         def run(t0, t1):
-            return K.analyze_range(t0, t1, n, pairs, frames.state, frames.offsets, use, pos, have_pos,
-                                   frames.box, frames.le_offset, *stress_args, lcc_only, kcap, *outs)
+            return K.primitives_range(t0, t1, graph, (pos, frames.box, frames.le_offset), flags, out)
 
         nt = self._n_threads(T)
         if nt == 1:
             tails = [run(0, T)]
         else:
-            from concurrent.futures import ThreadPoolExecutor
-
             cuts = np.linspace(0, T, nt + 1).astype(int)
             with ThreadPoolExecutor(nt) as ex:
                 tails = list(ex.map(run, cuts[:-1], cuts[1:]))
-        for clf, clk, cls, err, err_frame, err_edge in tails:
+        for *_, err, err_frame, err_edge in tails:
             if err != K.ERR_OK:
                 _raise_graph_error(frames, err, err_frame, err_edge)
-        (degree, coreness, n_active, zsum, z2sum, n_clusters, lcc_size, extent, perc, kmax, shell,
-         core_stress, ncc, lgc, sigma_sum) = outs
-        volume = float(np.prod(frames.box))
-        return NetworkResult.assemble(
-            N=n, volume=volume, strain=frames.strain, shear_rate=_rates(frames),
-            degree=degree, coreness=coreness, n_active=n_active, zsum=zsum, z2sum=z2sum,
-            n_clusters=n_clusters, lcc_size=lcc_size, lcc_extent=extent, percolating=perc,
-            max_coreness=kmax, shell_size=shell, core_stress=core_stress, n_core_clusters=ncc,
-            largest_core_cluster=lgc, core_cluster_frame=np.concatenate([x[0] for x in tails]),
-            core_cluster_k=np.concatenate([x[1] for x in tails]),
-            core_cluster_size=np.concatenate([x[2] for x in tails]),
-            sigma_xz=sigma_sum / volume, meta=_meta(self, frames, lcc_only, states),
-        )
+        if "core_clusters" in needs:
+            p.core_clusters = tuple(np.concatenate([x[i] for x in tails]) for i in range(3))
+        return p
+
+
+def _or(a, dummy):
+    return dummy if a is None else a
 
 
 class NetworkxBackend(GraphBackend):
@@ -360,9 +407,5 @@ def get_backend(backend: str | GraphBackend | None = None, registry=None) -> Gra
         return backend()
     if backend in ("numba", "networkx") and registry is None:
         return {"numba": NumbaBackend, "networkx": NetworkxBackend}[backend]()
-    if registry is None:
-        from ..plugins import get_registry
-
-        registry = get_registry()
-    cls = registry.get("graph_backend", backend)
+    cls = (registry or get_registry()).get("graph_backend", backend)
     return cls() if isinstance(cls, type) else cls

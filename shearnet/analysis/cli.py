@@ -12,10 +12,15 @@ import argparse
 import time
 from pathlib import Path
 
+import h5py
 import numpy as np
 
 from ..cli import run_subcommand
 from ..errors import ConfigError, OutputError
+from .backends import get_backend
+from .frames import Frames
+from .measures import analyze
+from .run import DISCARD_STRAIN, RunStatistics
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -30,7 +35,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--backend", default="numba", help="graph backend: numba (default), igraph, networkx")
     p.add_argument("--scope", default="lcc", choices=("lcc", "network"),
                    help="coreness within the largest component (paper, default) or the whole network")
-    p.add_argument("--discard-strain", type=float, default=0.0, help="transient excluded from the averages")
+    p.add_argument("--discard-strain", type=float, default=None,
+                   help=f"transient left out of the averages: strain < min(D, end/2), D = {DISCARD_STRAIN:g} "
+                        "unless given (the rule of every table, docs/analysis.md)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing /analysis group")
     p.set_defaults(func=main)
     return p
@@ -42,12 +49,6 @@ def main(args) -> int:
 
 
 def _main(args) -> int:
-    import h5py
-
-    from .backends import get_backend
-    from .frames import Frames
-    from .run import RunStatistics
-
     if (args.run is None) == (args.lfdem is None):
         raise ConfigError("give either a run file (shearnet analyze RUN.h5) or --lfdem PAR INT --out OUT.h5")
     backend = get_backend(args.backend)
@@ -64,7 +65,7 @@ def _main(args) -> int:
         target, mode = Path(args.run), "a"
     t_read = time.perf_counter() - t0
     t0 = time.perf_counter()
-    res = backend.analyze(frames, lcc_only=args.scope == "lcc")
+    res = analyze(frames, backend, coreness_scope=args.scope)
     t_an = time.perf_counter() - t0
     stats = RunStatistics(discard_strain=args.discard_strain).compute(res)
     try:
@@ -90,7 +91,8 @@ def print_summary(res, stats, target, backend: str, t_read: float, t_an: float) 
     from rich.table import Table
 
     mean, sem = stats.mean, stats.sem
-    tab = Table(title=f"frictional contact network: {res.T} frames, N = {res.N} ({backend})")
+    tab = Table(title=f"frictional contact network: {res.T} frames, N = {res.N} ({backend})",
+                caption=f"time averages {stats.window}")
     tab.add_column("measure")
     tab.add_column("time average", justify="right")
     tab.add_column("± s.e.", justify="right")

@@ -16,7 +16,11 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 
+from ..boundary.lees_edwards import wrap_positions
 from ..errors import InputFileError
+from ..io.hdf5 import open_run
+from ..io.lfdem_output import pst_groups, read_int, read_lfdem, read_par
+from ..plugins import get_registry
 
 #: contact states forming the frictional network (2 sticking, 3 sliding)
 FRICTIONAL_STATES = (2, 3)
@@ -93,8 +97,6 @@ class Frame:
 
     def to_igraph(self):
         """The frictional contact network as an ``igraph.Graph`` (needs the shearnet-igraph plugin)."""
-        from ..plugins import get_registry
-
         backend = get_registry().get("graph_backend", "igraph")
         return backend().to_graph(self)
 
@@ -226,58 +228,41 @@ class Frames:
         )
 
     @classmethod
-    def from_h5(cls, path: str | Path, *, load_stress: bool = True) -> "Frames":
-        """Read the ``/frames`` group of a shearnet run file (``docs/format.md``)."""
-        import h5py
+    def from_h5(cls, path: str | Path, *, load_stress: bool = True, live: bool = False) -> "Frames":
+        """The committed frames of a shearnet run file (``docs/format.md``).
 
-        path = Path(path)
-        if not path.exists():
-            raise InputFileError(f"run file {str(path)!r} does not exist")
+        ``live=True`` reads a file that a running writer holds (its last flush). A run
+        without frames (``[output] frames = false``, or none written yet) is an
+        :class:`InputFileError`.
+        """
         try:
-            h5 = h5py.File(path, "r")
-        except OSError as exc:
-            raise InputFileError(f"{path}: not an HDF5 file ({exc})") from None
-        with h5:
-            return cls._from_h5_file(h5, path, load_stress)
-
-    @classmethod
-    def _from_h5_file(cls, h5, path, load_stress: bool) -> "Frames":
-        if "frames" not in h5:
-            raise InputFileError(f"{path}: no /frames group; is this a shearnet run file?")
-        fr = h5["frames"]
-        for key in ("contacts/pairs", "contacts/state", "contacts/offsets", "strain"):
-            if key not in fr:
-                raise InputFileError(f"{path}: /frames/{key} is missing (format in docs/format.md)")
-        if "box" not in h5.attrs:
-            raise InputFileError(f"{path}: root attribute 'box' is missing")
-        box = np.asarray(h5.attrs["box"], dtype=float)
-        radii = np.asarray(h5["particles/radius"][()]) if "particles/radius" in h5 else None
-        positions = np.asarray(fr["positions"][()]) if "positions" in fr else None
-        if "N" in h5.attrs:
-            n = int(h5.attrs["N"])
-        elif radii is not None:
-            n = len(radii)
-        elif positions is not None:
-            n = positions.shape[1]
-        else:
-            raise InputFileError(f"{path}: cannot tell the particle number (no N attribute, radii or positions)")
-        T = len(fr["strain"])
-        le = np.asarray(fr["le_offset"][()]) if "le_offset" in fr else np.zeros(T)
-        stress = {}
-        if load_stress:
-            for part, key in (("total", "particle_stress"), ("hydro", "particle_stress_hydro"),
-                              ("contact", "particle_stress_contact")):
-                if key in fr:
-                    stress[part] = np.asarray(fr[key][()], dtype=float)
-        return cls(
-            n=n, box=box, pairs=fr["contacts/pairs"][()], state=fr["contacts/state"][()],
-            offsets=fr["contacts/offsets"][()], strain=fr["strain"][()], le_offset=le,
-            positions=positions, radii=radii, stress=stress,
-            shear_rate=fr["shear_rate"][()] if "shear_rate" in fr else None,
-            time=fr["time"][()] if "time" in fr else None,
-            source=str(path),
-            attrs={k: h5.attrs[k] for k in ("phi", "rate_in_force_units", "force_unit") if k in h5.attrs},
-        )
+            rd = open_run(path, live=live)
+        except KeyError as exc:  # a group or attribute of the layout is missing
+            raise InputFileError(f"{path}: not a complete shearnet run file ({exc.args[0]}; "
+                                 "layout in docs/format.md)") from None
+        with rd:
+            T, M = rd.n_frames, rd.n_contacts
+            if T == 0:
+                cfg = rd.config if "config" in rd.file.attrs else {}
+                why = ("it was run with [output] frames = false" if not cfg.get("output", {}).get("frames", True)
+                       else "none was written yet")
+                raise InputFileError(f"{path} holds no frames ({why}): nothing to analyse")
+            fr = rd.file["frames"]
+            stress = {}
+            if load_stress:
+                for part, key in (("total", "particle_stress"), ("hydro", "particle_stress_hydro"),
+                                  ("contact", "particle_stress_contact")):
+                    if key in fr:
+                        stress[part] = np.asarray(fr[key][:T], dtype=float)
+            attrs = rd.attrs
+            return cls(
+                n=rd.N, box=rd.box, pairs=fr["contacts/pairs"][:M], state=fr["contacts/state"][:M],
+                offsets=np.asarray(rd.offsets[: T + 1]), strain=fr["strain"][:T],
+                le_offset=fr["le_offset"][:T] if "le_offset" in fr else np.zeros(T),
+                positions=fr["positions"][:T] if "positions" in fr else None, radii=rd.radius, stress=stress,
+                shear_rate=fr["shear_rate"][:T] if "shear_rate" in fr else None,
+                time=fr["time"][:T] if "time" in fr else None, source=str(path),
+                attrs={k: attrs[k] for k in ("phi", "rate_in_force_units", "force_unit") if k in attrs})
 
     @classmethod
     def from_lfdem(cls, par: str | Path, int_: str | Path, pst: str | Path | None = None) -> "Frames":
@@ -288,9 +273,6 @@ class Frames:
         ``shear disp`` is the Lees–Edwards offset. The contact state (int_ column 3) gives
         the network: states 2 and 3 are frictional.
         """
-        from ..boundary.lees_edwards import wrap_positions
-        from ..io.lfdem_output import pst_groups, read_int, read_par, read_lfdem
-
         fp = read_par(par)
         fi = read_int(int_)
         n = fp.np
@@ -302,6 +284,8 @@ class Frames:
         if len(fi) != len(fp):
             raise InputFileError(f"{fp.path} has {len(fp)} frames but {fi.path} has {len(fi)}")
         T = len(fp)
+        if T == 0:
+            raise InputFileError(f"{fp.path} holds no frames: nothing to analyse")
         positions = np.empty((T, n, 3))
         radii = None
         pairs, states, offsets = [], [], [0]
@@ -358,12 +342,3 @@ class Frames:
             stress=stress, shear_rate=np.array([b.shear_rate for b in fp.blocks]),
             source=f"{fp.path} + {fi.path}", attrs={"units": fp.units, "phi": float(fp.meta.get("VF", "nan"))},
         )
-
-
-def frictional_edges(frames: Frames, t: int) -> tuple[np.ndarray, np.ndarray]:
-    """``(ei, ej)`` of the frictional contacts of frame ``t``."""
-    a, b = frames.offsets[t], frames.offsets[t + 1]
-    st = frames.state[a:b]
-    sel = np.isin(st, FRICTIONAL_STATES)
-    p = frames.pairs[a:b][sel]
-    return np.ascontiguousarray(p[:, 0]), np.ascontiguousarray(p[:, 1])

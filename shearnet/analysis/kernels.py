@@ -567,53 +567,35 @@ def _push_cluster(cl_frame, cl_k, cl_size, ncl, t, k, size):
     return cl_frame, cl_k, cl_size, ncl + 1
 
 
-def _alloc_outputs(T, n, kcap):
-    """Output arrays of :func:`analyze_range` for T frames (Python helper)."""
-    return (
-        np.zeros((T, n), dtype=np.int32),            # degree
-        np.zeros((T, n), dtype=np.int32),            # coreness
-        np.zeros(T, dtype=np.int64),                 # n_active
-        np.zeros(T, dtype=np.int64),                 # zsum
-        np.zeros(T, dtype=np.int64),                 # z2sum
-        np.zeros(T, dtype=np.int64),                 # n_clusters
-        np.zeros(T, dtype=np.int64),                 # lcc_size
-        np.full((T, 3), np.nan),                     # extent
-        np.zeros((T, 3), dtype=np.bool_),            # percolating
-        np.zeros(T, dtype=np.int64),                 # kmax
-        np.zeros((T, kcap), dtype=np.int64),         # shell
-        np.full((3, T, kcap), np.nan),               # core_stress
-        np.zeros((T, kcap), dtype=np.int64),         # n_core_clusters
-        np.zeros((T, kcap), dtype=np.int64),         # largest_core_cluster
-        np.full(T, np.nan),                          # sigma_sum
-    )
-
-
 @njit(cache=True, nogil=True)
-def analyze_range(t0, t1, n, pairs, state, offsets, use_state, positions, has_pos, box, le_offset,
-                  s_tot, s_hyd, s_con, smode, scol, lcc_only, kcap, degree, coreness, n_active, zsum,
-                  z2sum, n_clusters, lcc_size, extent, perc, kmax, shell, core_stress, n_core_clusters,
-                  largest_core_cluster, sigma_sum):
-    """Every per-frame measure of frames ``t0 <= t < t1``, written into the output arrays.
+def primitives_range(t0, t1, graph, geom, flags, out):
+    """The graph primitives of frames ``t0 <= t < t1``, written into ``out``.
 
-    ``pairs`` (E, 2) are the contacts of all frames, frame t owning ``offsets[t]:offsets[t+1]``.
-    ``positions`` is (T, N, 3) (ignored unless ``has_pos``). Stress: ``s_tot``, ``s_hyd``,
-    ``s_con`` are the (T, N, ·) per-particle stresslets (total, hydro, contact), of which column
-    ``scol`` (xz) is used; ``smode[g]`` says how part ``g`` is obtained: 0 missing (its core
-    stress stays NaN), 1 from its own array, 2 (total only) as hydro + contact — as
-    :meth:`Frames.stress_xz`, without copying. ``kcap`` bounds the coreness + 1 (e.g. max degree
-    + 1). With ``lcc_only`` coreness is computed within the largest connected component (paper
-    §IV), otherwise within the whole network. ``sigma_sum[t]`` receives Σ_i σ_i^xz of the total
-    (NaN without it). Releases the GIL, so disjoint frame ranges can run in parallel threads.
-    Scratch is allocated once per call.
+    ``graph = (n, pairs, state, offsets, use_state)``: the contacts of all frames ((E, 2)
+    ``pairs`` and their ``state``), frame t owning ``offsets[t]:offsets[t+1]``; a contact is an
+    edge when ``use_state[state]``. ``geom = (positions (T, N, 3), box, le_offset (T))``.
+    ``flags = (components, coreness, core_clusters, geometry, lcc_only)`` say what to compute
+    (each implies the ones it is built on: the pipeline passes a closed set).
+    ``out = (degree, labels, n_clusters, lcc, lcc_size, coreness, extent, percolating)``:
+    Z_i (T, N); canonical component labels of the network (particles with Z_i > 0, -1 for
+    the others), their number, the LCC's label (-1 if none: ties go to the smallest
+    particle) and size; coreness (T, N) within the LCC with ``lcc_only`` (paper §IV), else
+    within the whole network; LCC extent and percolation flags (T, 3)
+    (:func:`component_geometry`). Arrays of what is not asked for are not touched.
+    Releases the GIL, so disjoint frame ranges can run in parallel threads.
 
     Returns ``(cl_frame, cl_k, cl_size, err, err_frame, err_edge)``: the k-core clusters of
-    the range (frame, k, size) and the first invalid contact list found (``ERR_*`` code).
+    the scope (frame, k, size; k = 0, 1 are the scope's components) and the first invalid
+    contact list found (``ERR_*`` code, frame, contact row).
     """
+    n, pairs, state, offsets, use_state = graph
+    positions, box, le_offset = geom
+    need_comp, need_core, need_clusters, need_geom, lcc_only = flags
+    degree, labels_out, n_clusters, lcc, lcc_size, coreness, extent, perc = out
     cl_frame = np.empty(64, dtype=np.int64)
     cl_k = np.empty(64, dtype=np.int64)
     cl_size = np.empty(64, dtype=np.int64)
     ncl = 0
-    # scratch
     mmax = 0
     for t in range(t0, t1):
         if offsets[t + 1] - offsets[t] > mmax:
@@ -637,12 +619,10 @@ def analyze_range(t0, t1, n, pairs, state, offsets, use_state, positions, has_po
     pbuf = np.empty((n, 3))
     sep = np.empty((mmax, 3))
     nus = use_state.shape[0]
-    has_stress = smode[0] != 0 or smode[1] != 0 or smode[2] != 0
     err = ERR_OK
     err_frame = -1
     err_edge = -1
     for t in range(t0, t1):
-        # frictional edges of the frame
         m = 0
         for e in range(offsets[t], offsets[t + 1]):
             st = state[e]
@@ -657,24 +637,15 @@ def analyze_range(t0, t1, n, pairs, state, offsets, use_state, positions, has_po
             err_frame = t
             err_edge = eid[bad]
             break
-        # degrees
-        na = 0
-        s1 = 0
-        s2 = 0
         for v in range(n):
             dv = indptr[v + 1] - indptr[v]
             degree[t, v] = dv
             deg[v] = dv
-            if dv > 0:
-                na += 1
-            s1 += dv
-            s2 += dv * dv
             allowed[v] = dv > 0
-        n_active[t] = na
-        zsum[t] = s1
-        z2sum[t] = s2
-        # components of the network (particles with Z_i > 0), unwrapped on their BFS trees
-        if has_pos:
+        if not need_comp:
+            continue
+        # components of the network, unwrapped on their BFS trees for the geometry
+        if need_geom:
             # a sequential copy streams the frame's positions into cache (the BFS reads them
             # in random order)
             for v in range(n):
@@ -684,10 +655,10 @@ def analyze_range(t0, t1, n, pairs, state, offsets, use_state, positions, has_po
             nc = _components_bfs(n, indptr, nbr, allowed, labels, queue, True, slot, ei, sep, pbuf, u)
         else:
             nc = _components_csr(n, indptr, nbr, allowed, labels, queue)
-        n_clusters[t] = nc
         for c in range(nc):
             csize[c] = 0
         for v in range(n):
+            labels_out[t, v] = labels[v]
             if labels[v] >= 0:
                 csize[labels[v]] += 1
         best = -1
@@ -696,7 +667,13 @@ def analyze_range(t0, t1, n, pairs, state, offsets, use_state, positions, has_po
             if csize[c] > bsize:
                 bsize = csize[c]
                 best = c
+        n_clusters[t] = nc
+        lcc[t] = best
         lcc_size[t] = bsize
+        if need_geom:
+            component_geometry(n, m, ei, ej, labels, best, u, sep, box, le_offset[t], extent[t], perc[t])
+        if not need_core:
+            continue
         # coreness (deg is overwritten with it), restricted to the scope
         if m > 0:
             _core_numbers_csr(n, indptr, nbr, deg, cur, queue)
@@ -707,45 +684,14 @@ def analyze_range(t0, t1, n, pairs, state, offsets, use_state, positions, has_po
             coreness[t, v] = deg[v]
             if deg[v] > km:
                 km = deg[v]
-            shell[t, deg[v]] += 1
-        kmax[t] = km
-        if has_stress:
-            for g in range(3):
-                mode = smode[g]
-                if mode == 0:
-                    continue  # NaN, as the missing part's stresslets
-                for k in range(km + 1):
-                    core_stress[g, t, k] = 0.0
-                tot = 0.0
-                if mode == 2:
-                    for v in range(n):
-                        x = s_hyd[t, v, scol] + s_con[t, v, scol]
-                        core_stress[g, t, deg[v]] += x
-                        tot += x
-                else:
-                    sg = s_tot if g == 0 else (s_hyd if g == 1 else s_con)
-                    for v in range(n):
-                        x = sg[t, v, scol]
-                        core_stress[g, t, deg[v]] += x
-                        tot += x
-                if g == 0:
-                    sigma_sum[t] = tot
-                for k in range(km + 1):
-                    if shell[t, k] > 0:
-                        core_stress[g, t, k] *= n / shell[t, k]
-                    else:
-                        core_stress[g, t, k] = np.nan
+        if not need_clusters:
+            continue
         # k-core clusters: k = 0, 1 are the scope's components themselves
-        kk = 1 if km >= 1 else 0
-        for k in range(kk + 1):
+        for k in range((1 if km >= 1 else 0) + 1):
             if lcc_only:
                 if best >= 0:
-                    n_core_clusters[t, k] = 1
-                    largest_core_cluster[t, k] = bsize
                     cl_frame, cl_k, cl_size, ncl = _push_cluster(cl_frame, cl_k, cl_size, ncl, t, k, bsize)
             else:
-                n_core_clusters[t, k] = nc
-                largest_core_cluster[t, k] = bsize
                 for c in range(nc):
                     cl_frame, cl_k, cl_size, ncl = _push_cluster(cl_frame, cl_k, cl_size, ncl, t, k, csize[c])
         # k = 2: peeling leaves keeps a graph connected, so the 2-core clusters are the scope's
@@ -762,13 +708,8 @@ def analyze_range(t0, t1, n, pairs, state, offsets, use_state, positions, has_po
                         csize[n2] = 0
                         n2 += 1
                     csize[lmap[c]] += 1
-            n_core_clusters[t, 2] = n2
-            lg = 0
             for c in range(n2):
-                if csize[c] > lg:
-                    lg = csize[c]
                 cl_frame, cl_k, cl_size, ncl = _push_cluster(cl_frame, cl_k, cl_size, ncl, t, 2, csize[c])
-            largest_core_cluster[t, 2] = lg
         for k in range(3, km + 1):
             for v in range(n):
                 allowed[v] = deg[v] >= k
@@ -778,44 +719,46 @@ def analyze_range(t0, t1, n, pairs, state, offsets, use_state, positions, has_po
             for v in range(n):
                 if klabels[v] >= 0:
                     csize[klabels[v]] += 1
-            n_core_clusters[t, k] = nk
-            lg = 0
             for c in range(nk):
-                if csize[c] > lg:
-                    lg = csize[c]
                 cl_frame, cl_k, cl_size, ncl = _push_cluster(cl_frame, cl_k, cl_size, ncl, t, k, csize[c])
-            largest_core_cluster[t, k] = lg
-        # geometry of the LCC, unwrapped by the component search above
-        if has_pos:
-            component_geometry(n, m, ei, ej, labels, best, u, sep, box, le_offset[t], extent[t], perc[t])
     return cl_frame[:ncl], cl_k[:ncl], cl_size[:ncl], err, err_frame, err_edge
 
 
-def stress_arguments(frames):
-    """``(s_tot, s_hyd, s_con, smode, scol)`` of :func:`analyze_range` for a :class:`Frames`
-    (no copy; a missing part is a dummy array with mode 0)."""
-    from .frames import STRESS_PARTS, XZ
-
-    dummy = np.zeros((1, 1, 1))
-    arrs = []
-    smode = np.zeros(3, dtype=np.int64)
-    for g, part in enumerate(STRESS_PARTS):
-        a = frames.stress.get(part)
-        if a is None:
-            arrs.append(dummy)
-        else:
-            arrs.append(np.ascontiguousarray(a, dtype=np.float64))
-            smode[g] = 1
-    if smode[0] == 0 and smode[1] == 1 and smode[2] == 1:
-        smode[0] = 2
-    return arrs[0], arrs[1], arrs[2], smode, XZ
+# ---------------------------------------------------------------------------------------
+# per-frame reductions of the measure layer
+# ---------------------------------------------------------------------------------------
+@njit(cache=True, nogil=True)
+def shell_counts(coreness, K):
+    """N_k: particles with coreness exactly k, per frame ((T, N) -> (T, K))."""
+    T, n = coreness.shape
+    out = np.zeros((T, K), dtype=np.int64)
+    for t in range(T):
+        for v in range(n):
+            out[t, coreness[t, v]] += 1
+    return out
 
 
-def coreness_cap(n, offsets):
-    """An upper bound of max coreness + 1 over frames, from the contacts per frame: a
-    non-empty k-core has at least k + 1 nodes of degree >= k, so k (k + 1) / 2 <= m."""
-    mmax = int(np.diff(offsets).max()) if len(offsets) > 1 else 0
-    k = int((np.sqrt(8.0 * mmax + 1.0) - 1.0) / 2.0) + 1
-    while k * (k + 1) // 2 > mmax:
-        k -= 1
-    return max(0, min(k, n - 1)) + 1
+@njit(cache=True, nogil=True)
+def shell_sums(coreness, s, col, K):
+    """Σ_{i: coreness k} s[t, i, col] per frame and shell ((T, N), (T, N, ·) -> (T, K));
+    ``s`` is read in place (no copy of the column)."""
+    T, n = coreness.shape
+    out = np.zeros((T, K))
+    for t in range(T):
+        for v in range(n):
+            out[t, coreness[t, v]] += s[t, v, col]
+    return out
+
+
+@njit(cache=True)
+def cluster_table(cl_frame, cl_k, cl_size, T, K):
+    """Per frame and k: the number of k-core clusters and the size of the largest."""
+    count = np.zeros((T, K), dtype=np.int64)
+    largest = np.zeros((T, K), dtype=np.int64)
+    for c in range(cl_frame.shape[0]):
+        t = cl_frame[c]
+        k = cl_k[c]
+        count[t, k] += 1
+        if cl_size[c] > largest[t, k]:
+            largest[t, k] = cl_size[c]
+    return count, largest

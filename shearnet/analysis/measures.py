@@ -1,199 +1,206 @@
-"""freud-style analysers of the frictional contact network.
+"""The measure layer: every result of the network analysis, assembled from the backend's
+:class:`~shearnet.analysis.backends.Primitives` (paper §III–IV; docs/analysis.md).
 
-Parameters go in the constructor; ``compute(frame)`` takes a :class:`Frame` (results per
-particle / scalars) or a :class:`Frames` batch (results with the frame index first, all
-frames in one compiled call with the numba backend) and returns ``self``; results are
-read-only properties raising :class:`~shearnet.errors.NotComputedError` before ``compute``.
+A measure is one function registered with :func:`measure`: the primitives it needs, the
+series it returns (name → :class:`~shearnet.analysis.results.Series`) and how it computes
+them, for all frames at once. :func:`analyze` asks the backend for the union of the needs of
+the measures asked for — nothing else is computed — and calls each measure once. Adding a
+measure is this one definition (docs/analysis.md, "Adding a measure")::
 
->>> nw = NetworkAnalysis(backend="numba").compute(frames)
->>> nw.Z, nw.lcc_fraction, nw.f_k          # (T,), (T,), (T, kmax+1)
->>> KCore().compute(frames[10]).coreness   # (N,)
+    @measure("mean_coreness", needs=("coreness",),
+             series={"mean_coreness": Series("mean coreness (1/N) Σ_i k_i")})
+    def _mean_coreness(p):
+        return {"mean_coreness": p.coreness.mean(axis=1)}
 """
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from dataclasses import dataclass
+from typing import Any, Callable
 
 import numpy as np
 
-from ..errors import ConfigError, NotComputedError
-from ..interfaces import GraphAnalyzer
-from .backends import get_backend
-from .frames import FRICTIONAL_STATES, Frame, Frames
-from .results import NetworkResult
+from ..errors import ConfigError
+from . import kernels as K
+from .backends import GraphBackend, Primitives, as_frames, closure, get_backend
+from .frames import FRICTIONAL_STATES, STRESS_PARTS, XZ, Frame, Frames
+from .results import SERIES, NetworkResult, Series
 
 
-def _result_property(attr: str, doc: str):
-    def getter(self):
-        res = self._require(attr)
-        val = getattr(res, attr)
-        return val if self._batch else val[0]
+@dataclass(frozen=True)
+class Measure:
+    """One registered measure (see :func:`measure`)."""
 
-    getter.__name__ = attr
-    return property(getter, doc=doc)
-
-
-class _NetworkAnalyzer(GraphAnalyzer):
-    """Common machinery: backend choice, coreness scope, the computed :class:`NetworkResult`."""
-
-    param_names: ClassVar[tuple[str, ...]] = ("backend", "coreness_scope", "frictional_states")
-
-    def __init__(self, backend: str = "numba", coreness_scope: str = "lcc",
-                 frictional_states: tuple[int, ...] = FRICTIONAL_STATES) -> None:
-        if coreness_scope not in ("lcc", "network"):
-            raise ConfigError(f"coreness_scope must be 'lcc' (paper §IV) or 'network', got {coreness_scope!r}")
-        self.backend = backend
-        self.coreness_scope = coreness_scope
-        self.frictional_states = tuple(int(s) for s in frictional_states)
-        self._result: NetworkResult | None = None
-        self._batch = False
-
-    def compute(self, frame: Frame | Frames) -> "_NetworkAnalyzer":
-        be = get_backend(self.backend)
-        self._batch = isinstance(frame, Frames)
-        self._result = be.analyze(frame, lcc_only=self.coreness_scope == "lcc",
-                                  states=self.frictional_states)
-        return self
-
-    def _require(self, what: str) -> NetworkResult:
-        if self._result is None:
-            raise NotComputedError(f"{type(self).__name__}.{what} is not available: call compute(frame) first")
-        return self._result
-
-    @property
-    def result(self) -> NetworkResult:
-        """The full :class:`NetworkResult` (always batch shaped)."""
-        return self._require("result")
+    name: str
+    needs: frozenset[str]
+    series: dict[str, Series]
+    compute: Callable[[Primitives], dict[str, np.ndarray]]
+    default: bool = True
 
 
-class Degrees(_NetworkAnalyzer):
-    """Degrees Z_i, n, Z, Z_net and the degree distribution P(Z_i) (paper §III A)."""
-
-    name = "degree"
-    degree = _result_property("degree", "Z_i of every particle")
-    n = _result_property("n", "fraction of particles with Z_i > 0")
-    Z = _result_property("Z", "mean degree (1/N) Σ Z_i")
-    Z2 = _result_property("Z2", "mean squared degree (1/N) Σ Z_i²")
-    Z_net = _result_property("Z_net", "Z/n (0 for an empty network)")
-
-    @property
-    def degree_distribution(self) -> np.ndarray:
-        """P(Z_i) over all computed frames: histogram of Z_i normalised by N·T."""
-        res = self._require("degree_distribution")
-        return degree_distribution(res.degree)
+#: every registered measure, in registration order (name -> :class:`Measure`)
+MEASURES: dict[str, Measure] = {}
 
 
-class MolloyReed(_NetworkAnalyzer):
-    """Molloy–Reed susceptibility, the paper's printed form and the standard one (§III B)."""
+def measure(name: str, *, needs=(), series: dict[str, Series], default: bool = True):
+    """Register ``fn(primitives) -> {series name: array}`` as the measure ``name``.
 
-    name = "molloy_reed"
-    s = _result_property("molloy_reed", "1 + <Z_i²>/(2Z − <Z_i²>) (paper, as printed)")
-    s_standard = _result_property("molloy_reed_standard", "1 + Z²/(2Z − <Z_i²>) (mean cluster size)")
-
-
-class LargestCluster(_NetworkAnalyzer):
-    """Largest connected component: size, f, f_net, extent, percolation (§III B)."""
-
-    name = "largest_cluster"
-    size = _result_property("lcc_size", "particles in the LCC")
-    fraction = _result_property("lcc_fraction", "f = size/N")
-    fraction_net = _result_property("lcc_fraction_net", "f_net = (N/n) f")
-    extent = _result_property("lcc_extent", "extent in x, y, z as a fraction of the box side")
-    percolating = _result_property("percolating", "connects to its own image along x, y, z")
-    n_clusters = _result_property("n_clusters", "connected components with ≥ 2 particles")
-
-
-class KCore(_NetworkAnalyzer):
-    """k-core decomposition within the LCC: coreness, f_k, k-core clusters (§IV)."""
-
-    name = "kcore"
-    coreness = _result_property("coreness", "coreness of every particle (0 outside the LCC)")
-    max_coreness = _result_property("max_coreness", "largest coreness")
-    shell_size = _result_property("shell_size", "N_k, particles with coreness exactly k")
-    f_k = _result_property("f_k", "N_k / N for k = 0..kmax")
-    core_fraction = _result_property("core_fraction", "fraction of particles in the k-core (coreness ≥ k)")
-    n_core_clusters = _result_property("n_core_clusters", "connected components of each k-core")
-    largest_core_cluster = _result_property("largest_core_cluster", "size of the largest of them")
-
-    def core_cluster_sizes(self, k: int, t: int = 0) -> np.ndarray:
-        """Sizes of the clusters of the k-core (of frame ``t`` for a batch)."""
-        return self._require("core_cluster_sizes").core_cluster_sizes(t, k)
-
-
-class CoreStress(_NetworkAnalyzer):
-    """Stress by core, paper eq. (2): σ̄^k = (1/f_k) Σ_{coreness k} σ_i^xz (§IV A)."""
-
-    name = "core_stress"
-    total = _result_property("core_stress", "from the total stresslets (NaN where N_k = 0)")
-    hydro = _result_property("core_stress_hydro", "from the hydrodynamic part")
-    contact = _result_property("core_stress_contact", "from the contact part")
-
-
-class NetworkAnalysis(Degrees, MolloyReed, LargestCluster, KCore, CoreStress):
-    """Every measure at once (what ``shearnet analyze`` writes to ``/analysis``)."""
-
-    name = "network"
-    s = MolloyReed.s
-    total = CoreStress.total
-
-    def write(self, h5file, overwrite: bool = False) -> None:
-        self._require("write").write(h5file, overwrite=overwrite)
-
-
-def degree_distribution(degree: np.ndarray) -> np.ndarray:
-    """P(Z_i): counts of each degree over all particles and frames, divided by N·T."""
-    degree = np.atleast_2d(degree)
-    return np.bincount(degree.ravel(), minlength=1) / degree.size
-
-
-class NetworkAnalysisWriter:
-    """On-the-fly analysis: feed frames as the simulation produces them, write ``/analysis``.
-
-    ``on_frame(frame)`` keeps the frame's *results* only (frames are analysed in chunks of
-    ``chunk`` with one compiled call each, then dropped), so a long sweep need not keep the
-    networks. ``finalize(h5file)`` writes the ``/analysis`` group (see docs/analysis.md).
-    Independent of the engine: it takes :class:`Frame` objects.
+    ``needs``: primitives (``degree``, ``components``, ``coreness``, ``core_clusters``,
+    ``geometry``, ``stress``); ``series``: what it returns, each declared once; ``default``:
+    part of the full analysis (``shearnet analyze``, :class:`NetworkAnalysis`) — an expensive
+    measure can be opt-in (``analyze(frames, measures=[...])``).
     """
+    def register(fn):
+        if name in MEASURES:
+            raise ConfigError(f"measure {name!r} is registered twice")
+        taken = set(series) & set(SERIES)
+        if taken:
+            raise ConfigError(f"measure {name!r}: series {sorted(taken)} already belong to another measure")
+        closure(needs)  # unknown primitives fail here, at import
+        MEASURES[name] = Measure(name, frozenset(needs), dict(series), fn, default)
+        SERIES.update(series)
+        return fn
 
-    def __init__(self, backend: str = "numba", coreness_scope: str = "lcc",
-                 frictional_states: tuple[int, ...] = FRICTIONAL_STATES, chunk: int = 64) -> None:
-        self.analysis = NetworkAnalysis(backend, coreness_scope, frictional_states)
-        self.chunk = int(chunk)
-        self._pending: list[Frame] = []
-        self._parts: list[NetworkResult] = []
-
-    def on_frame(self, frame: Frame) -> None:
-        self._pending.append(frame)
-        if len(self._pending) >= self.chunk:
-            self.flush()
-
-    __call__ = on_frame
-
-    def flush(self) -> None:
-        if self._pending:
-            self._parts.append(self.analysis.compute(Frames.from_frames(self._pending)).result)
-            self._pending = []
-
-    @property
-    def n_frames(self) -> int:
-        return sum(len(p) for p in self._parts) + len(self._pending)
-
-    @property
-    def result(self) -> NetworkResult:
-        self.flush()
-        if not self._parts:
-            raise NotComputedError("NetworkAnalysisWriter.result: no frame was given to on_frame()")
-        if len(self._parts) > 1:
-            self._parts = [NetworkResult.concatenate(self._parts)]
-        return self._parts[0]
-
-    def finalize(self, h5file, overwrite: bool = False, extra_attrs: dict[str, Any] | None = None) -> NetworkResult:
-        """Write ``/analysis`` (and ``/analysis/stats``) into an open h5py file; returns the result."""
-        from .run import RunStatistics
-
-        res = self.result
-        res.write(h5file, overwrite=overwrite, extra_attrs=extra_attrs)
-        RunStatistics().compute(res).write(h5file["analysis"])
-        return res
+    return register
 
 
-ANALYZERS = (Degrees, MolloyReed, LargestCluster, KCore, CoreStress, NetworkAnalysis)
+def default_measures() -> list[str]:
+    return [m.name for m in MEASURES.values() if m.default]
+
+
+def analyze(frames: Frame | Frames, backend: str | GraphBackend = "numba", measures=None, *,
+            coreness_scope: str = "lcc", frictional_states=FRICTIONAL_STATES) -> NetworkResult:
+    """The measures ``measures`` (names; default: every default measure) of ``frames``.
+
+    ``coreness_scope``: "lcc" (coreness within the largest component, paper §IV) or
+    "network". The result always holds ``strain`` and ``shear_rate``.
+    """
+    if coreness_scope not in ("lcc", "network"):
+        raise ConfigError(f"coreness_scope must be 'lcc' (paper §IV) or 'network', got {coreness_scope!r}")
+    frames = as_frames(frames)
+    names = ["frame"] + [m for m in (default_measures() if measures is None else measures) if m != "frame"]
+    unknown = [m for m in names if m not in MEASURES]
+    if unknown:
+        raise ConfigError(f"unknown measure(s) {unknown}; available: {', '.join(MEASURES)}")
+    ms = [MEASURES[m] for m in dict.fromkeys(names)]
+    needs = closure(set().union(*(m.needs for m in ms)) - {"degree", "stress"})
+    be = get_backend(backend)
+    p = be.primitives(frames, needs, lcc_only=coreness_scope == "lcc", states=frictional_states)
+    data: dict[str, np.ndarray] = {}
+    for m in ms:
+        data.update(m.compute(p))
+    meta: dict[str, Any] = {"backend": be.name, "source": frames.source, "coreness_scope": coreness_scope,
+                            "frictional_states": np.asarray(sorted(frictional_states), dtype=np.int64),
+                            "box": frames.box, "measures": ",".join(m.name for m in ms)}
+    return NetworkResult(frames.n, float(np.prod(frames.box)), data, meta)
+
+
+# ---------------------------------------------------------------------------------------
+# the built-in measures (paper §III–IV)
+# ---------------------------------------------------------------------------------------
+@measure("frame", series={"strain": Series("strain of the frame"),
+                          "shear_rate": Series("shear rate of the frame (NaN if unknown)")})
+def _frame(p):
+    fr = p.frames
+    rate = np.full(p.T, np.nan) if fr.shear_rate is None else np.asarray(fr.shear_rate, float)
+    return {"strain": fr.strain.copy(), "shear_rate": rate}
+
+
+@measure("degree", needs=("degree",), series={
+    "degree": Series("T x N: Z_i", compact=True),
+    "n": Series("fraction of particles with Z_i > 0"),
+    "Z": Series("mean frictional degree (1/N) sum Z_i"),
+    "Z2": Series("mean squared degree (1/N) sum Z_i^2"),
+    "Z_net": Series("Z / n (0 when n = 0)")})
+def _degree(p):
+    """Paper §III A: n, Z = (1/N) Σ Z_i, ⟨Z_i²⟩ and Z_net = Z/n (0 for an empty network)."""
+    return {"degree": p.degree, "n": p.n_active / p.N, "Z": p.zsum / p.N, "Z2": p.z2sum / p.N,
+            "Z_net": np.divide(p.zsum, p.n_active, out=np.zeros(p.T), where=p.n_active > 0)}
+
+
+@measure("molloy_reed", needs=("degree",), series={
+    "molloy_reed": Series("paper's printed form 1 + <Z_i^2>/(2Z - <Z_i^2>)"),
+    "molloy_reed_standard": Series("mean cluster size form 1 + Z^2/(2Z - <Z_i^2>)")})
+def _molloy_reed(p):
+    """Paper §III B: s = 1 + ⟨Z_i²⟩/(2Z − ⟨Z_i²⟩) as printed (2 for an empty network) and the
+    standard mean cluster size 1 + Z²/(2Z − ⟨Z_i²⟩) (1 for an empty network)."""
+    Z, Z2 = p.zsum / p.N, p.z2sum / p.N
+    return {"molloy_reed": _mr(Z2, 2 * Z - Z2, empty=2.0),
+            "molloy_reed_standard": _mr(Z ** 2, 2 * Z - Z2, empty=1.0)}
+
+
+def _mr(num, den, empty):
+    out = np.full(num.shape, np.inf)
+    ok = den != 0
+    out[ok] = 1.0 + num[ok] / den[ok]
+    out[(num == 0) & (den == 0)] = empty
+    return out
+
+
+@measure("largest_cluster", needs=("components",), series={
+    "n_clusters": Series("number of connected components of the network (>= 2 particles)"),
+    "lcc_size": Series("particles in the largest connected component"),
+    "lcc_fraction": Series("f = lcc_size / N"),
+    "lcc_fraction_net": Series("f_net = (N/n) f = lcc_size / (n N)")})
+def _largest_cluster(p):
+    """Paper §III B: the largest connected component, f = size/N and f_net = (N/n) f."""
+    return {"n_clusters": p.n_clusters, "lcc_size": p.lcc_size, "lcc_fraction": p.lcc_size / p.N,
+            "lcc_fraction_net": np.divide(p.lcc_size, p.n_active, out=np.zeros(p.T), where=p.n_active > 0)}
+
+
+@measure("lcc_geometry", needs=("geometry",), series={
+    "lcc_extent": Series("T x 3: LCC extent in x, y, z as a fraction of the box side"),
+    "percolating": Series("T x 3: LCC connects to its own periodic image along x, y, z")})
+def _lcc_geometry(p):
+    """Paper §III B, Fig. 8: extent and percolation through the Lees–Edwards images."""
+    return {"lcc_extent": p.extent, "percolating": p.percolating}
+
+
+@measure("kcore", needs=("coreness",), series={
+    "coreness": Series("T x N: coreness within the LCC (0 outside it)", compact=True),
+    "max_coreness": Series("largest coreness of the frame"),
+    "shell_size": Series("T x (kmax+1): N_k, particles with coreness exactly k", axis="k"),
+    "f_k": Series("T x (kmax+1): N_k / N", axis="k")})
+def _kcore(p):
+    """Paper §IV: coreness, k_max, N_k and f_k = N_k / N."""
+    return {"coreness": p.coreness, "max_coreness": p.coreness.max(axis=1, initial=0).astype(np.int64),
+            "shell_size": p.shell_size, "f_k": p.shell_size / p.N}
+
+
+@measure("core_clusters", needs=("core_clusters",), series={
+    "n_core_clusters": Series("T x (kmax+1): connected components of the k-core of the LCC", axis="k"),
+    "largest_core_cluster": Series("T x (kmax+1): particles in the largest of them", axis="k"),
+    "core_cluster_frame": Series("C: frame of each k-core cluster", axis="record", frame_index=True),
+    "core_cluster_k": Series("C: k of each k-core cluster", axis="record"),
+    "core_cluster_size": Series("C: particles in each k-core cluster (per frame and k, in order of "
+                                "smallest particle)", axis="record")})
+def _core_clusters(p):
+    """Paper §IV: the connected components of every k-core of the scope."""
+    frame, k, size = p.core_clusters
+    count, largest = K.cluster_table(frame, k, size, p.T, p.K)
+    return {"n_core_clusters": count, "largest_core_cluster": largest, "core_cluster_frame": frame,
+            "core_cluster_k": k, "core_cluster_size": size}
+
+
+@measure("core_stress", needs=("coreness", "stress"), series={
+    "core_stress": Series("T x (kmax+1): (1/f_k) sum_{coreness k} sigma_i^xz, total stresslet "
+                          "(NaN if N_k = 0)", axis="k", fill=np.nan),
+    "core_stress_hydro": Series("same for the hydrodynamic part", axis="k", fill=np.nan),
+    "core_stress_contact": Series("same for the contact part", axis="k", fill=np.nan),
+    "sigma_xz": Series("sum_i sigma_i^xz / V from the per-particle total stresslets (NaN if absent)")})
+def _core_stress(p):
+    """Paper eq. (2), §IV A: σ̄^k = (1/f_k) Σ_{i: coreness k} σ_i^xz, per stress part (a missing
+    total is hydro + contact); NaN where N_k = 0 or the part is absent."""
+    Kc, shell = p.K, p.shell_size
+    sums = {part: K.shell_sums(p.coreness, p.frames.stress[part], XZ, Kc)
+            for part in STRESS_PARTS if part in p.frames.stress}
+    if "total" not in sums and "hydro" in sums and "contact" in sums:
+        sums["total"] = sums["hydro"] + sums["contact"]
+    out = {}
+    for part in STRESS_PARTS:
+        cs = np.full((p.T, Kc), np.nan)
+        if part in sums:
+            np.divide(sums[part] * p.N, shell, out=cs, where=shell > 0)
+        out["core_stress" if part == "total" else f"core_stress_{part}"] = cs
+    vol = float(np.prod(p.frames.box))
+    out["sigma_xz"] = sums["total"].sum(axis=1) / vol if "total" in sums else np.full(p.T, np.nan)
+    return out

@@ -13,8 +13,11 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
+import h5py
+
 from ..errors import ConfigError, InputFileError
 from .results import NetworkResult
+from .run import averaging_mask, block_sem
 
 XZ = 2
 
@@ -35,8 +38,9 @@ class RunSummary:
 
     @classmethod
     def from_result(cls, result: NetworkResult, *, phi: float, rate: float, stress: float,
-                    viscosity: float = float("nan"), discard_strain: float = 0.0, **kw) -> "RunSummary":
-        sel = result.strain >= discard_strain - 1e-12
+                    viscosity: float = float("nan"), discard_strain: float | None = None, **kw) -> "RunSummary":
+        """The frames the averaging rule keeps (:func:`~shearnet.analysis.run.averaging_start`)."""
+        sel, _ = averaging_mask(result.strain, discard_strain)
         fr = result.shear_rate[sel]
         if not np.all(np.isfinite(fr)):
             fr = np.full(sel.sum(), rate)
@@ -44,12 +48,9 @@ class RunSummary:
                    f_k=result.f_k[sel], frame_rate=fr, **kw)
 
     @classmethod
-    def from_h5(cls, path: str | Path, discard_strain: float = 0.0) -> "RunSummary":
-        """From a run file: ``/rheology`` (σ, η, γ̇) and ``/analysis`` (Z, f_k)."""
-        import h5py
-
-        from .run import block_sem
-
+    def from_h5(cls, path: str | Path, discard_strain: float | None = None) -> "RunSummary":
+        """From a run file: ``/rheology`` (σ, η, γ̇) and ``/analysis`` (Z, f_k), averaged under
+        the averaging rule."""
         path = Path(path)
         try:
             h5 = h5py.File(path, "r")
@@ -59,10 +60,9 @@ class RunSummary:
             if "rheology" not in h5:
                 raise InputFileError(f"{path}: no /rheology group (needed for the flow curve)")
             rh = h5["rheology"]
-            strain = rh["strain"][()]
-            sel = strain >= discard_strain - 1e-12
+            sel, _ = averaging_mask(rh["strain"][()], discard_strain)
             if not sel.any():
-                raise ConfigError(f"{path}: discard_strain {discard_strain} removes every sample")
+                raise InputFileError(f"{path}: /rheology holds no samples")
             sig = rh["stress"][()][sel, XZ]
             eta = rh["viscosity"][()][sel] if "viscosity" in rh else np.full(sel.sum(), np.nan)
             rates = rh["shear_rate"][()][sel] if "shear_rate" in rh else None

@@ -435,7 +435,7 @@ class RunWriter:
             return h5py.File(path or self.path, mode)
         except (OSError, BlockingIOError) as exc:
             msg = str(exc)
-            if "lock" in msg.lower():
+            if "unable to lock" in msg.lower():  # not "sblock" of a truncated file
                 raise OutputError(
                     f"{self.path} is open in another process (HDF5 file lock): {msg}"
                 ) from None
@@ -864,7 +864,7 @@ class RunReader:
             self._f = h5py.File(self.path, "r", locking=False if live else None)
         except OSError as exc:
             msg = str(exc)
-            if "lock" in msg.lower():
+            if "unable to lock" in msg.lower():  # not "sblock" of a truncated file
                 lock = RunLock(self.path)._read()
                 who = f" by process {lock[0]} on {lock[1]}" if lock else ""
                 raise InputFileError(

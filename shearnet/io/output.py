@@ -103,28 +103,3 @@ class _Frames:
 
     def write(self, sim, smp) -> None:
         self.out.writer.append_frame(frame_record(sim, smp, self.out.particle_stress))
-
-
-class OnlineNetworkAnalysis:
-    """Network analysis on the fly: each frame's network is analysed and dropped; the
-    results go to ``/analysis`` of the run file at the end (docs/analysis.md)."""
-
-    def __init__(self, backend: str = "numba") -> None:
-        from ..analysis.measures import NetworkAnalysisWriter
-
-        self.acc = NetworkAnalysisWriter(backend=backend)
-
-    def on_frame(self, sim: "Simulation", smp: "Sample") -> None:
-        from ..analysis.frames import Frame
-
-        rec = frame_record(sim, smp, particle_stress=True)
-        ps = rec.particle_stress
-        self.acc.on_frame(Frame(positions=rec.positions, radii=sim.state.radius, box=sim.state.box,
-                                pairs=rec.pairs, state=rec.state, le_offset=rec.le_offset, strain=rec.strain,
-                                stress=ps.get("total"), stress_hydro=ps.get("hydro"),
-                                stress_contact=ps.get("contact"), shear_rate=rec.shear_rate, time=rec.time))
-
-    def finalize(self, writer: RunWriter) -> None:
-        if self.acc.n_frames:
-            writer.flush()
-            self.acc.finalize(writer.file, overwrite=True)

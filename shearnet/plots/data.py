@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis.run import RunStatistics
+from ..analysis.run import DISCARD_STRAIN, RunStatistics
 from ..analysis.sweep_measures import RunSummary, first_core_rate, stress_susceptibility, z_conditioned
 from ..errors import ConfigError
 from ..sweep.averages import PointData, averages_of, load_point
@@ -79,7 +79,7 @@ def load_sweep_dir(out: str | Path, discard: float | None = None, min_frames: in
     """Load every point of a sweep folder that has a run file with at least ``min_frames`` frames."""
     out = Path(out)
     idx = read_index(out)
-    d = float(discard if discard is not None else idx["sweep"].get("discard_strain", 1.0))
+    d = float(discard if discard is not None else idx["sweep"].get("discard_strain", DISCARD_STRAIN))
     pts, rows = [], []
     for row in idx["points"]:
         h5 = out / row["file"]
@@ -263,7 +263,7 @@ def z_c_estimates(sd: SweepData, dz: float = 0.05) -> dict[float, dict[str, floa
     out = {}
     for phi, items in sd.by_phi().items():
         Z = np.concatenate([p.net.Z[p.fsel] for p, _, _ in items])
-        z2 = np.concatenate([p.net.z2sum[p.fsel] / p.net.N for p, _, _ in items])
+        z2 = np.concatenate([p.net.Z2[p.fsel] for p, _, _ in items])
         f1 = np.concatenate([p.net.f_k[p.fsel][:, 1] if p.net.kmax >= 1 else np.zeros(p.fsel.sum())
                              for p, _, _ in items])
         c, mf1, cnt = binned_mean(Z, f1, edges)

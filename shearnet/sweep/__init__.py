@@ -6,9 +6,9 @@ See :mod:`shearnet.sweep.spec` for the sweep file and ``docs/study.md`` for the 
 """
 from __future__ import annotations
 
-from .averages import PointData, averages_of, load_point, point_averages, read_frames
+from .averages import PointData, averages_of, load_point, point_averages
 from .driver import Index, read_index, run_sweep
 from .spec import Point, SweepSpec, expand, load_sweep, point_id
 
 __all__ = ["Point", "SweepSpec", "expand", "load_sweep", "point_id", "run_sweep", "read_index", "Index",
-           "PointData", "load_point", "point_averages", "averages_of", "read_frames"]
+           "PointData", "load_point", "point_averages", "averages_of"]

@@ -14,34 +14,13 @@ from typing import Any
 
 import numpy as np
 
+from ..analysis.frames import Frames
+from ..analysis.measures import analyze
 from ..analysis.results import NetworkResult
-from ..analysis.run import block_sem
+from ..analysis.run import DISCARD_STRAIN, averaging_start, block_sem
+from ..io.hdf5 import open_run
 
 XZ = 2  # LF_DEM stress order xx, xy, xz, yz, yy, zz
-
-
-def read_frames(h5: str | Path, *, load_stress: bool = True):
-    """The committed frames of a run file as :class:`~shearnet.analysis.frames.Frames` (live-safe)."""
-    from ..analysis.frames import Frames
-    from ..io.hdf5 import open_run
-
-    with open_run(h5, live=True) as rd:
-        f = rd.file
-        T, M = rd.n_frames, rd.n_contacts
-        fr = f["frames"]
-        stress = {}
-        if load_stress:
-            for part, key in (("total", "particle_stress"), ("hydro", "particle_stress_hydro"),
-                              ("contact", "particle_stress_contact")):
-                if key in fr:
-                    stress[part] = np.asarray(fr[key][:T], dtype=float)
-        return Frames(
-            n=rd.N, box=rd.box, pairs=fr["contacts/pairs"][:M], state=fr["contacts/state"][:M],
-            offsets=np.asarray(rd.offsets[: T + 1]), strain=fr["strain"][:T], le_offset=fr["le_offset"][:T],
-            positions=fr["positions"][:T] if "positions" in fr else None, radii=rd.radius, stress=stress,
-            shear_rate=fr["shear_rate"][:T] if "shear_rate" in fr else None,
-            time=fr["time"][:T] if "time" in fr else None, source=str(h5),
-            attrs={k: f.attrs[k] for k in ("phi", "rate_in_force_units", "force_unit") if k in f.attrs})
 
 
 @dataclass
@@ -69,16 +48,9 @@ class PointData:
         return self.net.strain >= self.discard - 1e-12
 
 
-def effective_discard(strain_end: float, discard: float) -> float:
-    """The transient cut: ``discard``, or half the run when it is shorter than 2 × discard."""
-    return discard if strain_end >= 2 * discard else 0.5 * strain_end
-
-
-def load_point(h5: str | Path, discard: float = 1.0, backend: str = "numba") -> PointData:
-    """Read a run file; use its ``/analysis`` when it covers every committed frame."""
-    from ..analysis.backends import get_backend
-    from ..io.hdf5 import open_run
-
+def load_point(h5: str | Path, discard: float = DISCARD_STRAIN, backend: str = "numba") -> PointData:
+    """Read a run file; use its ``/analysis`` when it covers every committed frame. The
+    transient is cut by the averaging rule (:func:`~shearnet.analysis.run.averaging_start`)."""
     h5 = Path(h5)
     with open_run(h5, live=True) as rd:
         rh = rd.rheology()
@@ -94,14 +66,12 @@ def load_point(h5: str | Path, discard: float = 1.0, backend: str = "numba") -> 
             target = math.nan
     analysed = net is not None
     if net is None:
-        if nf == 0:
-            raise ValueError(f"{h5}: no frames yet")
-        net = get_backend(backend).analyze(read_frames(h5), lcc_only=True)
+        net = analyze(Frames.from_h5(h5, live=True), backend)
     strain = np.asarray(rh["strain"], float)
     end = float(strain.max()) if len(strain) else 0.0
     return PointData(path=h5, phi=float(attrs["phi"]), rate=float(attrs["rate_in_force_units"]), N=int(attrs["N"]),
                      strain=strain, stress=np.asarray(rh["stress"])[:, XZ], viscosity=np.asarray(rh["viscosity"]),
-                     net=net, discard=effective_discard(end, discard), complete=clean and analysed,
+                     net=net, discard=averaging_start(end, discard), complete=clean and analysed,
                      target=target)
 
 
@@ -141,5 +111,5 @@ def averages_of(pd: PointData) -> dict[str, Any]:
     return out
 
 
-def point_averages(h5: str | Path, discard: float = 1.0) -> dict[str, Any]:
+def point_averages(h5: str | Path, discard: float = DISCARD_STRAIN) -> dict[str, Any]:
     return averages_of(load_point(h5, discard))

@@ -26,7 +26,7 @@ from .spec import SweepSpec
 INDEX_COLUMNS = ["id", "phi", "rate", "seed", "N", "strain_target", "model", "status", "file", "error",
                  "strain_reached", "wall", "wall_per_strain", "steps", "runs"]
 #: averages copied into the CSV (a fixed set, so the header is stable)
-AVERAGE_COLUMNS = ["averaged_from", "frames", "viscosity", "viscosity_err", "stress", "stress_err", "n", "n_err",
+AVERAGE_COLUMNS = ["averaged_from", "samples", "frames", "viscosity", "viscosity_err", "stress", "stress_err", "n", "n_err",
                    "Z", "Z_err", "Z_net", "lcc_fraction", "lcc_fraction_net", "molloy_reed", "f0", "f1", "f2", "f3",
                    "core2", "core3", "presence3", "lcc_extent_x", "lcc_extent_y", "lcc_extent_z",
                    "max_degree", "max_coreness_seen"]

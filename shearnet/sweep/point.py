@@ -158,13 +158,10 @@ def analyse_file(h5: Path, discard: float, backend: str = "numba") -> None:
     """Network analysis of a finished run file into its ``/analysis`` group (replacing any)."""
     import h5py
 
-    from ..analysis.backends import get_backend
-    from ..analysis.frames import Frames
-    from ..analysis.run import RunStatistics
+    from ..analysis import Frames, RunStatistics, analyze
 
-    frames = Frames.from_h5(h5)
-    res = get_backend(backend).analyze(frames, lcc_only=True)
-    stats = RunStatistics(discard_strain=min(discard, float(res.strain[-1]))).compute(res)
+    res = analyze(Frames.from_h5(h5), backend)
+    stats = RunStatistics(discard_strain=discard).compute(res)
     with h5py.File(h5, "a") as f:
         res.write(f, overwrite=True)
         stats.write(f["analysis"])

@@ -11,7 +11,8 @@ A sweep file is TOML::
     strain = 3                        # end strain of every point (default: the base's)
     N = 500                           # particles (default: the base's)
     model = "critical_load"           # contact model (default: the base's)
-    discard_strain = 1.0              # transient left out of the per-point averages
+    discard_strain = 1.0              # transient left out of the per-point averages (the
+                                      # averaging rule of docs/analysis.md: strain < min(D, end/2))
     out = "../runs/reduced"           # default output folder (relative to this file)
     order = "spread"                  # run order: "grid" (phi, then rate, then seed) or
                                       # "spread" (rates by bisection: the middle one first, then
@@ -34,6 +35,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..analysis.run import DISCARD_STRAIN
 from ..config import default_config, load_toml, merge, read_toml
 from ..errors import ConfigError, ShearnetError
 
@@ -72,7 +74,7 @@ def point_id(phi: float, rate: float, seed: int) -> str:
 class SweepSpec:
     name: str
     points: list[Point]
-    discard_strain: float = 1.0
+    discard_strain: float = DISCARD_STRAIN
     out: Path | None = None
     source: str = ""
     raw: dict[str, Any] = field(default_factory=dict)
@@ -136,7 +138,7 @@ def expand(raw: dict[str, Any], base_dir: str | Path = ".", source: str = "sweep
     strain = float(sw.get("strain", base["run"]["strain"]))
     N = sw.get("N", base["system"]["N"])
     model = str(sw.get("model", base["contact"]["model"]))
-    discard = float(sw.get("discard_strain", 1.0))
+    discard = float(sw.get("discard_strain", DISCARD_STRAIN))
     if not (math.isfinite(discard) and discard >= 0):
         raise ConfigError(f"{source}: [sweep] discard_strain must be >= 0, got {discard!r}")
     order = str(sw.get("order", "grid"))

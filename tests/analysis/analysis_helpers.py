@@ -75,7 +75,7 @@ def write_run_h5(path, frames: Frames, *, phi=0.56, rate=0.1, rheology=True):
     T = len(frames)
     with h5py.File(path, "w") as h5:
         h5.attrs.update(format="shearnet-run", format_version=1, box=frames.box, N=frames.n, phi=phi,
-                        rate_in_force_units=rate, force_unit="cl")
+                        rate_in_force_units=rate, force_unit="cl", closed_cleanly=1)
         h5.create_dataset("particles/radius", data=frames.radii if frames.radii is not None else np.ones(frames.n))
         g = h5.create_group("frames")
         g["strain"] = frames.strain
@@ -91,8 +91,11 @@ def write_run_h5(path, frames: Frames, *, phi=0.56, rate=0.1, rheology=True):
         g["contacts/state"] = frames.state.astype(np.int8)
         g["contacts/offsets"] = frames.offsets
         g["contacts/normal_force"] = np.ones(len(frames.pairs))
+        g.attrs["n_committed"] = T  # the writer's committed lengths (docs/format.md)
+        g["contacts"].attrs["n_committed"] = len(frames.pairs)
+        r = h5.create_group("rheology")
+        r.attrs["n_committed"] = T if rheology else 0
         if rheology:
-            r = h5.create_group("rheology")
             r["strain"] = frames.strain
             r["shear_rate"] = np.full(T, rate)
             st = np.zeros((T, 6))

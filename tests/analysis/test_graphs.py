@@ -8,6 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from shearnet.analysis import kernels as K
+from shearnet.analysis import analyze
 from shearnet.errors import InputFileError
 
 from analysis_helpers import graph_frame
@@ -15,7 +16,7 @@ from analysis_helpers import graph_frame
 
 def test_triangle_with_tail(backend):
     # 0-1-2 triangle, 3 hangs off 2, 4 isolated
-    r = backend.analyze(graph_frame(5, [(0, 1), (1, 2), (2, 0), (2, 3)]))
+    r = analyze(graph_frame(5, [(0, 1), (1, 2), (2, 0), (2, 3)]), backend)
     assert r.degree[0].tolist() == [2, 2, 3, 1, 0]
     assert r.n[0] == pytest.approx(0.8)
     assert r.Z[0] == pytest.approx(8 / 5)
@@ -35,7 +36,7 @@ def test_triangle_with_tail(backend):
 
 def test_four_clique(backend):
     edges = [(a, b) for a in range(4) for b in range(a + 1, 4)]
-    r = backend.analyze(graph_frame(4, edges))
+    r = analyze(graph_frame(4, edges), backend)
     assert r.coreness[0].tolist() == [3, 3, 3, 3]
     np.testing.assert_allclose(r.f_k[0], [0, 0, 0, 1.0])
     assert r.max_coreness[0] == 3
@@ -53,7 +54,7 @@ def _nested():
 def test_nested_cores_within_lcc(backend):
     # K5 (core 4) + node 5 on three of its nodes (core 3) + 6 on 5 and 4 (core 2) + tail 7 (core 1);
     # a separate triangle 8-9-10 (core 2, but not in the LCC) and an isolated particle 11
-    r = backend.analyze(graph_frame(12, _nested()))
+    r = analyze(graph_frame(12, _nested()), backend)
     assert r.coreness[0].tolist() == [4, 4, 4, 4, 4, 3, 2, 1, 0, 0, 0, 0]
     assert r.shell_size[0].tolist() == [4, 1, 1, 1, 5]
     assert r.lcc_size[0] == 8 and r.n_clusters[0] == 2
@@ -62,7 +63,7 @@ def test_nested_cores_within_lcc(backend):
 
 
 def test_nested_cores_whole_network(backend):
-    r = backend.analyze(graph_frame(12, _nested()), lcc_only=False)
+    r = analyze(graph_frame(12, _nested()), backend, coreness_scope="network")
     assert r.coreness[0].tolist() == [4, 4, 4, 4, 4, 3, 2, 1, 2, 2, 2, 0]
     assert r.n_core_clusters[0].tolist() == [2, 2, 2, 1, 1]
     assert sorted(r.core_cluster_sizes(0, 2).tolist()) == [3, 7]
@@ -72,18 +73,18 @@ def test_two_core_clusters_numbered_by_their_smallest_member(backend):
     # component A: tail 0-4 onto the 4-cycle 4-5-6-7 (2-core {4..7}); component B: triangle 1-2-3.
     # A holds the smallest node but B the smallest 2-core node, so B's 2-core cluster comes first.
     edges = [(0, 4), (4, 5), (5, 6), (6, 7), (7, 4), (1, 2), (2, 3), (3, 1)]
-    r = backend.analyze(graph_frame(8, edges), lcc_only=False)
+    r = analyze(graph_frame(8, edges), backend, coreness_scope="network")
     assert r.coreness[0].tolist() == [1, 2, 2, 2, 2, 2, 2, 2]
     assert r.core_cluster_sizes(0, 2).tolist() == [3, 4]
     assert r.core_cluster_sizes(0, 1).tolist() == [5, 3]
-    lcc = backend.analyze(graph_frame(8, edges))
+    lcc = analyze(graph_frame(8, edges), backend)
     assert lcc.core_cluster_sizes(0, 2).tolist() == [4] and lcc.coreness[0].tolist() == [1, 0, 0, 0, 2, 2, 2, 2]
 
 
 def test_two_three_cores_joined_by_a_path(backend):
     k4a = [(a, b) for a in range(4) for b in range(a + 1, 4)]
     k4b = [(a + 6, b + 6) for a, b in k4a]
-    r = backend.analyze(graph_frame(10, k4a + k4b + [(3, 4), (4, 5), (5, 6)]))
+    r = analyze(graph_frame(10, k4a + k4b + [(3, 4), (4, 5), (5, 6)]), backend)
     assert r.coreness[0].tolist() == [3, 3, 3, 3, 2, 2, 3, 3, 3, 3]
     assert r.n_core_clusters[0, 3] == 2
     assert r.core_cluster_sizes(0, 3).tolist() == [4, 4]
@@ -92,7 +93,7 @@ def test_two_three_cores_joined_by_a_path(backend):
 
 def test_lcc_tie_goes_to_the_component_of_the_smallest_particle(backend):
     # two triangles of equal size: LCC = the one holding particle 0 ... listed second
-    r = backend.analyze(graph_frame(7, [(4, 5), (5, 6), (4, 6), (0, 1), (1, 2), (0, 2)]))
+    r = analyze(graph_frame(7, [(4, 5), (5, 6), (4, 6), (0, 1), (1, 2), (0, 2)]), backend)
     assert r.lcc_size[0] == 3
     assert r.coreness[0].tolist() == [2, 2, 2, 0, 0, 0, 0]
 
@@ -100,13 +101,13 @@ def test_lcc_tie_goes_to_the_component_of_the_smallest_particle(backend):
 def test_only_frictional_states_are_edges(backend):
     # the same triangle with a tail, plus frictionless (1) and no-contact (0) pairs
     edges = [(0, 1), (1, 2), (2, 0), (2, 3), (3, 4), (0, 4)]
-    r = backend.analyze(graph_frame(5, edges, states=[2, 3, 2, 3, 1, 0]))
+    r = analyze(graph_frame(5, edges, states=[2, 3, 2, 3, 1, 0]), backend)
     assert r.degree[0].tolist() == [2, 2, 3, 1, 0]
     assert r.coreness[0].tolist() == [2, 2, 2, 1, 0]
 
 
 def test_empty_network(backend):
-    r = backend.analyze(graph_frame(6, np.zeros((0, 2))))
+    r = analyze(graph_frame(6, np.zeros((0, 2))), backend)
     assert r.n[0] == 0 and r.Z[0] == 0 and r.Z_net[0] == 0
     assert r.lcc_size[0] == 0 and r.lcc_fraction_net[0] == 0
     assert r.molloy_reed[0] == 2.0 and r.molloy_reed_standard[0] == 1.0
@@ -116,7 +117,7 @@ def test_empty_network(backend):
 
 def test_dimers_molloy_reed_limits(backend):
     # isolated pairs: <Z^2> = <Z>: printed form is 2 exactly, standard 1 + Z
-    r = backend.analyze(graph_frame(10, [(0, 1), (2, 3)]))
+    r = analyze(graph_frame(10, [(0, 1), (2, 3)]), backend)
     assert r.molloy_reed[0] == pytest.approx(2.0)
     assert r.molloy_reed_standard[0] == pytest.approx(1.0 + 0.4)
 
@@ -124,7 +125,7 @@ def test_dimers_molloy_reed_limits(backend):
 @pytest.mark.parametrize("bad, msg", [([(0, 1), (1, 0)], "listed twice"), ([(2, 2)], "itself")])
 def test_invalid_contact_lists_are_reported(backend, bad, msg):
     with pytest.raises(InputFileError, match=msg) as exc:
-        backend.analyze(graph_frame(4, [(0, 3)] + bad))
+        analyze(graph_frame(4, [(0, 3)] + bad), backend)
     assert "frame 0" in str(exc.value)
 
 
@@ -137,7 +138,7 @@ def test_core_stress_by_shell(backend):
     h[:, 2] = [0.5, 0.5, 0.5, 1.0, 7.0]
     c = s - h
     f = graph_frame(n, [(0, 1), (1, 2), (2, 0), (2, 3)], stress=s, stress_hydro=h, stress_contact=c)
-    r = backend.analyze(f)
+    r = analyze(f, backend)
     np.testing.assert_allclose(r.core_stress[0], [5 * 100.0, 5 * 10.0, 5 / 3 * 6.0])
     np.testing.assert_allclose(r.core_stress_hydro[0], [35.0, 5.0, 5 / 3 * 1.5])
     np.testing.assert_allclose(r.core_stress_contact[0], r.core_stress[0] - r.core_stress_hydro[0])
@@ -148,7 +149,7 @@ def test_core_stress_by_shell(backend):
 
 def test_absent_shell_has_nan_stress(backend):
     s = np.ones((4, 6))
-    r = backend.analyze(graph_frame(4, [(a, b) for a in range(4) for b in range(a + 1, 4)], stress=s))
+    r = analyze(graph_frame(4, [(a, b) for a in range(4) for b in range(a + 1, 4)], stress=s), backend)
     assert np.isnan(r.core_stress[0, :3]).all() and r.core_stress[0, 3] == pytest.approx(4.0)
 
 

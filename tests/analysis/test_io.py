@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import argparse
 import glob
+import re
+from pathlib import Path
 
 import h5py
 import numpy as np
@@ -129,17 +131,103 @@ def test_h5_round_trip_and_analysis_group(tmp_path):
         NetworkResult.read(h5).assert_equal(res)
 
 
-def test_h5_errors(tmp_path):
-    with pytest.raises(InputFileError, match="does not exist"):
-        Frames.from_h5(tmp_path / "none.h5")
-    p = tmp_path / "x.h5"
-    p.write_text("not hdf5")
-    with pytest.raises(InputFileError, match="not an HDF5"):
-        Frames.from_h5(p)
-    with h5py.File(tmp_path / "y.h5", "w") as h5:
+def _cli_error(argv, capsys) -> str:
+    """Run the CLI, require exit status 2 and return the error: one line, no traceback."""
+    assert _cli(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "Traceback" not in err, err
+    return err
+
+
+def test_empty_and_truncated_run_files(tmp_path, capsys):
+    """Every empty or truncated input: a clear one-line error naming the problem."""
+    fr = random_frames(n=40, T=3, seed=6)
+    fr.shear_rate = np.full(3, 0.1)
+    cases = {}
+    cases["missing"] = (tmp_path / "none.h5", "does not exist")
+    (tmp_path / "text.h5").write_text("not hdf5")
+    cases["not hdf5"] = (tmp_path / "text.h5", "not an HDF5 file")
+    (tmp_path / "empty.h5").write_bytes(b"")
+    cases["empty file"] = (tmp_path / "empty.h5", "not an HDF5 file")
+    good = tmp_path / "good.h5"
+    write_run_h5(good, fr)
+    (tmp_path / "cut.h5").write_bytes(good.read_bytes()[:5000])
+    cases["cut short"] = (tmp_path / "cut.h5", "cannot open .*truncated file")
+    with h5py.File(tmp_path / "other.h5", "w") as h5:
         h5.create_group("rheology")
-    with pytest.raises(InputFileError, match="no /frames"):
-        Frames.from_h5(tmp_path / "y.h5")
+    cases["foreign hdf5"] = (tmp_path / "other.h5", "not a shearnet run file")
+    with h5py.File(tmp_path / "bare.h5", "w") as h5:
+        h5.attrs.update(format="shearnet-run", format_version=1)
+    cases["no groups"] = (tmp_path / "bare.h5", "not a complete shearnet run file")
+    # [output] frames = false: the /frames group exists with nothing committed
+    nof = tmp_path / "noframes.h5"
+    write_run_h5(nof, fr)
+    with h5py.File(nof, "a") as h5:
+        h5["frames"].attrs["n_committed"] = 0
+        h5["frames/contacts"].attrs["n_committed"] = 0
+        h5.attrs["config"] = '{"output": {"frames": false}}'
+    cases["frames = false"] = (nof, r"holds no frames \(it was run with \[output\] frames = false\)")
+    # a writer killed before its first frame
+    young = tmp_path / "young.h5"
+    write_run_h5(young, fr)
+    with h5py.File(young, "a") as h5:
+        h5["frames"].attrs["n_committed"] = 0
+    cases["no frame yet"] = (young, "holds no frames \\(none was written yet\\)")
+    # committed lengths beyond the stored datasets (a damaged file)
+    short = tmp_path / "short.h5"
+    write_run_h5(short, fr)
+    with h5py.File(short, "a") as h5:
+        del h5["frames/strain"]
+        h5["frames/strain"] = fr.strain[:2]
+    cases["datasets shorter than committed"] = (short, "strain has 2 entries for 3 frames")
+    for what, (path, msg) in cases.items():
+        with pytest.raises(InputFileError, match=msg):
+            Frames.from_h5(path)
+        assert re.search(msg, _cli_error(["analyze", str(path)], capsys)), what
+
+
+def test_truncated_analysis_group(tmp_path):
+    fr = random_frames(n=40, T=3, seed=6)
+    path = tmp_path / "a.h5"
+    with h5py.File(path, "w") as h5:
+        analyze(fr).write(h5)
+        del h5["analysis/Z"]
+        h5["analysis/Z"] = np.zeros(2)
+    with h5py.File(path) as h5, pytest.raises(InputFileError, match="Z has 2 rows for T = 3 frames"):
+        NetworkResult.read(h5)
+    with h5py.File(path, "a") as h5:
+        del h5["analysis"].attrs["T"]
+    with h5py.File(path) as h5, pytest.raises(InputFileError, match="attribute 'T' is missing"):
+        NetworkResult.read(h5)
+    with h5py.File(path, "a") as h5:
+        del h5["analysis"]
+    with h5py.File(path) as h5, pytest.raises(InputFileError, match="no /analysis group"):
+        NetworkResult.read(h5)
+
+
+def test_empty_and_truncated_lfdem_files(tmp_path, capsys):
+    par = Path(glob.glob(str(REF / "par_*"))[0])
+    int_ = Path(glob.glob(str(REF / "int_*"))[0])
+    text = par.read_text()
+    header = text[: text.index("# cumulated strain")]
+    cases = {}
+    (tmp_path / "par_empty.dat").write_text("")
+    cases["empty par_"] = ((tmp_path / "par_empty.dat", int_), "no frames|empty")
+    (tmp_path / "par_head.dat").write_text(header)
+    cases["header only"] = ((tmp_path / "par_head.dat", int_), "no frames")
+    # the last frame cut in the middle of its particle rows
+    lines = text.splitlines(keepends=True)
+    (tmp_path / "par_cut.dat").write_text("".join(lines[: len(lines) - 200]))
+    cases["last frame cut"] = ((tmp_path / "par_cut.dat", int_), "300 particles, header says 500")
+    # int_ with a frame fewer than par_
+    itext = int_.read_text()
+    (tmp_path / "int_cut.dat").write_text(itext[: itext.rindex("# cumulated strain")])
+    cases["int_ a frame short"] = ((par, tmp_path / "int_cut.dat"), "5 frames but .* has 4")
+    for what, ((p, i), msg) in cases.items():
+        with pytest.raises(InputFileError, match=msg):
+            Frames.from_lfdem(p, i)
+        err = _cli_error(["analyze", "--lfdem", str(p), str(i), "--out", str(tmp_path / "o.h5")], capsys)
+        assert re.search(msg, err), what
 
 
 # -- CLI ------------------------------------------------------------------------------------

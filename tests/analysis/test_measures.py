@@ -97,7 +97,10 @@ def test_on_the_fly_writer_equals_batch(tmp_path):
     with h5py.File(path) as h5:
         NetworkResult.read(h5).assert_equal(ref)
         assert h5["frames/keep"][()].tolist() == [1, 2, 3]
-        assert h5["analysis/stats"].attrs["mean_Z"] == pytest.approx(ref.Z.mean())
+        # the averaging rule: strain >= min(1, end/2); frames at strain 0.00 ... 0.06
+        assert h5["analysis/stats"].attrs["averaged_from"] == pytest.approx(0.03)
+        assert h5["analysis/stats"].attrs["n_frames"] == 4
+        assert h5["analysis/stats"].attrs["mean_Z"] == pytest.approx(ref.Z[3:].mean(), rel=1e-15)
     with pytest.raises(NotComputedError):
         NetworkAnalysisWriter().result
 

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from analysis_helpers import contact_pairs
+from shearnet.analysis import analyze
 from shearnet.analysis.frames import Frame
 from shearnet.boundary.lees_edwards import wrap_positions
 
@@ -32,7 +33,7 @@ def line(n, start, step):
 def test_closed_chain_percolates_along_its_axis(backend, axis):
     step = np.zeros(3)
     step[axis] = 1.0
-    r = backend.analyze(chain_frame(line(10, [5.2, 5.3, 5.4], step)))
+    r = analyze(chain_frame(line(10, [5.2, 5.3, 5.4], step)), backend)
     expect = [False, False, False]
     expect[axis] = True
     assert r.percolating[0].tolist() == expect
@@ -48,7 +49,7 @@ def test_open_chain_crossing_the_boundary_does_not_percolate(backend, axis):
     step[axis] = 1.0
     start = np.array([5.2, 5.3, 5.4])
     start[axis] = 6.0  # runs from 6 through the face at 10 to 14 ≡ 4: crosses the boundary
-    r = backend.analyze(chain_frame(line(9, start, step)))
+    r = analyze(chain_frame(line(9, start, step)), backend)
     assert not r.percolating[0].any()
     ext = np.zeros(3)
     ext[axis] = 0.8
@@ -61,7 +62,7 @@ def test_chain_closing_through_the_sheared_face_percolates_in_z(backend, offset)
     pts = line(10, [2.0, 5.0, 0.5], [offset / L, 0.0, 1.0])
     f = chain_frame(pts, offset=offset, cut=1.45)
     assert len(f.pairs) == 10  # the closing contact exists only through the LE image
-    r = backend.analyze(f)
+    r = analyze(f, backend)
     assert r.percolating[0].tolist() == [False, False, True]
     # in the frame sheared along the chain's own winding vector its x extent is zero
     np.testing.assert_allclose(r.lcc_extent[0], [0.0, 0.0, 1.0], atol=1e-9)
@@ -73,7 +74,7 @@ def test_tilted_chain_does_not_close_without_the_offset(backend):
     pts = line(10, [2.0, 5.0, 0.5], [offset / L, 0.0, 1.0])
     f = chain_frame(pts, offset=0.0)
     assert len(f.pairs) == 9
-    r = backend.analyze(f)
+    r = analyze(f, backend)
     assert not r.percolating[0].any()
     np.testing.assert_allclose(r.lcc_extent[0], [offset * 0.9 / L, 0.0, 0.9], atol=1e-9)
 
@@ -82,7 +83,7 @@ def test_open_chain_across_sheared_face_has_physical_extent(backend):
     # an open chain along x that crosses the top face; its x extent is physical (0.5)
     offset = 4.2
     pts = line(6, [1.0, 5.0, 9.0], [1.0, 0.0, 0.4])
-    r = backend.analyze(chain_frame(pts, offset=offset))
+    r = analyze(chain_frame(pts, offset=offset), backend)
     assert r.lcc_size[0] == 6 and not r.percolating[0].any()
     np.testing.assert_allclose(r.lcc_extent[0], [0.5, 0.0, 0.2], atol=1e-9)
 
@@ -90,11 +91,11 @@ def test_open_chain_across_sheared_face_has_physical_extent(backend):
 def test_diagonal_winding_is_z_only_and_x_needs_an_in_layer_image(backend):
     # a diagonal loop (1, 0, 1): connects to its image one cell up and one across — z only
     diag = line(10, [0.5, 2.0, 0.5], [1.0, 0.0, 1.0])
-    r = backend.analyze(chain_frame(diag, cut=1.5))
+    r = analyze(chain_frame(diag, cut=1.5), backend)
     assert r.percolating[0].tolist() == [False, False, True]
     # add an x loop through the same cluster: now it also reaches its image in the same layer
     xline = line(10, [0.5, 2.0, 0.5], [1.0, 0.0, 0.0])[1:]
-    r = backend.analyze(chain_frame(diag + xline, cut=1.5))
+    r = analyze(chain_frame(diag + xline, cut=1.5), backend)
     assert r.lcc_size[0] == 19
     assert r.percolating[0].tolist() == [True, False, True]
     np.testing.assert_allclose(r.lcc_extent[0], [1.0, 0.0, 1.0])
@@ -104,20 +105,20 @@ def test_two_diagonal_loops_combine_into_x_percolation(backend):
     # windings (1,0,1) and (2,0,1) differ by (1,0,0): an image in the same layer
     a = line(10, [0.5, 2.0, 0.5], [1.0, 0.0, 1.0])
     b = line(10, [0.5, 2.0, 0.5], [2.0, 0.0, 1.0])[1:]
-    r = backend.analyze(chain_frame(a + b, cut=2.3))
+    r = analyze(chain_frame(a + b, cut=2.3), backend)
     assert r.percolating[0].tolist() == [True, False, True]
 
 
 def test_results_do_not_depend_on_labels_or_offset_representation(backend):
     offset = 3.7
     pts = line(10, [2.0, 5.0, 0.5], [offset / L, 0.0, 1.0]) + line(4, [2.2, 6.0, 0.5], [0.0, 1.0, 0.0])
-    base = backend.analyze(chain_frame(pts, offset=offset))
+    base = analyze(chain_frame(pts, offset=offset), backend)
     for seed in (1, 2, 3):
-        r = backend.analyze(chain_frame(pts, offset=offset, shuffle_seed=seed))
+        r = analyze(chain_frame(pts, offset=offset, shuffle_seed=seed), backend)
         assert r.percolating[0].tolist() == base.percolating[0].tolist()
         np.testing.assert_allclose(r.lcc_extent[0], base.lcc_extent[0], atol=1e-9)
     for shifted in (offset - L, offset + L):
-        r = backend.analyze(chain_frame(pts, offset=shifted))
+        r = analyze(chain_frame(pts, offset=shifted), backend)
         assert r.percolating[0].tolist() == base.percolating[0].tolist() == [False, False, True]
         np.testing.assert_allclose(r.lcc_extent[0], base.lcc_extent[0], atol=1e-9)
     assert base.lcc_size[0] == 14
@@ -126,7 +127,7 @@ def test_results_do_not_depend_on_labels_or_offset_representation(backend):
 
 def test_sheet_percolates_in_two_directions(backend):
     pts = [[x + 0.5, y + 0.5, 5.0] for x in range(10) for y in range(10)]
-    r = backend.analyze(chain_frame(pts, cut=1.05))
+    r = analyze(chain_frame(pts, cut=1.05), backend)
     assert r.percolating[0].tolist() == [True, True, False]
     np.testing.assert_allclose(r.lcc_extent[0], [1.0, 1.0, 0.0])
 
@@ -135,7 +136,7 @@ def test_only_the_largest_cluster_counts(backend):
     # a percolating chain of 10 along x and a larger compact non-percolating blob
     chain = line(10, [0.5, 1.0, 1.0], [1.0, 0.0, 0.0])
     blob = [[3 + 0.9 * i, 6 + 0.9 * j, 6 + 0.9 * k] for i in range(3) for j in range(2) for k in range(2)]
-    r = backend.analyze(chain_frame(chain + blob, cut=1.05))
+    r = analyze(chain_frame(chain + blob, cut=1.05), backend)
     assert r.lcc_size[0] == 12
     assert not r.percolating[0].any()
     np.testing.assert_allclose(r.lcc_extent[0], [0.18, 0.09, 0.09], atol=1e-9)

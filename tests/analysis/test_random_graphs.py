@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from analysis_helpers import er_edges, graph_frame
+from shearnet.analysis import analyze
 from shearnet.analysis.backends import get_backend
 
 N = 100_000
@@ -13,7 +14,7 @@ N = 100_000
 
 def er(c, seed, backend="numba"):
     ei, ej = er_edges(N, c, seed)
-    return get_backend(backend).analyze(graph_frame(N, np.column_stack([ei, ej])))
+    return analyze(graph_frame(N, np.column_stack([ei, ej])), get_backend(backend))
 
 
 @pytest.mark.parametrize("seed", [11, 12])
@@ -80,9 +81,9 @@ def test_molloy_reed_crossing_finds_the_er_threshold():
     Z, den = [], []
     for k, c in enumerate(cs):
         ei, ej = er_edges(n, c, 100 + k)
-        r = get_backend("numba").analyze(graph_frame(n, np.column_stack([ei, ej])))
+        r = analyze(graph_frame(n, np.column_stack([ei, ej])), get_backend("numba"))
         Z.append(r.Z[0])
-        den.append(2 * r.Z[0] - r.z2sum[0] / n)
+        den.append(2 * r.Z[0] - r.Z2[0])
     zc = molloy_reed_crossing(np.array(Z), np.array(den), dz=0.05)
     assert zc == pytest.approx(1.0, abs=0.03)
     # no crossing in a subcritical set

@@ -4,9 +4,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from analysis_helpers import random_frames, write_run_h5
-from shearnet.analysis import RunStatistics, analyze
-from shearnet.analysis.run import block_sem
+from analysis_helpers import graph_frame, random_frames, write_run_h5
+from shearnet.analysis import Frames, RunStatistics, analyze
+from shearnet.analysis.run import averaging_start, block_sem
 from shearnet.analysis.sweep_measures import (RunSummary, first_core_rate, flow_curve, rate_of_max, smooth,
                                               stress_susceptibility, sweep_table, z_conditioned)
 from shearnet.errors import ConfigError, NotComputedError
@@ -17,32 +17,61 @@ def result():
     return analyze(random_frames(n=200, T=12, seed=21))
 
 
-def test_time_averages(result):
-    st = RunStatistics().compute(result)
+N_RING = 12
+STRAINS = 0.25 * np.arange(8)  # end 1.75: the rule averages strain >= min(1, 1.75/2) = 0.875
+
+
+def ring_frames() -> Frames:
+    """Frame t: a ring of L = 3 + t particles (coreness 2, the LCC) and a separate dimer
+    (10, 11); σ_i^xz = 1 on the ring, 0.5 elsewhere. Per frame, by hand: Z = (2L + 2)/N,
+    ⟨Z_i²⟩ = (4L + 2)/N, so s = 1 + ⟨Z_i²⟩/(2Z − ⟨Z_i²⟩) = 2L + 2; f = f_2 = L/N,
+    n = (L + 2)/N; σ̄^2 = (N/L)·L·1 = N, σ̄^0 = (N/(N − L))·(N − L)·0.5 = N/2."""
+    frames = []
+    for t, g in enumerate(STRAINS):
+        L = 3 + t
+        edges = [(i, (i + 1) % L) for i in range(L)] + [(10, 11)]
+        s = np.zeros((N_RING, 6))
+        s[:, 2] = np.where(np.arange(N_RING) < L, 1.0, 0.5)
+        frames.append(graph_frame(N_RING, np.sort(edges, axis=1), strain=float(g), stress=s))
+    return Frames.from_frames(frames)
+
+
+def test_time_averages_of_known_series():
+    res = analyze(ring_frames())
+    st = RunStatistics().compute(res)
+    L = 3 + np.arange(4, 8)  # the frames at strain 1, 1.25, 1.5, 1.75
+    assert st.start == 0.875 and st.n_frames == 4
+    assert st.window == "averaged over strain ≥ 0.875, 4 frames"
     m = st.mean
-    assert m["Z"] == pytest.approx(result.Z.mean())
-    assert m["n"] == pytest.approx(result.n.mean())
-    np.testing.assert_allclose(m["f_k"], result.f_k.mean(axis=0))
-    assert m["f_k"].sum() == pytest.approx(1.0)
-    np.testing.assert_allclose(m["percolating"], result.percolating.mean(axis=0))
-    k = result.kmax
-    present = result.shell_size[:, k] > 0
-    assert m["core_stress"][k] == pytest.approx(result.core_stress[present, k].mean())
-    assert m["presence"][k] == pytest.approx(present.mean())
+    assert m["Z"] == pytest.approx((2 * L + 2).mean() / N_RING, rel=1e-15)
+    assert m["n"] == pytest.approx((L + 2).mean() / N_RING, rel=1e-15)
+    assert m["molloy_reed"] == pytest.approx((2 * L + 2).mean(), rel=1e-14)
+    assert m["lcc_fraction"] == pytest.approx(L.mean() / N_RING, rel=1e-15)
+    np.testing.assert_allclose(m["f_k"], [1 - L.mean() / N_RING, 0, L.mean() / N_RING], rtol=1e-15)
+    np.testing.assert_allclose(m["core_stress"], [N_RING / 2, np.nan, N_RING], rtol=1e-14)
+    np.testing.assert_array_equal(m["presence"], [1, 0, 1])
+    # 4 frames < 10 blocks: each block is one frame, s.e. = s.d. / √4
+    assert st.sem["Z"] == pytest.approx(np.std((2 * L + 2) / N_RING, ddof=1) / 2, rel=1e-12)
+    assert m["max_coreness"] == 2 and m["sigma_xz"] == pytest.approx(
+        np.mean(L + 0.5 * (N_RING - L)) / 1000.0, rel=1e-14)  # box 10³
 
 
-def test_discard_strain(result):
-    st = RunStatistics(discard_strain=0.05).compute(result)
-    assert st.n_frames == 7
-    assert st.mean["Z"] == pytest.approx(result.Z[5:].mean())
-    with pytest.raises(ConfigError, match="removes every frame"):
-        RunStatistics(discard_strain=5.0).compute(result)
+def test_discard_strain_and_the_rule():
+    res = analyze(ring_frames())
+    st = RunStatistics(discard_strain=0.3).compute(res)
+    assert st.start == 0.3 and st.n_frames == 6  # strain 0.5 ... 1.75
+    assert st.mean["Z"] == pytest.approx((2 * (3 + np.arange(2, 8)) + 2).mean() / N_RING, rel=1e-15)
+    # a transient longer than half the run keeps the second half
+    assert RunStatistics(discard_strain=5.0).compute(res).start == 0.875
+    assert averaging_start(10.0) == 1.0 and averaging_start(1.2) == 0.6 and averaging_start(3.0, 0) == 0
+    with pytest.raises(ConfigError, match="discard_strain"):
+        RunStatistics(discard_strain=-1.0)
     with pytest.raises(NotComputedError):
         RunStatistics().mean
 
 
 def test_distributions(result):
-    st = RunStatistics().compute(result)
+    st = RunStatistics(discard_strain=0).compute(result)
     dens, edges = st.distribution("Z", bins=10)
     assert (dens * np.diff(edges)).sum() == pytest.approx(1.0)
     # per-shell distributions integrate to the fraction of time the shell exists
@@ -55,10 +84,22 @@ def test_distributions(result):
     assert p.sum() == pytest.approx(1.0) and len(p) == result.degree.max() + 1
 
 
-def test_block_sem():
+def test_block_sem_of_an_ar1_series():
+    """AR(1) x_t = φ x_{t−1} + ε_t (unit noise): the exact variance of the mean of n samples is
+    σ_x²/n [(1+φ)/(1−φ) − 2φ(1−φⁿ)/(n(1−φ)²)], σ_x² = 1/(1−φ²) — 4.4× the naive s.e. at φ = 0.9.
+    The r.m.s. of the block estimate over 400 independent series matches it."""
+    from scipy.signal import lfilter
+
+    phi, n, reps = 0.9, 20_000, 400
     rng = np.random.default_rng(0)
-    x = rng.normal(size=100_000)
-    assert block_sem(x, 20) == pytest.approx(1 / np.sqrt(len(x)), rel=0.4)
+    eps = rng.normal(size=(reps, n))
+    eps[:, 0] /= np.sqrt(1 - phi**2)  # stationary start
+    x = lfilter([1.0], [1.0, -phi], eps, axis=1)
+    var_x = 1 / (1 - phi**2)
+    exact = np.sqrt(var_x / n * ((1 + phi) / (1 - phi) - 2 * phi * (1 - phi**n) / (n * (1 - phi) ** 2)))
+    est = np.array([block_sem(xi, 20) for xi in x])
+    assert np.sqrt(np.mean(est**2)) == pytest.approx(exact, rel=0.015)  # measured 0.995
+    assert np.sqrt(np.mean(x.std(axis=1, ddof=1) ** 2 / n)) < exact / 4  # what no blocking would give
     assert np.isnan(block_sem([1.0]))
 
 

@@ -13,7 +13,8 @@ from data import reference_dir
 from shearnet.cli import main as cli_main
 from shearnet.config import build_simulation
 from shearnet.io.lfdem_compat import lfdem_to_config
-from shearnet.runner import block_error, run_config
+from shearnet.analysis.run import block_sem
+from shearnet.runner import run_config
 
 REF = reference_dir()
 CHECK = REF / "lfdem-check"
@@ -171,7 +172,7 @@ def test_clm_n500_statistics_match_lfdem(tmp_path):
         z = f["rheology/frictional_contacts_per_particle"][:]
     for mine, theirs in ((eta[strain >= 0.5], ref[ref[:, 1] >= 0.5, 3]), (z[strain >= 0.5], ref[ref[:, 1] >= 0.5, 18])):
         diff = abs(mine.mean() - theirs.mean())
-        err = math.hypot(block_error(mine, 5), block_error(theirs, 5))
+        err = math.hypot(block_sem(mine, 5), block_sem(theirs, 5))
         assert diff < 2 * err + 1e-12, (mine.mean(), theirs.mean(), err)
 
 

@@ -271,7 +271,7 @@ def test_analysis_invariants(frame):
     g = _frictional_graph(frame)
     comps = sorted(nx.connected_components(g), key=len, reverse=True)
     lcc = comps[0] if comps and len(comps[0]) >= 2 else set()
-    assert r.lcc_size[0] == (len(lcc) if lcc else r.lcc_size[0])
+    assert r.lcc_size[0] == len(lcc)  # 0 without any frictional contact
     want_core = np.zeros(n, int)
     if lcc:
         for node, k in nx.core_number(g.subgraph(lcc)).items():
@@ -310,7 +310,7 @@ def test_analysis_unchanged_by_relabelling_particles(frame, seed):
                        stress_hydro=frame.stress_hydro[inv], stress_contact=frame.stress_contact[inv])
     a, b = _analyze(frame), _analyze(relabelled)
     assert np.array_equal(a.degree[0], b.degree[0][perm])
-    for name in ("n_active", "zsum", "z2sum", "n_clusters", "lcc_size"):
+    for name in ("n", "Z", "Z2", "n_clusters", "lcc_size"):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     if _lcc_tied(frame):  # two largest components of equal size: which is "the" LCC is a label choice
         return
@@ -319,7 +319,8 @@ def test_analysis_unchanged_by_relabelling_particles(frame, seed):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     assert np.allclose(a.lcc_extent, b.lcc_extent, rtol=0, atol=1e-12)
     assert np.array_equal(np.sort(a.core_cluster_size), np.sort(b.core_cluster_size))
-    assert np.allclose(a.core_stress_all, b.core_stress_all, rtol=1e-12, atol=1e-12, equal_nan=True)
+    for name in ("core_stress", "core_stress_hydro", "core_stress_contact"):
+        assert np.allclose(getattr(a, name), getattr(b, name), rtol=1e-12, atol=1e-12, equal_nan=True), name
 
 
 def _frictional_graph(frame) -> nx.Graph:

@@ -11,6 +11,7 @@ import textwrap
 from pathlib import Path
 
 import h5py
+import networkx as nx
 import numpy as np
 import pytest
 
@@ -99,32 +100,61 @@ def test_all_points_finish_and_failures_are_reported(sweep):
             assert r["status"] == "failed" and "random packer" in r["error"]
 
 
+def _raw_network_averages(f, start):
+    """Z, LCC fraction and f_3 averaged over the frames at strain >= start, from the raw
+    /frames contacts through networkx (not shearnet's analysis)."""
+    N = int(f.attrs["N"])
+    off, pairs, state = f["frames/contacts/offsets"][()], f["frames/contacts/pairs"][()], f["frames/contacts/state"][()]
+    strain = f["frames/strain"][()]
+    Z, lcc, f3 = [], [], []
+    for t in np.flatnonzero(strain >= start - 1e-12):
+        sel = np.isin(state[off[t]:off[t + 1]], (2, 3))
+        g = nx.empty_graph(N)
+        g.add_edges_from(map(tuple, pairs[off[t]:off[t + 1]][sel]))
+        Z.append(2 * sel.sum() / N)
+        comps = sorted((c for c in nx.connected_components(g) if len(c) > 1), key=len, reverse=True)
+        lcc.append(len(comps[0]) / N if comps else 0.0)
+        core = nx.core_number(g.subgraph(comps[0])) if comps else {}
+        f3.append(sum(k == 3 for k in core.values()) / N)
+    return {"Z": np.mean(Z), "lcc_fraction": np.mean(lcc), "f3": np.mean(f3), "frames": len(Z)}
+
+
 def test_index_is_correct(sweep):
     out = sweep["out"]
     idx = read_index(out)
     assert idx["sweep"]["name"] == "tiny" and len(idx["points"]) == 6
     rows = rows_by_id(out)
+    done = 0
     for p in idx["points"]:
         r = rows[p["id"]]
         assert float(r["phi"]) == p["phi"] and float(r["rate"]) == p["rate"] and int(r["seed"]) == 3
         assert r["file"] == f"points/{p['id']}.h5"
         if p["status"] != "done":
             continue
+        done += 1
         h5 = out / p["file"]
+        av = p["averages"]
+        # the averaging rule with the sweep's discard_strain = 0.01: strain >= min(0.01, 0.03/2)
+        assert av["averaged_from"] == 0.01
         with h5py.File(h5, "r") as f:
             assert "analysis" in f and "stats" in f["analysis"]
             assert f.attrs["phi"] == pytest.approx(p["phi"]) and int(f.attrs["N"]) == 40
             assert json.loads(f.attrs["config"])["system"]["seed"] == 3
-            Z = f["analysis/Z"][()]
-            fs = f["analysis/strain"][()]
-            eta = f["rheology/viscosity"][()]
             rs = f["rheology/strain"][()]
-        av = point_averages(h5, 0.01)
-        assert av == pytest.approx({k: v for k, v in p["averages"].items()}, nan_ok=True)
-        assert p["averages"]["Z"] == pytest.approx(Z[fs >= 0.01 - 1e-12].mean())
-        assert p["averages"]["viscosity"] == pytest.approx(eta[rs >= 0.01 - 1e-12].mean())
-        assert float(r["Z"]) == pytest.approx(p["averages"]["Z"], rel=1e-5, abs=1e-9)
-        assert float(r["viscosity"]) == pytest.approx(p["averages"]["viscosity"], rel=1e-5)
+            keep = rs >= 0.01 - 1e-12
+            eta = f["rheology/viscosity"][()][keep]
+            sig = f["rheology/stress"][()][keep, 2]
+            raw = _raw_network_averages(f, 0.01)
+            assert f["analysis/stats"].attrs["averaged_from"] == 0.01
+            assert f["analysis/stats"].attrs["n_frames"] == raw["frames"]
+        assert av["samples"] == keep.sum() == 5 and av["frames"] == raw["frames"] == 5  # 0.01 ... 0.03
+        assert av["viscosity"] == pytest.approx(eta.mean(), rel=1e-14)
+        assert av["stress"] == pytest.approx(sig.mean(), rel=1e-14)
+        for name in ("Z", "lcc_fraction", "f3"):
+            assert av[name] == pytest.approx(raw[name], rel=1e-14, abs=1e-15), name
+        assert float(r["Z"]) == pytest.approx(av["Z"], rel=1e-5, abs=1e-9)  # the csv, 6 digits
+        assert float(r["viscosity"]) == pytest.approx(av["viscosity"], rel=1e-5)
+    assert done == 2
 
 
 def test_deterministic_per_point(sweep):

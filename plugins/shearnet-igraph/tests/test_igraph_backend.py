@@ -6,7 +6,7 @@ import pytest
 
 igraph = pytest.importorskip("igraph")
 
-from shearnet.analysis import Frame, Frames, NetworkAnalysis  # noqa: E402
+from shearnet.analysis import Frame, Frames, NetworkAnalysis, analyze  # noqa: E402
 from shearnet.analysis.backends import NumbaBackend, get_backend  # noqa: E402
 from shearnet.plugins import Registry  # noqa: E402
 from shearnet_igraph import IgraphBackend  # noqa: E402
@@ -49,7 +49,7 @@ def test_primitives():
 
 def test_triangle_with_tail_and_export():
     f = _frame(5, [(0, 1), (1, 2), (2, 0), (2, 3)])
-    r = IgraphBackend().analyze(f)
+    r = analyze(f, IgraphBackend())
     assert r.coreness[0].tolist() == [2, 2, 2, 1, 0]
     assert r.lcc_size[0] == 4
     g = f.to_igraph()
@@ -70,7 +70,7 @@ def test_identical_to_numba_on_random_geometric_frames():
         frames.append(Frame(positions=pos, radii=np.ones(n), box=(L, L, L), pairs=pairs,
                             state=rng.choice([1, 2, 3], len(pairs)), le_offset=0.0, strain=0.1 * t))
     fr = Frames.from_frames(frames)
-    ref = NumbaBackend().analyze(fr)
+    ref = analyze(fr, NumbaBackend())
     assert ref.max_coreness.max() >= 2
-    IgraphBackend().analyze(fr).assert_equal(ref)
+    analyze(fr, IgraphBackend()).assert_equal(ref)
     NetworkAnalysis(backend="igraph").compute(fr).result.assert_equal(ref)

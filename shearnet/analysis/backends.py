@@ -62,7 +62,8 @@ def closure(needs) -> frozenset[str]:
 class Primitives:
     """What a backend supplies for T frames of N particles (``None`` where not computed).
 
-    ``degree`` (T, N) Z_i; ``labels`` (T, N) canonical component labels of the network
+    ``degree`` (T, N) Z_i, ``degree_sums`` (T, 3) the particles with Z_i > 0, Σ Z_i and
+    Σ Z_i² per frame; ``labels`` (T, N) canonical component labels of the network
     (particles with Z_i > 0; -1 for the others), ``n_clusters`` (T) their number, ``lcc``
     (T) the label of the largest (ties: the one holding the smallest particle; -1 for an
     empty network), ``lcc_size`` (T); ``coreness`` (T, N) within the scope (the LCC for
@@ -75,6 +76,7 @@ class Primitives:
     use_state: np.ndarray
     lcc_only: bool
     degree: np.ndarray
+    degree_sums: np.ndarray
     labels: np.ndarray | None = None
     n_clusters: np.ndarray | None = None
     lcc: np.ndarray | None = None
@@ -83,6 +85,8 @@ class Primitives:
     core_clusters: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
     extent: np.ndarray | None = None
     percolating: np.ndarray | None = None
+    #: threads a measure may use for per-frame kernels (:meth:`map_frames`)
+    threads: int = 1
 
     @property
     def T(self) -> int:
@@ -99,29 +103,43 @@ class Primitives:
             raise ConfigError("the per-k measures need the 'coreness' primitive")
         return int(self.coreness.max()) + 1 if self.coreness.size else 1
 
-    @cached_property
+    @property
     def n_active(self) -> np.ndarray:
         """Particles with Z_i > 0, per frame."""
-        return np.count_nonzero(self.degree, axis=1)
+        return self.degree_sums[:, 0]
 
-    @cached_property
+    @property
     def zsum(self) -> np.ndarray:
         """Σ_i Z_i per frame."""
-        return self.degree.sum(axis=1, dtype=np.int64)
+        return self.degree_sums[:, 1]
 
-    @cached_property
+    @property
     def z2sum(self) -> np.ndarray:
         """Σ_i Z_i² per frame."""
-        return np.einsum("ij,ij->i", self.degree, self.degree, dtype=np.int64)
+        return self.degree_sums[:, 2]
 
     @cached_property
     def shell_size(self) -> np.ndarray:
         """N_k, particles with coreness exactly k, (T, K)."""
         return K.shell_counts(self.coreness, self.K)
 
+    def map_frames(self, fn):
+        """``fn(t0, t1)`` (an array with the frame axis first, e.g. a GIL-free numba kernel on
+        frames t0 <= t < t1) over contiguous frame ranges in :attr:`threads` threads, joined."""
+        return _map_ranges(fn, self.T, self.threads, np.concatenate)
+
     def edges(self, t: int) -> tuple[np.ndarray, np.ndarray]:
         """``(ei, ej)`` of the network's edges (frictional contacts) in frame ``t``."""
         return frame_edges(self.frames, t, self.use_state)
+
+
+def _map_ranges(fn, T: int, threads: int, join):
+    """``join([fn(t0, t1) for contiguous ranges])``, the ranges in parallel threads."""
+    if threads <= 1:
+        return join([fn(0, T)])
+    cuts = np.linspace(0, T, threads + 1).astype(int)
+    with ThreadPoolExecutor(threads) as ex:
+        return join(list(ex.map(fn, cuts[:-1], cuts[1:])))
 
 
 def as_frames(frames: Frame | Frames) -> Frames:
@@ -211,6 +229,7 @@ class GraphBackend(Configurable):
                 _raise_graph_error(frames, code, t, rows[bad])
             deg = np.bincount(ei, minlength=n) + np.bincount(ej, minlength=n)
             p.degree[t] = deg
+            p.degree_sums[t] = np.count_nonzero(deg), deg.sum(), (deg.astype(np.int64) ** 2).sum()
             if "components" not in needs:
                 continue
             g = self.build(n, ei, ej)
@@ -257,7 +276,8 @@ class GraphBackend(Configurable):
 def _empty_primitives(frames: Frames, use: np.ndarray, lcc_only: bool, needs) -> Primitives:
     """:class:`Primitives` with output arrays for ``needs`` (geometry: NaN extent without positions)."""
     n, T = frames.n, len(frames)
-    p = Primitives(frames=frames, use_state=use, lcc_only=lcc_only, degree=np.zeros((T, n), np.int32))
+    p = Primitives(frames=frames, use_state=use, lcc_only=lcc_only, degree=np.zeros((T, n), np.int32),
+                   degree_sums=np.zeros((T, 3), np.int64))
     if "components" in needs:
         p.labels = np.full((T, n), -1, np.int32)
         p.n_clusters, p.lcc, p.lcc_size = (np.zeros(T, np.int64), np.full(T, -1, np.int64), np.zeros(T, np.int64))
@@ -321,7 +341,7 @@ class NumbaBackend(GraphBackend):
         p = _empty_primitives(frames, use, lcc_only, needs)
         geom = "geometry" in needs and frames.positions is not None
         i64, i32 = np.zeros(1, np.int64), np.zeros((1, 1), np.int32)
-        out = (p.degree, _or(p.labels, i32), _or(p.n_clusters, i64), _or(p.lcc, i64), _or(p.lcc_size, i64),
+        out = (p.degree, p.degree_sums, _or(p.labels, i32), _or(p.n_clusters, i64), _or(p.lcc, i64), _or(p.lcc_size, i64),
                _or(p.coreness, i32), _or(p.extent, np.zeros((1, 3))), _or(p.percolating, np.zeros((1, 3), np.bool_)))
         graph = (n, frames.pairs, frames.state, frames.offsets, use)
         pos = frames.positions if geom else np.zeros((1, 1, 3))
@@ -330,13 +350,8 @@ class NumbaBackend(GraphBackend):
         def run(t0, t1):
             return K.primitives_range(t0, t1, graph, (pos, frames.box, frames.le_offset), flags, out)
 
-        nt = self._n_threads(T)
-        if nt == 1:
-            tails = [run(0, T)]
-        else:
-            cuts = np.linspace(0, T, nt + 1).astype(int)
-            with ThreadPoolExecutor(nt) as ex:
-                tails = list(ex.map(run, cuts[:-1], cuts[1:]))
+        p.threads = self._n_threads(T)
+        tails = _map_ranges(run, T, p.threads, list)
         for *_, err, err_frame, err_edge in tails:
             if err != K.ERR_OK:
                 _raise_graph_error(frames, err, err_frame, err_edge)

@@ -1,7 +1,9 @@
 """Numba kernels of the frictional-contact-network analysis (paper §III–IV).
 
-Arrays in, arrays out (plus two small Python helpers at the end that allocate outputs). The
-orchestration lives in :mod:`shearnet.analysis.backends`. Conventions:
+Arrays in, arrays out: the graph primitives of a run (:func:`primitives_range`, called by
+:class:`~shearnet.analysis.backends.NumbaBackend`), the graph operations every backend shares
+(:func:`canonical_labels`, the Lees–Edwards geometry) and the per-frame reductions of the measure
+layer (:mod:`shearnet.analysis.measures`). Conventions:
 
 * a graph is ``n`` nodes and two int arrays ``ei, ej`` of equal length (undirected edges);
 * :func:`build_csr` turns it into a compressed adjacency (``indptr``, ``nbr``) and checks it
@@ -18,7 +20,7 @@ from numba import njit
 
 from ..boundary.lees_edwards import minimum_image
 
-#: error codes returned by :func:`build_csr` / :func:`analyze_batch`
+#: error codes returned by :func:`build_csr` / :func:`primitives_range`
 ERR_OK = 0
 ERR_RANGE = 1
 ERR_SELF = 2
@@ -62,20 +64,6 @@ def _components_csr(n, indptr, nbr, allowed, labels, queue):
 
 
 @njit(cache=True)
-def connected_components(n, ei, ej):
-    """Canonical component label of every node (isolated nodes are their own component)."""
-    indptr, nbr, err, bad = build_csr(n, ei, ej)
-    labels = np.empty(n, dtype=np.int64)
-    if err != ERR_OK:
-        labels[:] = -1
-        return labels
-    allowed = np.ones(n, dtype=np.bool_)
-    queue = np.empty(n, dtype=np.int64)
-    _components_csr(n, indptr, nbr, allowed, labels, queue)
-    return labels
-
-
-@njit(cache=True)
 def canonical_labels(labels):
     """Renumber arbitrary component labels so that components are ordered by smallest node."""
     n = labels.shape[0]
@@ -98,38 +86,6 @@ def canonical_labels(labels):
     return out
 
 
-@njit(cache=True)
-def union_find_components(n, ei, ej):
-    """Canonical labels by union–find (path halving, union by size); cross-check of BFS."""
-    parent = np.arange(n)
-    size = np.ones(n, dtype=np.int64)
-    for e in range(ei.shape[0]):
-        a = ei[e]
-        while parent[a] != a:
-            parent[a] = parent[parent[a]]
-            a = parent[a]
-        b = ej[e]
-        while parent[b] != b:
-            parent[b] = parent[parent[b]]
-            b = parent[b]
-        if a == b:
-            continue
-        if size[a] < size[b]:
-            a, b = b, a
-        parent[b] = a
-        size[a] += size[b]
-    roots = np.empty(n, dtype=np.int64)
-    for v in range(n):
-        r = v
-        while parent[r] != r:
-            r = parent[r]
-        roots[v] = r
-    return canonical_labels(roots)
-
-
-# ---------------------------------------------------------------------------------------
-# k-core decomposition (peeling level by level, O(k_max n + m))
-# ---------------------------------------------------------------------------------------
 @njit(cache=True)
 def _core_numbers_csr(n, indptr, nbr, deg, cur, queue):
     """Coreness of every node; ``deg`` (the degrees) is overwritten with it; returns k_max.
@@ -192,41 +148,6 @@ def core_numbers(n, ei, ej):
     return core
 
 
-@njit(cache=True)
-def core_numbers_peeling(n, ei, ej):
-    """Coreness by the paper's literal pruning procedure (repeatedly remove degree < k).
-
-    O(k_max · m); used only to cross-check :func:`core_numbers` in tests.
-    """
-    indptr, nbr, err, bad = build_csr(n, ei, ej)
-    core = np.zeros(n, dtype=np.int64)
-    alive = np.ones(n, dtype=np.bool_)
-    deg = np.empty(n, dtype=np.int64)
-    for v in range(n):
-        deg[v] = indptr[v + 1] - indptr[v]
-    k = 1
-    remaining = n
-    while remaining > 0:
-        changed = True
-        while changed:
-            changed = False
-            for v in range(n):
-                if alive[v] and deg[v] < k:
-                    alive[v] = False
-                    remaining -= 1
-                    core[v] = k - 1
-                    changed = True
-                    for p in range(indptr[v], indptr[v + 1]):
-                        u = nbr[p]
-                        if alive[u]:
-                            deg[u] -= 1
-        k += 1
-    return core
-
-
-# ---------------------------------------------------------------------------------------
-# Lees–Edwards unwrapping and percolation
-# ---------------------------------------------------------------------------------------
 @njit(cache=True)
 def bfs_tree(n, indptr, nbr, root):
     """Breadth-first order and parents of the component of ``root`` (parent[root] = -1)."""
@@ -576,8 +497,8 @@ def primitives_range(t0, t1, graph, geom, flags, out):
     edge when ``use_state[state]``. ``geom = (positions (T, N, 3), box, le_offset (T))``.
     ``flags = (components, coreness, core_clusters, geometry, lcc_only)`` say what to compute
     (each implies the ones it is built on: the pipeline passes a closed set).
-    ``out = (degree, labels, n_clusters, lcc, lcc_size, coreness, extent, percolating)``:
-    Z_i (T, N); canonical component labels of the network (particles with Z_i > 0, -1 for
+    ``out = (degree, dsum, labels, n_clusters, lcc, lcc_size, coreness, extent, percolating)``:
+    Z_i (T, N) and per frame (T, 3) the number of particles with Z_i > 0, Σ Z_i, Σ Z_i²; canonical component labels of the network (particles with Z_i > 0, -1 for
     the others), their number, the LCC's label (-1 if none: ties go to the smallest
     particle) and size; coreness (T, N) within the LCC with ``lcc_only`` (paper §IV), else
     within the whole network; LCC extent and percolation flags (T, 3)
@@ -591,7 +512,7 @@ def primitives_range(t0, t1, graph, geom, flags, out):
     n, pairs, state, offsets, use_state = graph
     positions, box, le_offset = geom
     need_comp, need_core, need_clusters, need_geom, lcc_only = flags
-    degree, labels_out, n_clusters, lcc, lcc_size, coreness, extent, perc = out
+    degree, dsum, labels_out, n_clusters, lcc, lcc_size, coreness, extent, perc = out
     cl_frame = np.empty(64, dtype=np.int64)
     cl_k = np.empty(64, dtype=np.int64)
     cl_size = np.empty(64, dtype=np.int64)
@@ -637,11 +558,19 @@ def primitives_range(t0, t1, graph, geom, flags, out):
             err_frame = t
             err_edge = eid[bad]
             break
+        na = 0
+        s2 = 0
         for v in range(n):
             dv = indptr[v + 1] - indptr[v]
             degree[t, v] = dv
             deg[v] = dv
             allowed[v] = dv > 0
+            if dv > 0:
+                na += 1
+            s2 += dv * dv
+        dsum[t, 0] = na
+        dsum[t, 1] = 2 * m
+        dsum[t, 2] = s2
         if not need_comp:
             continue
         # components of the network, unwrapped on their BFS trees for the geometry

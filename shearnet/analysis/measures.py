@@ -191,8 +191,11 @@ def _core_stress(p):
     """Paper eq. (2), §IV A: σ̄^k = (1/f_k) Σ_{i: coreness k} σ_i^xz, per stress part (a missing
     total is hydro + contact); NaN where N_k = 0 or the part is absent."""
     Kc, shell = p.K, p.shell_size
-    sums = {part: K.shell_sums(p.coreness, p.frames.stress[part], XZ, Kc)
-            for part in STRESS_PARTS if part in p.frames.stress}
+    sums = {}
+    for part in STRESS_PARTS:
+        if part in p.frames.stress:
+            s = p.frames.stress[part]
+            sums[part] = p.map_frames(lambda t0, t1: K.shell_sums(p.coreness[t0:t1], s[t0:t1], XZ, Kc))
     if "total" not in sums and "hydro" in sums and "contact" in sums:
         sums["total"] = sums["hydro"] + sums["contact"]
     out = {}

@@ -4,7 +4,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
+from shearnet.analysis import kernels as K
 from shearnet.analysis.frames import Frame, Frames
 from shearnet.boundary.lees_edwards import pair_separations, wrap_positions
 
@@ -102,3 +104,90 @@ def write_run_h5(path, frames: Frames, *, phi=0.56, rate=0.1, rheology=True):
             st[:, 2] = rate * (1 + np.arange(T))
             r["stress"] = st
             r["viscosity"] = st[:, 2] / rate
+
+
+
+# -- independent kernels the tests cross-check the analysis against -------------------------
+@njit(cache=True)
+def connected_components(n, ei, ej):
+    """Canonical component label of every node (isolated nodes are their own component)."""
+    indptr, nbr, err, bad = K.build_csr(n, ei, ej)
+    labels = np.empty(n, dtype=np.int64)
+    if err != K.ERR_OK:
+        labels[:] = -1
+        return labels
+    allowed = np.ones(n, dtype=np.bool_)
+    queue = np.empty(n, dtype=np.int64)
+    K._components_csr(n, indptr, nbr, allowed, labels, queue)
+    return labels
+
+
+@njit(cache=True)
+def union_find_components(n, ei, ej):
+    """Canonical labels by union–find (path halving, union by size); cross-check of BFS."""
+    parent = np.arange(n)
+    size = np.ones(n, dtype=np.int64)
+    for e in range(ei.shape[0]):
+        a = ei[e]
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        b = ej[e]
+        while parent[b] != b:
+            parent[b] = parent[parent[b]]
+            b = parent[b]
+        if a == b:
+            continue
+        if size[a] < size[b]:
+            a, b = b, a
+        parent[b] = a
+        size[a] += size[b]
+    roots = np.empty(n, dtype=np.int64)
+    for v in range(n):
+        r = v
+        while parent[r] != r:
+            r = parent[r]
+        roots[v] = r
+    return K.canonical_labels(roots)
+
+
+# ---------------------------------------------------------------------------------------
+# k-core decomposition (peeling level by level, O(k_max n + m))
+# ---------------------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def core_numbers_peeling(n, ei, ej):
+    """Coreness by the paper's literal pruning procedure (repeatedly remove degree < k).
+
+    O(k_max · m); used only to cross-check :func:`core_numbers` in tests.
+    """
+    indptr, nbr, err, bad = K.build_csr(n, ei, ej)
+    core = np.zeros(n, dtype=np.int64)
+    alive = np.ones(n, dtype=np.bool_)
+    deg = np.empty(n, dtype=np.int64)
+    for v in range(n):
+        deg[v] = indptr[v + 1] - indptr[v]
+    k = 1
+    remaining = n
+    while remaining > 0:
+        changed = True
+        while changed:
+            changed = False
+            for v in range(n):
+                if alive[v] and deg[v] < k:
+                    alive[v] = False
+                    remaining -= 1
+                    core[v] = k - 1
+                    changed = True
+                    for p in range(indptr[v], indptr[v + 1]):
+                        u = nbr[p]
+                        if alive[u]:
+                            deg[u] -= 1
+        k += 1
+    return core
+
+
+# ---------------------------------------------------------------------------------------
+# Lees–Edwards unwrapping and percolation
+# ---------------------------------------------------------------------------------------

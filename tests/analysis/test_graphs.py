@@ -11,7 +11,7 @@ from shearnet.analysis import kernels as K
 from shearnet.analysis import analyze
 from shearnet.errors import InputFileError
 
-from analysis_helpers import graph_frame
+from analysis_helpers import connected_components, core_numbers_peeling, graph_frame, union_find_components
 
 
 def test_triangle_with_tail(backend):
@@ -170,7 +170,7 @@ def test_core_numbers_match_peeling_and_networkx(g):
     n, raw = g
     ei, ej = _clean(n, raw)
     bz = K.core_numbers(n, ei, ej)
-    assert bz.tolist() == K.core_numbers_peeling(n, ei, ej).tolist()
+    assert bz.tolist() == core_numbers_peeling(n, ei, ej).tolist()
     G = nx.Graph()
     G.add_nodes_from(range(n))
     G.add_edges_from(zip(ei.tolist(), ej.tolist()))
@@ -183,8 +183,8 @@ def test_core_numbers_match_peeling_and_networkx(g):
 def test_bfs_and_union_find_labels_agree(g):
     n, raw = g
     ei, ej = _clean(n, raw)
-    a = K.connected_components(n, ei, ej)
-    b = K.union_find_components(n, ei, ej)
+    a = connected_components(n, ei, ej)
+    b = union_find_components(n, ei, ej)
     assert a.tolist() == b.tolist()
     # canonical: first appearance of labels is 0, 1, 2, ...
     _, first = np.unique(a, return_index=True)

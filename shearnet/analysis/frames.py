@@ -19,7 +19,7 @@ import numpy as np
 from ..boundary.lees_edwards import wrap_positions
 from ..errors import InputFileError
 from ..io.hdf5 import open_run
-from ..io.lfdem_output import pst_groups, read_int, read_lfdem, read_par
+from ..io.lfdem.output import pst_groups, read_int, read_lfdem, read_par
 from ..plugins import get_registry
 
 #: contact states forming the frictional network (2 sticking, 3 sliding)

@@ -92,7 +92,7 @@ def print_summary(res, stats, target, backend: str, t_read: float, t_an: float) 
 
     mean, sem = stats.mean, stats.sem
     tab = Table(title=f"frictional contact network: {res.T} frames, N = {res.N} ({backend})",
-                caption=f"time averages {stats.window}")
+                caption=f"time averages: {stats.window}")
     tab.add_column("measure")
     tab.add_column("time average", justify="right")
     tab.add_column("± s.e.", justify="right")

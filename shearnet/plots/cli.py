@@ -10,10 +10,14 @@ from ..errors import ConfigError
 def add_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "figures", help="draw the paper's figures from a sweep folder",
-        description="Figures 1-19 of the k-core paper (and a 3-D snapshot coloured by coreness) from the "
-                    "points of a sweep folder; finished points and the flushed data of running ones "
-                    "(labelled as partial).")
-    p.add_argument("sweep_dir", help="output folder of `shearnet sweep` (with index.json)")
+        description="Figures 1-19 of the k-core paper (Figs. 10-11 as 3-D snapshots coloured by coreness) "
+                    "from the points of a sweep folder, and FIGDIR/captions.md (every figure, or why it was "
+                    "skipped, with N, phi, seeds and the averaging window); finished points and the flushed "
+                    "data of running ones (labelled as partial).")
+    p.add_argument("sweep_dir", nargs="?", help="output folder of `shearnet sweep` (with index.json)")
+    p.add_argument("--from-csv", metavar="POINTS.csv",
+                   help="instead of a sweep folder: the per-point averages of an earlier --csv (e.g. "
+                        "study/reduced_points.csv); draws the figures of averages only (fig02, 06, 07, 08, 12)")
     p.add_argument("--out", required=True, help="folder for the figures")
     p.add_argument("--formats", default="png,pdf", help="comma-separated formats (default png,pdf)")
     p.add_argument("--dpi", type=int, default=100)
@@ -29,15 +33,28 @@ def main(args) -> int:
     return run_subcommand("figures", _main, args)
 
 
-def _main(args) -> int:
-    from .data import load_sweep_dir, write_points_csv
-    from .figures import make_figures
-
-    fmts = tuple(f.strip().lower() for f in args.formats.split(",") if f.strip())
+def parse_formats(text: str) -> tuple[str, ...]:
+    """``--formats png,pdf`` → ``("png", "pdf")``; one clear error for anything else."""
+    fmts = tuple(f.strip().lower() for f in text.split(",") if f.strip())
     bad = [f for f in fmts if f not in ("png", "pdf", "svg")]
     if bad or not fmts:
-        raise ConfigError(f"--formats: unsupported {bad or args.formats!r} (png, pdf, svg)")
-    sd = load_sweep_dir(args.sweep_dir, discard=args.discard_strain, min_frames=args.min_frames, part=args.part)
+        raise ConfigError(f"--formats: unsupported {bad or text!r} (png, pdf, svg)")
+    return fmts
+
+
+def _main(args) -> int:
+    from .data import load_points_csv, load_sweep_dir, write_points_csv
+    from .figures import make_figures
+
+    fmts = parse_formats(args.formats)
+    if (args.sweep_dir is None) == (args.from_csv is None):
+        raise ConfigError("give a sweep folder (shearnet figures SWEEP_DIR) or --from-csv POINTS.csv, not both")
+    if args.from_csv:
+        if args.csv or args.discard_strain is not None or args.part:
+            raise ConfigError("--csv, --discard-strain and --part need the sweep folder; a points CSV is already averaged")
+        sd = load_points_csv(args.from_csv)
+    else:
+        sd = load_sweep_dir(args.sweep_dir, discard=args.discard_strain, min_frames=args.min_frames, part=args.part)
     print(f"{sd.name}: {len(sd.points)} points with data ({sd.n_done} of {sd.n_planned} finished)"
           + (f" - {sd.note()}" if sd.partial else ""))
     if args.csv:

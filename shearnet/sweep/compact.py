@@ -20,7 +20,7 @@ import h5py
 import numpy as np
 
 from ..io.hdf5.layout import COMMITTED
-from .averages import effective_discard
+from ..analysis.run import averaging_start
 from .driver import read_index
 from .point import paths, write_json
 
@@ -85,7 +85,7 @@ def compact_point(src: Path, dst: Path, discard: float = 1.0) -> None:
             s = g.create_group("snapshot")
             for k in SNAPSHOT_CORES:
                 t = snapshot_frame(a["f_k"][()], a["max_coreness"][()], a["strain"][()],
-                                   effective_discard(float(np.max(f["rheology/strain"][()])), discard), k)
+                                   averaging_start(float(np.max(f["rheology/strain"][()])), discard), k)
                 if t is not None:
                     sk = s.create_group(f"k{k}")
                     sk.attrs["frame"] = t

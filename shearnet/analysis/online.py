@@ -18,7 +18,7 @@ from .results import NetworkResult
 from .run import RunStatistics
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ..simulation import Sample, Simulation
+    from ..engine import Sample, Simulation
 
 
 class NetworkAnalysisWriter:

@@ -212,6 +212,9 @@ class RunParams(Section):
     max_overlap: float = key(0.1, "largest overlap −h/min(a_i, a_j) (h < 0 the surface gap) before the run "
                                   "stops as unstable (spec §3.4)", lo=0.0)
     neighbour_skin: float = key(0.3, "Verlet-list skin", unit="a", lo=0.0, lo_open=False)
+    sample_step: str = key("lfdem", "'lfdem': each sample instant takes an interaction update of length 0 first, "
+                                    "as LF_DEM (HEAD) does (new pairs enter the sample, slip speeds re-evaluated for "
+                                    "the next dt); 'none': samples leave the state alone", choices=("lfdem", "none"))
 
 
 @dataclass

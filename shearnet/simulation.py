@@ -146,6 +146,9 @@ class Simulation:
         self.timers: dict[str, float] = {k: 0.0 for k in ("search", "geometry", "contacts", "assembly", "solve", "stress", "output")}
         #: largest overlap |h| / min(a_i, a_j) tolerated before the run stops (spec §3.4)
         self.max_overlap = float(run.max_overlap)
+        #: "lfdem": every sample instant first takes an interaction update of length 0, as LF_DEM
+        #: (HEAD) does; "none": samples leave the state alone (docs/physics.md)
+        self.sample_step = run.sample_step
         #: snapshot (checkpoint_state) of the last sample instant, saved if the run goes unstable
         self.last_good: tuple[dict[str, np.ndarray], dict[str, Any]] | None = None
         self._initialized = False
@@ -570,14 +573,13 @@ class Simulation:
         due_a = [a for t, a in self.analyzers if t.fires_at(strain)]
         if not (due_w or due_a):
             return
-        if self.units.stress_control and self.steps and not self.pairs.active.all():
-            # LF_DEM samples a stress-controlled run in an extra step of length ≈ 0, whose
-            # interaction update activates the pairs found by the last search (checked on the
-            # -s 5r regression: without it two of eleven lines differ by 1.4e-3 and 5.4e-4)
-            fresh = np.flatnonzero(~self.pairs.active)
-            self.pairs.active[fresh] = True
-            self.contact.update(self.state, self.pairs, 0.0, subset=fresh)
-            self._invalidate()
+        if self.sample_step == "lfdem" and self.steps:
+            # LF_DEM (HEAD) samples in an extra step of length 0 once the output strain is reached
+            # (System::timeEvolution): its interaction update activates the pairs found by the
+            # last search and re-evaluates the slip speeds that set the next dt. Checked on the
+            # -s 5r regression (without it two of eleven lines differ by 1.4e-3 and 5.4e-4) and
+            # on the 0.1 cl N = 500 run (pre-contact sample at γ = 0.03: 1.5e-4 → 3e-6), docs/physics.md
+            self.update_interactions(self.velocities(), 0.0, save_old=True)
         smp = self.sample(per_particle=True)
         self.last_good = self.checkpoint_state()
         t0 = _time.perf_counter()

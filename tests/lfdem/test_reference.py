@@ -80,6 +80,7 @@ def test_rate_controlled_repulsive_regression_line_by_line(tmp_path):
     """
     cfg = lfdem_to_config(CHECK / "repulsive.txt", CHECK / "D3N200VF0.45Bidi1.4_0.5Cubic_1.bin", rate="0.2r")
     cfg["run"]["sample_phase"] = cfg["integrator"]["dt"]
+    cfg["run"]["sample_step"] = "none"  # v2.0 sampled inside its last step, without HEAD's zero-length step
     cfg["run"]["strain"] = 0.0101
     sim = build_simulation(cfg)
     rec = _Collect()
@@ -127,9 +128,12 @@ def clm_run():
 
 
 def test_clm_n500_follows_lfdem_through_thickening(clm_run):
-    """Every sample to strain 0.08 within 1.5 % of LF_DEM (measured ≤ 0.94 % with LF_DEM's step
-    rule), the first 0.05 strain within 0.5 % (measured ≤ 0.15 %), and the mean over 0.1–0.3
-    within 2 % (measured 1.0 %); beyond 0.08 single samples part (chaotic dynamics)."""
+    """Every sample to strain 0.08 within 1 % of LF_DEM (measured ≤ 0.55 % with LF_DEM's step
+    rule and its zero-length sampling step), the first 0.05 strain within 0.1 % (measured
+    ≤ 0.025 %), the pre-contact sample at γ = 0.03 within 2e-5 (measured 3.4e-6; 1.5e-4 without
+    the sampling step, which activates a pair found in the last step), and the mean over 0.1–0.3
+    within 1 % (measured 0.41 %). Single samples carry a time-discretisation part of ~1 % in the
+    contact stress and part after 0.09 (docs/physics.md, "Compared with LF_DEM")."""
     sim, rows, _ = clm_run
     ref = _data(next(CLM.glob("data_*.dat")))
     assert rows[0].derived["viscosity"] == pytest.approx(18.0521, rel=1e-4)
@@ -138,11 +142,12 @@ def test_clm_n500_follows_lfdem_through_thickening(clm_run):
     eta = np.array([r.derived["viscosity"] for r in rows])
     np.testing.assert_allclose(strain, ref[:31, 1], atol=1e-9)
     rel = np.abs(eta / ref[:31, 3] - 1)
-    assert rel[strain <= 0.05 + 1e-9].max() < 5e-3
-    assert rel[strain <= 0.08 + 1e-9].max() < 1.5e-2
+    assert rel[3] < 2e-5
+    assert rel[strain <= 0.05 + 1e-9].max() < 1e-3
+    assert rel[strain <= 0.08 + 1e-9].max() < 1e-2
     window = strain >= 0.1 - 1e-9
-    assert abs(eta[window].mean() / ref[:31][window, 3].mean() - 1) < 2e-2
-    # LF_DEM's step rule (slip of every active contact): 2 523 steps to strain 0.3 here
+    assert abs(eta[window].mean() / ref[:31][window, 3].mean() - 1) < 1e-2
+    # LF_DEM's step rule (slip of every active contact): 2 546 steps to strain 0.3 here
     assert 2400 < sim.steps < 2650
 
 

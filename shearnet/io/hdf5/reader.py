@@ -36,7 +36,7 @@ class RunReader:
             self._f = h5py.File(self.path, "r", locking=False if live else None)
         except OSError as exc:
             msg = str(exc)
-            if "lock" in msg.lower():
+            if "unable to lock" in msg.lower():  # not "sblock" of a truncated file
                 lock = RunLock(self.path)._read()
                 who = f" by process {lock[0]} on {lock[1]}" if lock else ""
                 raise InputFileError(

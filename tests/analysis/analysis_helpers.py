@@ -104,6 +104,7 @@ def write_run_h5(path, frames: Frames, *, phi=0.56, rate=0.1, rheology=True):
             st[:, 2] = rate * (1 + np.arange(T))
             r["stress"] = st
             r["viscosity"] = st[:, 2] / rate
+            r["frictional_contacts_per_particle"] = np.arange(T, dtype=float)
 
 
 

@@ -239,6 +239,8 @@ def test_cli_run_file(tmp_path, capsys):
     assert _cli(["analyze", str(path), "--backend", "networkx"]) == 0
     out = capsys.readouterr().out
     assert "frictional contact network" in out and "Molloy" in out
+    # 4 frames at strain 0 ... 0.03: the rule averages strain >= 0.015, the last 2 frames
+    assert "averaged over strain ≥ 0.015, 2 frames" in out
     with h5py.File(path) as h5:
         NetworkResult.read(h5).assert_equal(analyze(fr))
         assert h5["analysis"].attrs["backend"] == "networkx"

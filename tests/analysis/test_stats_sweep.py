@@ -172,3 +172,26 @@ def test_run_summary_from_h5(tmp_path):
     assert s.stress == pytest.approx(0.05 * np.mean([3, 4, 5, 6]))
     np.testing.assert_allclose(s.Z, res.Z[2:])
     assert s.f_k.shape == (4, res.kmax + 1)
+
+
+def test_run_summary_counts_the_samples_it_averages(tmp_path):
+    """shearnet run's summary under the rule: 7 samples at strain 0 ... 0.06, averaged over
+    strain >= min(1, 0.06/2) = 0.03, so K = 4 (not 7); η_r = 1 + i at sample i."""
+    import h5py
+
+    from shearnet.analysis.run import run_summary
+
+    fr = random_frames(n=60, T=7, seed=9)
+    path = tmp_path / "run.h5"
+    write_run_h5(path, fr, rate=0.1)
+    s = run_summary(path)
+    assert (s["averaged_from"], s["samples"]) == (pytest.approx(0.03), 4)
+    assert s["viscosity"] == pytest.approx(np.mean([4, 5, 6, 7]), rel=1e-15)
+    assert s["frictional_Z"] == pytest.approx(np.mean([3, 4, 5, 6]), rel=1e-15)
+    assert s["viscosity_err"] == pytest.approx(np.std([4, 5, 6, 7], ddof=1) / 2, rel=1e-12)
+    assert "network" not in s
+    res = analyze(fr)
+    with h5py.File(path, "a") as h5:
+        res.write(h5)
+    nw = run_summary(path)["network"]
+    assert nw["frames"] == 4 and nw["Z"] == pytest.approx(res.Z[3:].mean(), rel=1e-15)

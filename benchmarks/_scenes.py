@@ -14,7 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
+from shearnet.boundary.neighbours import find_pairs
 from shearnet.config import build_simulation, merge
+from shearnet.engine.state import PAIR_ARRAYS, PairList
 from shearnet.errors import ShearnetError  # noqa: F401 - re-exported for the benchmarks
 from shearnet.hydro.solver import CGSolver
 from shearnet.io.lfdem.compat import lfdem_to_config
@@ -66,7 +68,6 @@ def load_checkpoint(sim, path: Path) -> dict:
         meta = json.loads(str(z["__meta__"]))
     # pair arrays added to the engine after the checkpoint was written (e.g. rolling stretch):
     # zero history, the shape and dtype of the engine's empty PairList
-    from shearnet.state import PAIR_ARRAYS, PairList
 
     empty, m = PairList(), len(arrays["pairs_i"])
     for name in PAIR_ARRAYS:
@@ -128,9 +129,6 @@ def tiled_sim(reps: tuple[int, int, int], rate: str = "0.1cl", **sections):
     stay in step only until round-off tells them apart; as a cost benchmark that is the point:
     the per-step cost of the same thickened state at every N.
     """
-    from shearnet.boundary.neighbours import find_pairs
-    from shearnet.state import PAIR_ARRAYS
-
     small, meta = thickened_sim(rate, **sections)
     arrays, scalars = small.checkpoint_state()
     n0, box0, off0 = small.state.n, small.state.box, small.state.offset

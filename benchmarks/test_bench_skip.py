@@ -17,7 +17,8 @@ import time
 import numpy as np
 
 import _scenes as S
-from shearnet.io.output import HDF5Output, OnlineNetworkAnalysis, _Frames, _Rheology
+from shearnet.analysis import OnlineNetworkAnalysis
+from shearnet.io.output import HDF5Output, _Frames, _Rheology
 
 STEPS = 4 if S.QUICK else 8
 CONTACT = {"kn": "50000h", "kt": "25000h", "contact_relaxation_time": "-1h", "contact_relaxation_time_tan": "-1h"}
@@ -97,10 +98,10 @@ def test_sample_operations_vs_step(benchmark, tmp_path):
     rep = 3 if S.QUICK else 6
 
     def sample():
-        sim._invalidate()  # force the component solves, as at a real sample instant
+        sim.hydrosystem.invalidate()  # force the component solves, as at a real sample instant
         # from a cold start: repeated on one state, the warm start would be the exact answer
         # (a real sample starts from the previous sample's solutions, 0.01 strain earlier)
-        sim._last_components = None
+        sim.hydrosystem.last_components = None
         return sim.sample(per_particle=True)
 
     out = {}

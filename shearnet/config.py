@@ -1,5 +1,5 @@
 """Run configuration: the TOML file, checked against the schema with "did you mean", and
-building a :class:`~shearnet.simulation.Simulation` from it.
+building a :class:`~shearnet.engine.Simulation` from it.
 
 The sections, their keys, defaults, types, units and ranges are the dataclasses of
 :mod:`shearnet.schema` (the one place for defaults); ``docs/config.md`` is generated from
@@ -21,14 +21,14 @@ from dataclasses import asdict, fields
 from pathlib import Path
 from typing import Any
 
-from .contact.models import ContactModel
+from .engine import Simulation
 from .errors import ConfigError, InputFileError, PluginError, ShearnetError, suggest
 from .io.lfdem.config import read_configuration
+from .models.contact import ContactModel
 from .packing import random_packing
 from .plugins import Registry, get_registry
 from .schema import (BY_NAME, OPEN_SECTIONS, SECTIONS, UNIT_WORDS, FlowParams, HydroParams, RunParams, defaults,
                      flow_quantity)
-from .simulation import Simulation
 from .threads import set_threads
 from .units import FORCE_SCALES, UNIT_SUFFIXES, parse_quantity
 
@@ -118,22 +118,28 @@ def validate(cfg: dict[str, Any], source: str = "config") -> None:
         if not isinstance(f.get("model"), str) or not f["model"]:
             raise ConfigError(f"{source}: [[forces]] entry {k + 1}: model must be a model name (a string), "
                               f"got {f.get('model')!r}")
+    checked = {}
     for sec, cls in BY_NAME.items():
-        if sec in OPEN_SECTIONS:
-            continue
-        try:
-            obj = cls(**cfg[sec])
-        except ConfigError as exc:
-            raise ConfigError(f"{source}: {exc}") from None
-        if sec == "flow":
-            cfg["flow"] = asdict(obj)
-    units = FlowParams(**cfg["flow"]).units()
+        if sec not in OPEN_SECTIONS:
+            try:
+                checked[sec] = cls(**cfg[sec])
+            except ConfigError as exc:
+                raise ConfigError(f"{source}: {exc}") from None
+    cfg["flow"] = asdict(checked["flow"])
+    units = checked["flow"].units()
     tables = [(f"[{sec}]", cfg[sec], CONTACT_SCALES if sec == "contact" else {}) for sec in OPEN_SECTIONS]
     tables += [(f"[[forces]] entry {k + 1}:", f, {}) for k, f in enumerate(cfg["forces"])]
     for where, table, extra in tables:
-        for key, v in table.items():
-            if isinstance(v, str) and _QUANTITY_LIKE.match(v):
-                parse_quantity(v, f"{source}: {where} {key} = {v!r}", {**units.defined(), **extra})
+        check_units(table, f"{source}: {where}", units, extra)
+
+
+def check_units(params: dict[str, Any], where: str, units, extra: dict[str, str], note: str = "") -> None:
+    """Every string parameter that starts like a number is a quantity whose suffix the run
+    defines (``units`` and ``extra``): else a :class:`ConfigError` naming ``where``, the key and
+    the units defined."""
+    for key, v in params.items():
+        if isinstance(v, str) and _QUANTITY_LIKE.match(v):
+            parse_quantity(v, f"{where} {key} = {v!r}{note}", {**units.defined(), **extra})
 
 
 def apply_overrides(cfg: dict[str, Any], *, phi=None, rate=None, strain=None, n=None, seed=None) -> dict[str, Any]:
@@ -163,6 +169,10 @@ def build_simulation(cfg: dict[str, Any], registry=None, initial=None):
         name = section[selector]
         cls = reg.get(kind, name)
         check_param_types(cls, params, f"{where} {name!r}")
+        # the model's own defaults must be in units this run defines, too (e.g. "1r")
+        defaults_used = {k: d for k, (d, _) in model_parameters(cls).items() if k not in params}
+        check_units(defaults_used, f"{where} {name!r}:", units, CONTACT_SCALES if where == "[contact] model" else {},
+                    " (its default)")
         try:
             return reg.create(kind, name, params)
         except (ConfigError, PluginError) as exc:

@@ -68,7 +68,6 @@ def load_checkpoint(sim, path: Path) -> dict:
         meta = json.loads(str(z["__meta__"]))
     # pair arrays added to the engine after the checkpoint was written (e.g. rolling stretch):
     # zero history, the shape and dtype of the engine's empty PairList
-
     empty, m = PairList(), len(arrays["pairs_i"])
     for name in PAIR_ARRAYS:
         if f"pairs_{name}" not in arrays:

@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 import _scenes as S
-from shearnet.runner import block_error
+from shearnet.analysis.run import block_sem
 
 N, START = 100, 0.5
 SHORT = 0.05
@@ -158,7 +158,7 @@ def test_mean_viscosity(benchmark, setting):
         res.update(wall=time.perf_counter() - t0, cpu=time.process_time() - c0, steps=sim.steps)
         eta = np.array([v for _, v in rec.rows[1:]])  # drop the sample at the start instant
         res.update(samples=len(eta), mean_viscosity=float(eta.mean()) if len(eta) else math.nan,
-                   viscosity_block_error=block_error(eta), window=[START, START + LONG])
+                   viscosity_block_error=block_sem(eta), window=[START, START + LONG])
 
     benchmark.pedantic(run, rounds=1, iterations=1)
     benchmark.extra_info.update(method=method, disp_max=disp, n=N, **res,

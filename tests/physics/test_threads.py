@@ -73,9 +73,7 @@ def test_parallel_and_serial_kernels_agree_bitwise():
     sim = _sim(1)
     _steps(sim, 3)
     pl, st = sim.pairs, sim.state
-    kind = HR.pair_kinds(pl.xi, pl.active, sim.hydro.lub_max_gap, sim._lub, True)
-    diag, offd = HR.assemble(pl.i, pl.j, pl.n, pl.xi, kind, st.radius, 1.0, sim._lub, sim.hydro.delta,
-                             sim.contact.cn, sim.contact.ct)
+    kind, diag, offd = sim.hydrosystem.assemble()
     rows = row_blocks(diag, offd, pl.i, *HR.block_rows(st.n, pl.i, pl.j, kind))
     b = np.random.default_rng(0).normal(size=(st.n, 6))
     x0 = np.zeros_like(b)

@@ -12,7 +12,8 @@ Sections (every key optional; defaults reproduce LF_DEM, spec §12)::
     [integrator] method ("predictor_corrector" | "euler" | plugin) + its parameters
     [solver]     name ("cg" | "splu" | "pardiso" | "dense") + its parameters
     [boundary]   name ("lees_edwards" | plugin) + its parameters
-    [run]        strain, sample_interval, frame_interval, checkpoint_interval, frame_phase
+    [run]        strain, sample_interval, frame_interval, checkpoint_interval, frame_phase,
+                 checkpoint_wall (wall-clock checkpoint cadence, e.g. "10min"; 0 = off)
     [output]     frames, particle_stress, compression, flush_interval
     [analysis]   network (bool), backend — on-the-fly network analysis into /analysis
 
@@ -40,7 +41,8 @@ DEFAULTS: dict[str, dict[str, Any]] = {
     "solver": {"name": "cg"},
     "boundary": {"name": "lees_edwards"},
     "run": {"strain": 20.0, "sample_interval": 0.01, "frame_interval": 0.01, "checkpoint_interval": 0.1,
-            "sample_phase": 0.0, "frame_phase": 0.0, "max_overlap": 0.1, "neighbour_skin": 0.3},
+            "sample_phase": 0.0, "frame_phase": 0.0, "max_overlap": 0.1, "neighbour_skin": 0.3,
+            "checkpoint_wall": "10min"},
     "output": {"frames": True, "particle_stress": True, "compression": "", "flush_interval": 1.0},
     "analysis": {"network": False, "backend": "numba"},
 }
@@ -150,6 +152,7 @@ def validate(cfg: dict[str, Any], source: str = "config") -> None:
     _num(cfg, "hydro", "interaction_range", source)
     for key in ("sample_phase", "frame_phase"):
         _num(cfg, "run", key, source, lo=0.0, lo_open=False)
+    duration_seconds(cfg["run"]["checkpoint_wall"], f"{source}: [run] checkpoint_wall")
     _choice(cfg, "hydro", "lubrication", ("none", "normal", "tangential"), source)
     _choice(cfg, "hydro", "rotational_stresslet", ("YM", "YH"), source)
     _choice(cfg, "output", "compression", ("", "gzip"), source)
@@ -172,6 +175,30 @@ def _choice(cfg, sec, key, choices, source):
         shown = ", ".join(repr(c) for c in choices)
         hint = suggest(v, [c for c in choices if c]) if isinstance(v, str) else ""
         raise ConfigError(f"{source}: [{sec}] {key} must be one of {shown}, got {v!r}{hint}")
+
+
+#: suffixes of a wall-clock duration (``checkpoint_wall = "10min"``), in seconds
+DURATION_UNITS = {"ms": 1e-3, "s": 1.0, "min": 60.0, "h": 3600.0, "d": 86400.0}
+
+
+def duration_seconds(value: Any, what: str) -> float:
+    """A wall-clock duration in seconds: a number (seconds) or a string with a suffix of
+    :data:`DURATION_UNITS` (``"90s"``, ``"10min"``, ``"2h"``); ``0`` means off."""
+    if isinstance(value, str):
+        text = value.strip()
+        unit = next((u for u in sorted(DURATION_UNITS, key=len, reverse=True) if text.endswith(u)), None)
+        try:
+            number = float(text[: -len(unit)] if unit else text)
+        except ValueError:
+            number = math.nan
+        if unit is None or not math.isfinite(number):
+            units = ", ".join(DURATION_UNITS)
+            raise ConfigError(f"{what} must be a duration such as '10min' (units: {units}; a bare number is "
+                              f"seconds), got {value!r}")
+        value = number * DURATION_UNITS[unit]
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+        raise ConfigError(f"{what} must be a duration >= 0 (seconds, or a string such as '10min'), got {value!r}")
+    return float(value)
 
 
 def apply_overrides(cfg: dict[str, Any], *, phi=None, rate=None, strain=None, n=None, seed=None) -> dict[str, Any]:

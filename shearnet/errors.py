@@ -1,7 +1,8 @@
 """Exceptions with messages meant for a researcher, not a stack trace.
 
 Every error a user can cause derives from :class:`ShearnetError`; the CLI prints its
-message and exits with status 2 (see ``docs/reliability.md``).
+message and exits with status 2 (74 for a failed write of the run file; see
+``docs/reliability.md``).
 """
 from __future__ import annotations
 
@@ -37,6 +38,14 @@ class InstabilityError(ShearnetError, RuntimeError):
 
 class OutputError(ShearnetError, OSError):
     """The output file exists, is locked by another writer, or is incompatible."""
+
+
+class WriteFailedError(OutputError):
+    """Writing the run file failed during a run (disk full, file removed, I/O error): the
+    message names the file, the strain and what the file still holds; exit status 74
+    (EX_IOERR), so a batch script can tell it from bad input."""
+
+    exit_code = 74
 
 
 class NotComputedError(ShearnetError, AttributeError):

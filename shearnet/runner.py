@@ -26,16 +26,22 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .config import build_simulation
+from .config import build_simulation, duration_seconds
 from .errors import ConfigError, InstabilityError, OutputError
-from .io.hdf5 import RunLock, config_difference, open_run
+from .io.hdf5 import RunLock, open_run
+from .io.hdf5.stored_config import resume_difference
 
 #: config keys a resumed run must share with the stored one (the end strain may change).
-#: ``run.checkpoint_interval`` is included because the checkpoint instants cap the time
-#: steps: another interval gives another (equally valid) trajectory, not the same run.
 RESUME_MUST_MATCH = ["system", "flow", "hydro", "contact", "forces", "integrator", "solver", "boundary",
                      "run.sample_interval", "run.frame_interval", "run.sample_phase", "run.frame_phase",
                      "run.checkpoint_interval", "run.max_overlap", "output.frames", "output.particle_stress"]
+#: keys of RESUME_MUST_MATCH that a resume may change: the stiffnesses and step controls that
+#: cure an instability, and the output clocks. The change is recorded in the file
+#: (``resume_changes``); the run stays valid but is no longer bit-identical to one run
+#: without the change (the output instants cap the time steps).
+RESUME_MAY_CHANGE = ["contact.kn", "contact.kt", "run.max_overlap", "integrator.disp_max",
+                     "run.sample_interval", "run.frame_interval", "run.sample_phase", "run.frame_phase",
+                     "run.checkpoint_interval"]
 
 #: the signals that stop a run cleanly (checkpoint, close, exit status 130)
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -46,9 +52,11 @@ class _Stop(Exception):
 
 
 def check_resume_config(stored: dict[str, Any], cfg: dict[str, Any], path: Path) -> None:
-    """Raise :class:`OutputError` naming the first key of ``RESUME_MUST_MATCH`` that differs."""
+    """Raise :class:`OutputError` naming the first key of ``RESUME_MUST_MATCH`` that differs
+    (other than the ``RESUME_MAY_CHANGE`` keys)."""
     # compare through JSON, as the file stores it (tuples become lists, etc.)
-    diff = config_difference(stored, json.loads(json.dumps(cfg, default=str)), RESUME_MUST_MATCH, "<absent>")
+    diff, _ = resume_difference(stored, json.loads(json.dumps(cfg, default=str)), RESUME_MUST_MATCH,
+                                RESUME_MAY_CHANGE, "<absent>")
     if diff is not None:
         where, old_v, new_v = diff
         raise OutputError(
@@ -158,7 +166,8 @@ def prepare_run(cfg: dict[str, Any], out: str | Path, *, overwrite: bool = False
                         frames=cfg["output"]["frames"], particle_stress=cfg["output"]["particle_stress"],
                         compression=cfg["output"]["compression"] or None,
                         flush_interval=cfg["output"]["flush_interval"],
-                        must_match=RESUME_MUST_MATCH if resume else None)
+                        must_match=RESUME_MUST_MATCH if resume else None,
+                        may_change=RESUME_MAY_CHANGE if resume else ())
     return PreparedRun(cfg, out, sim, output, target, resume, analysis_frames)
 
 
@@ -195,17 +204,21 @@ def run_config(cfg: dict[str, Any], out: str | Path, *, overwrite: bool = False,
 def _execute(prep: PreparedRun, stop: dict[str, Any], progress: Callable | None) -> dict[str, Any]:
     sim, output, cfg = prep.sim, prep.output, prep.cfg
     runc = cfg["run"]
-    last_cp = {"steps": -1}
+    wall_period = duration_seconds(runc.get("checkpoint_wall", 0), "[run] checkpoint_wall")
+    last_cp = {"steps": sim.steps, "wall": time.monotonic()}  # the file opened with a checkpoint
 
     def checkpoint(s) -> None:
         output.checkpoint(s)
-        last_cp["steps"] = s.steps
+        last_cp.update(steps=s.steps, wall=time.monotonic())
 
     def step_done(s) -> None:
         if progress is not None:
             progress(s)
         if stop["sig"] is not None:
             raise _Stop
+        # the wall-clock cadence: between steps, like the checkpoint of a stop signal
+        if wall_period and time.monotonic() - last_cp["wall"] >= wall_period:
+            checkpoint(s)
 
     steps0 = sim.steps
     t0 = time.perf_counter()

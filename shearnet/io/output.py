@@ -64,15 +64,18 @@ class HDF5Output:
     def __init__(self, path: str, sim: "Simulation", config: dict[str, Any], *, overwrite: bool = False,
                  resume: bool = False, frames: bool = True, particle_stress: bool = True,
                  compression: str | None = None, flush_interval: float | None = 1.0,
-                 must_match: list[str] | None = None) -> None:
+                 must_match: list[str] | None = None, may_change: list[str] = ()) -> None:
         self.sim = sim
         self.frames = frames
         self.particle_stress = particle_stress
+        # a new file holds the starting state as its first checkpoint: resumable from the start
+        initial = None if resume else (sim.state.strain, *sim.checkpoint_state())
         self.writer = RunWriter(
             path, config=config, radius=sim.state.radius, box=sim.state.box, phi=sim.state.phi,
             force_unit=sim.units.scale, rate_in_force_units=sim.units.rate, overwrite=overwrite,
             resume=resume, stress_groups=GROUPS, compression=compression or None,
-            flush_interval=flush_interval, must_match=must_match,
+            flush_interval=flush_interval, must_match=must_match, may_change=may_change,
+            initial_checkpoint=initial,
         )
 
     def attach(self, sample_interval: float, frame_interval: float, sample_phase: float = 0.0,

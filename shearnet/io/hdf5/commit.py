@@ -5,6 +5,10 @@ whose committed contents are consistent:
 
 * :func:`grow` / :func:`grow_gzip` extend a dataset with file space allocated at the
   extension (:func:`early`), never inside ``H5Fflush``;
+* :func:`reserve` makes the file system allocate that space before HDF5 writes into it, so
+  a full disk fails one ``fallocate`` of ours, never a write of the library (which, on
+  ``ENOSPC``, skips the failing blocks and writes the rest: measured, a resume of such a file
+  found "wrong B-tree signature");
 * :func:`flush_file` publishes the end-of-allocation address in the superblock before each
   ``H5Fflush``, so on-disk metadata never points past it;
 * :func:`commit_lengths` is phase 2 of a flush (the ``n_committed`` attributes readers trust);
@@ -12,6 +16,7 @@ whose committed contents are consistent:
 """
 from __future__ import annotations
 
+import errno
 import json
 import os
 import struct
@@ -38,6 +43,7 @@ def grow(ds: h5py.Dataset, start: int, block: np.ndarray) -> None:
     dsid.set_extent(shape)
     if n == 0:
         return
+    reserve(h5py.h5i.get_file_id(dsid))
     fspace = dsid.get_space()
     fspace.select_hyperslab((start,) + (0,) * (block.ndim - 1), block.shape)
     mspace = h5py.h5s.create_simple(block.shape)
@@ -62,8 +68,27 @@ def grow_gzip(ds: h5py.Dataset, start: int, block: np.ndarray) -> None:
     dsid = ds.id
     dsid.set_extent((start + block.shape[0], *block.shape[1:]))
     zero = (0,) * (block.ndim - 1)
-    for k in range(block.shape[0]):
-        dsid.write_direct_chunk((start + k, *zero), zlib.compress(block[k].tobytes(), 1))
+    chunks = [zlib.compress(block[k].tobytes(), 1) for k in range(block.shape[0])]
+    # the chunks are allocated at the write, at the end of the file: reserve room for them
+    reserve(h5py.h5i.get_file_id(dsid), sum(len(c) for c in chunks) + 512 * len(chunks))
+    for k, chunk in enumerate(chunks):
+        dsid.write_direct_chunk((start + k, *zero), chunk)
+
+
+def reserve(fid: h5py.h5f.FileID, extra: int = 0, whole: bool = False) -> None:
+    """Have the file system allocate every byte below the file's end of allocation (plus
+    ``extra`` bytes beyond it) before HDF5 writes there: ``posix_fallocate`` from the current
+    end of file (from 0 with ``whole``, e.g. a file reopened after a failure). On a full disk
+    this raises ``OSError(ENOSPC)`` before the library has written anything of the flush."""
+    try:
+        fd = fid.get_vfd_handle()
+    except (TypeError, ValueError):  # not a POSIX file driver
+        return
+    size = os.fstat(fd).st_size
+    end = int(fid.get_filesize()) + extra  # max(EOA, EOF) of the open file
+    start = 0 if whole else size
+    if end > start:
+        os.posix_fallocate(fd, start, end - start)
 
 
 def set_attr(obj, name: str, value) -> None:
@@ -91,19 +116,26 @@ def flush_file(h5: h5py.File, patch_eoa: bool, fsync: bool) -> None:
     (sparse ``ftruncate``) and write that EOA into the superblock (version 0: the
     8-byte field at offset 40, no checksum) -- exactly what the library writes there
     moments later. At every instant on disk, EOF >= EOA >= every referenced address.
+    (With :func:`reserve`, EOF may exceed the library's EOA; publishing EOF is as safe.)
     """
+    reserve(h5.id)  # metadata allocated since the last grow (attributes, heaps) gets its space too
     if patch_eoa:
         fd = h5.id.get_vfd_handle()
-        eoa = int(h5.id.get_filesize())  # max(EOA, EOF) of the open file
+        eoa = int(h5.id.get_filesize())  # max(EOA, EOF) of the open file; EOF >= EOA after reserve
         if os.fstat(fd).st_size < eoa:
             os.ftruncate(fd, eoa)
         os.pwrite(fd, struct.pack("<Q", eoa), 40)
     h5.flush()
     if fsync:
         try:
-            os.fsync(h5.id.get_vfd_handle())
-        except (OSError, TypeError, ValueError):  # non-sec2 driver
-            pass
+            fd = h5.id.get_vfd_handle()
+        except (TypeError, ValueError):  # non-sec2 driver
+            return
+        try:
+            os.fsync(fd)
+        except OSError as exc:
+            if exc.errno != errno.EINVAL:  # EINVAL: this file system has no fsync; EIO is a failed write
+                raise
 
 
 def commit_lengths(groups: Mapping[str, h5py.Group], n_rheology: int, n_frames: int, n_contacts: int) -> None:

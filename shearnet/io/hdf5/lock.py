@@ -84,6 +84,8 @@ class RunLock:
                     "a run file takes one writer at a time. If that run is dead, delete the "
                     "lock file and try again."
                 ) from None
+            except OSError as exc:  # no space for the lock file, read-only directory, ...
+                raise OutputError(f"cannot create the lock file {self.path}: {exc.strerror}") from None
             with os.fdopen(fd, "w") as fh:
                 fh.write(self._token)
             self.held = True

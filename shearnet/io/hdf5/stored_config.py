@@ -73,3 +73,31 @@ def config_difference(stored: Mapping[str, Any], new: Mapping[str, Any], keys: I
         return None
     old_v, new_v = lookup(stored, key), lookup(new, key)
     return key, absent if old_v is MISSING else old_v, absent if new_v is MISSING else new_v
+
+
+def _without(cfg: Mapping[str, Any], keys: Iterable[str]) -> dict[str, Any]:
+    out = json.loads(json.dumps(cfg))  # a deep copy in the stored form
+    for dotted in keys:
+        *parents, last = dotted.split(".")
+        cur = out
+        for p in parents:
+            cur = cur.get(p) if isinstance(cur, dict) else None
+        if isinstance(cur, dict):
+            cur.pop(last, None)
+    return out
+
+
+def resume_difference(stored: Mapping[str, Any], new: Mapping[str, Any], must_match: Iterable[str] | None,
+                      may_change: Iterable[str] = (), absent: Any = MISSING
+                      ) -> tuple[tuple[str, Any, Any] | None, dict[str, list[Any]]]:
+    """``(refused, changed)`` for a resume from ``stored`` with ``new``: the first difference
+    in ``must_match`` outside the ``may_change`` keys (as :func:`config_difference`, or None),
+    and the ``may_change`` keys that differ, as ``{key: [old, new]}``."""
+    may_change = list(may_change)
+    refused = config_difference(_without(stored, may_change), _without(new, may_change), must_match, absent)
+    changed = {}
+    for key in may_change:
+        old_v, new_v = lookup(stored, key), lookup(new, key)
+        if old_v != new_v:
+            changed[key] = [None if old_v is MISSING else old_v, None if new_v is MISSING else new_v]
+    return refused, changed

@@ -5,7 +5,8 @@ from __future__ import annotations
 import json
 import os
 import time
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -13,14 +14,15 @@ import h5py
 import numpy as np
 
 from ... import __version__
-from ...errors import InputFileError, OutputError
+from ...errors import InputFileError, OutputError, ShearnetError, WriteFailedError
 from ..sample import DEFAULT_STRESS_GROUPS, Checkpoint, FrameSample, RheologySample
 from .commit import (checkpoint_group, commit_lengths, committed_lengths, early, flush_file, grow,
-                     grow_gzip, load_checkpoint, set_attr, superblock_eoa_ok, write_checkpoint_slot)
+                     grow_gzip, load_checkpoint, reserve, set_attr, superblock_eoa_ok, write_checkpoint_slot)
 from .layout import (CHECKPOINT_ATTRS, CHECKPOINT_SLOTS, COMMITTED, CONTACT_CHUNK, CONTACT_FIELDS, FORMAT,
                      FORMAT_VERSION, FRAME_SCALARS, MANIFEST, RHEOLOGY_CHUNK, RHEOLOGY_SCALARS, file_version)
+from .faults import abandon, holdings, in_place, is_disk_full, reason, rescue
 from .lock import RunLock
-from .stored_config import MISSING, config_difference, config_json, jsonable
+from .stored_config import MISSING, config_json, jsonable, resume_difference
 
 
 class RunWriter:
@@ -48,6 +50,17 @@ class RunWriter:
     ``must_match``
         with ``resume=True``: dotted config keys that must be equal in the stored and the
         passed config (``None``: the whole config must be equal).
+    ``may_change``
+        with ``resume=True``: dotted keys (inside ``must_match``) that a resume may change;
+        the changes are recorded in the root attribute ``resume_changes`` and the stored
+        ``config`` becomes the new one.
+    ``initial_checkpoint``
+        ``(strain, arrays, scalars)`` of the starting state, written into a new file before
+        it appears under its name: a run file is resumable from the moment it exists.
+
+    A failed write (disk full, the file removed under the run, an I/O error) raises
+    :class:`~shearnet.errors.WriteFailedError` naming the file, the strain and what the file
+    still holds; the file is left as the last completed write made it and the lock released.
     """
 
     def __init__(
@@ -67,7 +80,9 @@ class RunWriter:
         compression: str | None = None,
         fsync: bool = False,
         must_match: Iterable[str] | None = None,
+        may_change: Iterable[str] = (),
         particle_stress: bool = True,
+        initial_checkpoint: tuple[float, Mapping[str, np.ndarray], Mapping[str, Any]] | None = None,
     ):
         self.path = Path(path)
         self.radius = np.ascontiguousarray(radius, dtype=np.float64)
@@ -93,6 +108,10 @@ class RunWriter:
         self._patch_eoa = False
         self._lock = RunLock(self.path)
         self._config_json = config_json(config)  # before anything is touched
+        self._strain = float(initial_checkpoint[0]) if initial_checkpoint else 0.0  # latest strain handed over
+        self._cp_strain: float | None = None
+        #: the changes of ``may_change`` keys this resume made (key -> [old, new])
+        self.changes: dict[str, list[Any]] = {}
 
         if not resume and self.path.exists() and not overwrite:
             raise OutputError(
@@ -105,10 +124,11 @@ class RunWriter:
             raise OutputError(f"output directory {self.path.parent} does not exist")
         self._lock.acquire(self.path)
         try:
-            if resume:
-                self._open_resume(config, phi, force_unit, rate_in_force_units, must_match)
-            else:
-                self._create(config, phi, force_unit, rate_in_force_units)
+            with self._guard("resuming" if resume else "creating"):
+                if resume:
+                    self._open_resume(config, phi, force_unit, rate_in_force_units, must_match, may_change)
+                else:
+                    self._create(config, phi, force_unit, rate_in_force_units, initial_checkpoint)
         except BaseException:
             if self._h5 is not None:
                 self._h5.close()
@@ -116,6 +136,41 @@ class RunWriter:
             self._lock.release()
             raise
         self._last_flush = time.monotonic()
+
+    # -- write failures ----------------------------------------------------------
+    @contextmanager
+    def _guard(self, doing: str) -> Iterator[None]:
+        """Turn any failure of the file system or the HDF5 library inside the block into one
+        :class:`WriteFailedError` (see :mod:`.faults`); our own errors pass unchanged."""
+        try:
+            yield
+        except ShearnetError:
+            raise
+        except (OSError, RuntimeError) as exc:
+            self._fail(f"{reason(exc)} while {doing} it", disk_full=is_disk_full(exc))
+
+    def _fail(self, what: str, *, disk_full: bool = False, rescued: Path | None = None) -> None:
+        h5, self._h5 = self._h5, None
+        if h5 is not None:
+            abandon(h5)
+        self._rheo_buf.clear()
+        self._frame_buf.clear()
+        self._lock.release()
+        where = rescued or self.path
+        held = holdings(where)
+        fix = "free some space" if disk_full else "fix the cause"
+        again = (f"; {fix}, then continue with `shearnet run --resume {where}`"
+                 if "checkpoint at" in held else "; start the run again")
+        saved = f"; what it held was saved to {rescued}" if rescued else ""
+        raise WriteFailedError(f"cannot write the run file {self.path} at strain {self._strain:.4g}: "
+                               f"{what}{saved}; {held}{again}") from None
+
+    def _check_in_place(self) -> None:
+        """A run file removed (or replaced) under the run would take every later sample with
+        it: stop, and put back what the open file holds."""
+        if not in_place(self._h5, self.path):
+            self._fail("the file was removed or replaced while the run was writing it",
+                       rescued=rescue(self._h5, self.path))
 
     # -- creation ---------------------------------------------------------------
     def _h5open(self, mode: str, path: Path | None = None) -> h5py.File:
@@ -129,7 +184,7 @@ class RunWriter:
                 ) from None
             raise OutputError(f"cannot open {self.path} for writing: {msg}") from None
 
-    def _create(self, config, phi, force_unit, rate) -> None:
+    def _create(self, config, phi, force_unit, rate, initial_checkpoint=None) -> None:
         # Built under a temporary name and renamed into place once complete (os.replace is
         # atomic): a kill during creation never leaves a half-made RUN.h5 (measured: "bad
         # object header version number" on open), and --overwrite keeps the old file (whose
@@ -137,12 +192,14 @@ class RunWriter:
         tmp = self.path.with_name(f".{self.path.name}.creating-{os.getpid()}")
         try:
             self._create_at(tmp, config, phi, force_unit, rate)
+            if initial_checkpoint is not None:
+                self._write_checkpoint(*initial_checkpoint)
             self._h5.close()
             self._h5 = None
             os.replace(tmp, self.path)
         except BaseException:
             if self._h5 is not None:
-                self._h5.close()
+                abandon(self._h5)  # a failed creation may have failed writing: write nothing more
                 self._h5 = None
             tmp.unlink(missing_ok=True)
             raise
@@ -166,6 +223,7 @@ class RunWriter:
         a["stress_groups"] = json.dumps(list(self.groups))
         a["closed_cleanly"] = 0
         a["resume_count"] = 0
+        a["resume_changes"] = "[]"
         f.create_group("particles").create_dataset("radius", data=self.radius)
 
         rh = f.create_group("rheology")
@@ -211,16 +269,17 @@ class RunWriter:
         self._seq = 0
         f.flush()
 
-    def _open_resume(self, config, phi, force_unit, rate, must_match) -> None:
+    def _open_resume(self, config, phi, force_unit, rate, must_match, may_change) -> None:
         f = self._h5 = self._h5open("r+")
         self._patch_eoa = superblock_eoa_ok(self._h5)
+        reserve(f.id, whole=True)  # space for holes an abandoned write may have left
         try:
             file_version(f, self.path)
         except InputFileError as exc:
             raise OutputError(f"cannot resume: {exc}") from None
         stored = json.loads(f.attrs["config"])
         new = json.loads(self._config_json)
-        diff = config_difference(stored, new, must_match)
+        diff, self.changes = resume_difference(stored, new, must_match, may_change)
         if diff is not None:
             raise OutputError(self._mismatch(*diff))
         radius = f["particles/radius"][()]
@@ -253,8 +312,22 @@ class RunWriter:
         self._truncate(cp.n_rheology, cp.n_frames, cp.n_contacts)
         set_attr(f, "closed_cleanly", 0)
         set_attr(f, "resume_count", int(f.attrs["resume_count"]) + 1)
+        if self.changes:
+            self._record_changes(f, cp.strain, int(f.attrs["resume_count"]))
         self._h5flush(True)
         self.checkpoint = cp
+        self._strain = self._cp_strain = cp.strain
+
+    def _record_changes(self, f: h5py.File, strain: float, count: int) -> None:
+        """The settings this resume changed, appended to ``resume_changes`` (JSON list of
+        ``{"resume", "strain", "changed": {key: [old, new]}}``); ``config`` becomes the new one."""
+        log = json.loads(f.attrs.get("resume_changes", "[]"))
+        log.append({"resume": count, "strain": strain, "changed": self.changes})
+        if "resume_changes" in f.attrs:
+            set_attr(f, "resume_changes", json.dumps(log))
+        else:  # a file written before the attribute existed
+            f.attrs["resume_changes"] = json.dumps(log)
+        set_attr(f, "config", self._config_json)
 
     def _ps_names(self) -> list[str]:
         if not self.with_particle_stress:
@@ -329,6 +402,7 @@ class RunWriter:
     def append_rheology(self, sample: RheologySample) -> None:
         self._check_open()
         self._check_groups(sample.group_stress, "stress")
+        self._strain = float(sample.strain)
         s = RheologySample(**{**sample.__dict__})
         s.stress = np.array(sample.stress, dtype=np.float64).reshape(6)
         s.group_stress = {k: np.array(v, dtype=np.float64).reshape(6)
@@ -384,6 +458,11 @@ class RunWriter:
         if not self._rheo_buf and not self._frame_buf:
             self._last_flush = time.monotonic()
             return
+        self._check_in_place()
+        with self._guard("writing samples to"):
+            self._flush()
+
+    def _flush(self) -> None:
         n_rheo, n_frames, n_contacts = self._n_rheo, self._n_frames, self._n_contacts
         # phase 1: data
         if self._rheo_buf:
@@ -440,20 +519,37 @@ class RunWriter:
         manifest = json.dumps({"arrays": {k: list(v.shape) for k, v in arrays.items()},
                                "scalars": jsonable(dict(scalars))})
         self.flush()
+        self._check_in_place()
+        with self._guard("writing a checkpoint to"):
+            self._write_checkpoint(strain, arrays, scalars, manifest)
+
+    def _write_checkpoint(self, strain: float, arrays: Mapping[str, np.ndarray], scalars: Mapping[str, Any],
+                          manifest: str | None = None) -> None:
+        arrays = {k: np.asarray(v) for k, v in arrays.items()}
+        if manifest is None:
+            manifest = json.dumps({"arrays": {k: list(v.shape) for k, v in arrays.items()},
+                                   "scalars": jsonable(dict(scalars))})
+        self._strain = float(strain)
         write_checkpoint_slot(self._h5, self._patch_eoa, self._seq + 1, strain, arrays, manifest,
                               (self._n_rheo, self._n_frames, self._n_contacts))
         self._seq += 1
+        self._cp_strain = float(strain)
 
     def close(self) -> None:
+        """Flush, mark the file closed cleanly, close it and release the lock. A no-op on a
+        closed writer, also after a failed write (the file was then abandoned)."""
         if self._h5 is None:
             return
         try:
             self.flush()
-            set_attr(self._h5, "closed_cleanly", 1)
-            self._h5flush(True)
+            self._check_in_place()
+            with self._guard("closing"):
+                set_attr(self._h5, "closed_cleanly", 1)
+                self._h5flush(True)
         finally:
-            self._h5.close()
-            self._h5 = None
+            if self._h5 is not None:
+                self._h5.close()
+                self._h5 = None
             self._lock.release()
 
     def __enter__(self) -> "RunWriter":

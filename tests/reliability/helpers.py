@@ -113,9 +113,9 @@ class Child:
     """``shearnet`` CLI in a subprocess (tests/reliability/kill_child.py) whose flushes and
     checkpoints are logged, one line each, to ``log``."""
 
-    def __init__(self, args: list[str], log: Path):
+    def __init__(self, args: list[str], log: Path, env: dict[str, str] | None = None):
         self.log = log
-        env = dict(os.environ)
+        env = {**os.environ, **(env or {})}
         env.pop("PYTHONHASHSEED", None)  # each child gets its own random hash seed
         self.fh = open(log, "w")
         self.proc = subprocess.Popen([sys.executable, str(HERE / "kill_child.py"), *args],

@@ -203,3 +203,101 @@ def test_repeated_sigkill_also_during_resume(tmp_path, seed):
     if rc != 0:
         assert main(["run", "--resume", str(out), "--quiet"]) == 0
     _assert_matches_reference(out, ref)
+
+
+# ------------------------------------------------------------------ resume always works (issue 16, item 2)
+def test_killed_right_after_the_file_appeared_resumes_bit_identical(scene, tmp_path, capsys):
+    """The run file holds the starting state as its first checkpoint from the instant it
+    exists: a run dead before its first step (or first flush) still resumes, to the same bits."""
+    toml, ref = scene
+    out = tmp_path / "early.h5"
+    child = Child(["run", str(toml), "--out", str(out), "--quiet"], tmp_path / "child.log",
+                  env={"SHEARNET_TEST_EXIT_AFTER_OPEN": "1"})
+    assert child.finish() == 137
+    assert not any(ln.startswith("flushed") for ln in child.lines())
+    with h5py.File(out, "r") as f:  # plain h5py
+        assert f.attrs["closed_cleanly"] == 0 and committed(f)["rheology"] == 0
+    cp = checkpoint_of(out)
+    assert cp.strain == 0.0 and cp.scalars["steps"] == 0 and (cp.n_rheology, cp.n_frames) == (0, 0)
+    assert main(["run", "--resume", str(out), "--quiet"]) == 0
+    assert f"run finished: strain {STRAIN:.4f}" in capsys.readouterr().out
+    _assert_matches_reference(out, ref)
+
+
+def test_sigkill_in_the_first_moments_then_resume_is_bit_identical(scene, tmp_path):
+    """A kill at a random moment of the first 0.3 s after the file exists (before, the run was
+    then "holding no complete checkpoint")."""
+    toml, ref = scene
+    out = tmp_path / "first.h5"
+    child = Child(["run", str(toml), "--out", str(out), "--quiet"], tmp_path / "child.log")
+    child.wait_for("opened")
+    time.sleep(random.Random(16).uniform(0.0, 0.3))
+    child.proc.send_signal(signal.SIGKILL)
+    assert child.finish() == -signal.SIGKILL
+    assert checkpoint_of(out) is not None
+    assert main(["run", "--resume", str(out), "--quiet"]) == 0
+    _assert_matches_reference(out, ref)
+
+
+def test_wall_clock_checkpoints_between_output_instants_resume_bit_identical(scene, tmp_path):
+    """``[run] checkpoint_wall``: checkpoints on the wall clock beside the strain clock, taken
+    between steps; they leave the run unchanged, and a resume from one that falls between two
+    output instants is bit-identical to the uninterrupted run."""
+    toml, ref = scene
+    wall = tmp_path / "wall.toml"
+    # strain checkpoints off (interval beyond the end strain): every checkpoint but the first
+    # and the last comes from the wall clock, one after nearly every step
+    wall.write_text(toml.read_text().replace("checkpoint_interval = 0.02",
+                                             'checkpoint_interval = 1.0\ncheckpoint_wall = "1ms"'))
+    straight = tmp_path / "straight.h5"
+    assert main(["run", str(wall), "--out", str(straight), "--quiet"]) == 0
+    with h5py.File(straight, "r") as f:
+        seqs = [int(f[f"checkpoint/{s}"].attrs["seq"]) for s in "ab"]
+    assert max(seqs) > 20  # the initial one, the final one and the wall-clock ones
+    assert_identical(run_datasets(straight), run_datasets(ref), "wall-clock checkpoints vs none")
+    out = tmp_path / "walled.h5"
+    child = Child(["run", str(wall), "--out", str(out), "--quiet"], tmp_path / "child.log",
+                  env={"SHEARNET_TEST_EXIT_AT_OFFGRID_CHECKPOINT": "0.01"})
+    assert child.finish() == 137
+    cp = checkpoint_of(out)
+    assert 0 < cp.strain < STRAIN and abs(cp.strain / 0.01 - round(cp.strain / 0.01)) > 1e-6
+    assert main(["run", "--resume", str(out), "--quiet"]) == 0
+    assert_identical(run_datasets(out), run_datasets(ref), "resumed from a wall-clock checkpoint")
+
+
+def test_resume_may_change_safe_settings_and_records_them(scene, tmp_path, capsys):
+    """kn, kt, max_overlap, disp_max and the output clocks may change at a resume (issue 14,
+    item 1): the change is recorded in ``resume_changes`` and the stored configuration; the
+    new kn is the one the continued run uses; a physics key is still refused."""
+    import json
+
+    from shearnet.io.hdf5 import open_run
+
+    toml, ref = scene
+    part = tmp_path / "part.h5"
+    assert main(["run", str(toml), "--out", str(part), "--strain", "0.06", "--quiet"]) == 0
+    stiffer = tmp_path / "stiffer.toml"
+    stiffer.write_text(toml.read_text().replace('kn = "50000h"', 'kn = "150000h"'))
+    assert main(["run", str(stiffer), "--resume", str(part), "--strain", "0.09", "--quiet"]) == 0
+    with open_run(part) as rd, open_run(ref) as rf:
+        assert rd.config["contact"]["kn"] == "150000h"
+        eta, ref_eta = rd.rheology("viscosity"), rf.rheology("viscosity")[:10]
+    # up to the checkpoint the same run; after it the stiffer springs act
+    assert eta[:7].tobytes() == ref_eta[:7].tobytes() and (eta[7:] != ref_eta[7:]).all()
+    sparse = tmp_path / "sparse.toml"
+    sparse.write_text(stiffer.read_text().replace("sample_interval = 0.01", "sample_interval = 0.02"))
+    assert main(["run", str(sparse), "--resume", str(part), "--quiet"]) == 0
+    with open_run(part) as rd:
+        log = json.loads(rd.attrs["resume_changes"])
+        strain = rd.rheology("strain")
+    assert log == [{"resume": 1, "strain": 0.06, "changed": {"contact.kn": ["50000h", "150000h"]}},
+                   {"resume": 2, "strain": 0.09, "changed": {"run.sample_interval": [0.01, 0.02]}}]
+    # samples every 0.01 up to the second checkpoint, every 0.02 after it
+    assert strain == pytest.approx([0.0, 0.01, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.08, 0.09, 0.10, 0.12],
+                                   abs=1e-12)
+    # a physics key may not change
+    hotter = tmp_path / "hotter.toml"
+    hotter.write_text(toml.read_text().replace("phi = 0.56", "phi = 0.55"))
+    capsys.readouterr()
+    assert main(["run", str(hotter), "--resume", str(part), "--strain", "0.2", "--quiet"]) == 2
+    assert "differs in 'system.phi'" in capsys.readouterr().err

@@ -1,4 +1,4 @@
-"""Command line: ``shearnet run | lfdem | analyze | plugins``.
+"""Command line: ``shearnet run | lfdem | info | analyze | plugins`` (and the subsystems' commands).
 
 Every error a user can cause is printed as one message with exit status 2, no traceback.
 """
@@ -64,6 +64,9 @@ def main(argv: list[str] | None = None) -> int:
     _add_run(sub)
     _add_lfdem(sub)
     sub.add_parser("plugins", help="list registered models and backends")
+    p = sub.add_parser("info", help="what a run file holds; for a live run its progress and time to finish")
+    p.add_argument("run", metavar="RUN.h5")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON (for scripts)")
     extra = {}
     for name, modname in SUBCOMMANDS:
         try:
@@ -80,6 +83,8 @@ def main(argv: list[str] | None = None) -> int:
             return cmd_lfdem(args)
         if args.command == "plugins":
             return cmd_plugins(args)
+        if args.command == "info":
+            return cmd_info(args)
         if args.command in extra:
             return extra[args.command].main(args)
     except ShearnetError as exc:
@@ -93,7 +98,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _progress(target: float, quiet: bool):
-    """A rich progress bar over strain (strain, steps/s, ETA); no-op when quiet or not a TTY."""
+    """A rich progress bar over strain (strain, steps/s, ETA); no-op when quiet. It appears
+    at the first step, so nothing is drawn for a run that stops before (already complete, a
+    configuration mismatch, bad input)."""
     if quiet:
         return None, None
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
@@ -101,31 +108,39 @@ def _progress(target: float, quiet: bool):
     prog = Progress(TextColumn("strain {task.completed:.3f}/{task.total:.3f}"), BarColumn(),
                     TextColumn("{task.fields[rate]:.0f} steps/s"), TimeRemainingColumn(), transient=False)
     task = prog.add_task("run", total=target, rate=0.0)
-    state = {"t": time.perf_counter(), "steps": 0}
+    state = {"t": time.perf_counter(), "steps": None}
 
     def update(sim) -> None:
         now = time.perf_counter()
-        if now - state["t"] > 0.5:
+        state["sim"] = sim
+        if state["steps"] is None:  # the first step: from here on there is progress to show
+            state.update(t=now, steps=sim.steps)
+            prog.start()
+            prog.update(task, completed=sim.state.strain)
+        elif now - state["t"] > 0.5:
             rate = (sim.steps - state["steps"]) / (now - state["t"])
             state.update(t=now, steps=sim.steps)
             prog.update(task, completed=sim.state.strain, rate=rate)
 
-    return prog, update
+    def stop() -> None:
+        if state["steps"] is not None:  # a bar never started is not drawn (not even its newline)
+            prog.update(task, completed=state["sim"].state.strain)  # where the run ended
+            prog.stop()
+
+    return stop, update
 
 
 def _execute(cfg, out: Path, args, resume: bool = False, end_strain=None) -> int:
     from .runner import run_config, summarize
 
     target = float(end_strain if end_strain is not None else cfg["run"]["strain"])
-    prog, update = _progress(target, args.quiet)
-    if prog is not None:
-        prog.start()
+    stop, update = _progress(target, args.quiet)
     try:
         res = run_config(cfg, out, overwrite=getattr(args, "overwrite", False), resume=resume,
                          progress=update, end_strain=end_strain, make_dirs=True)
     finally:
-        if prog is not None:
-            prog.stop()
+        if stop is not None:
+            stop()
     if res["complete"]:
         print(f"run already complete at strain {res['strain']:.4g}: nothing to do "
               f"(give --strain S beyond it to continue)\n  output: {Path(out).resolve()}")
@@ -186,6 +201,52 @@ def cmd_lfdem(args) -> int:
     check_output_path(out, overwrite=args.overwrite, resume=False, make_dirs=True)
     cfg = lfdem_to_config(args.parameters, args.configuration, rate=args.rate, stress=args.stress)
     return _execute(cfg, out, args)
+
+
+def cmd_info(args) -> int:
+    import json
+
+    from .io.hdf5.info import duration, run_info
+
+    info = run_info(args.run)
+    if args.json:
+        print(json.dumps(info, indent=1))
+        return 0
+    g = lambda v, fmt=".4g": "-" if v is None else format(v, fmt)  # noqa: E731
+    c = info["contact"]
+    params = ", ".join(f"{k} = {v}" for k, v in c.items() if k != "model")
+    imposed = "rate" if info["control"] == "rate" else "stress"
+    print(f"{info['path']}  (run-file format {info['format_version']}, shearnet {info['shearnet_version']})")
+    print(f"  system     N = {info['N']}, phi = {info['phi']:.4g}, seed {info['seed']}")
+    print(f"  flow       {info['protocol']}, {imposed} control, {imposed} {info['imposed']} "
+          f"(force unit {info['force_unit']})")
+    print(f"  contact    {c.get('model')}" + (f" ({params})" if params else "")
+          + (f"; forces {', '.join(info['forces'])}" if info["forces"] else ""))
+    print(f"  numerics   {info['integrator']}, solver {info['solver']}")
+    print(f"  strain     {g(info['strain_reached'])} of {g(info['target_strain'])}; {info['samples']} samples, "
+          f"{info['frames']} frames ({info['contacts']} contacts)")
+    print(f"  checkpoint " + ("none" if info["checkpoint_strain"] is None else f"at strain {g(info['checkpoint_strain'])}"))
+    w = info["writer"]
+    state = {"finished": "finished, closed cleanly", "stopped": "stopped and closed cleanly (continue with --resume)",
+             "not closed": "not closed cleanly (killed, or a failed write; continue with --resume)"}.get(
+        info["state"], info["state"])
+    if w is not None and info["state"].startswith("running"):
+        state += f" (process {w['pid']} on {w['host']})"
+    print(f"  state      {state}" + (f"; resumed {info['resume_count']} times" if info["resume_count"] else ""))
+    for ch in info["resume_changes"]:
+        changed = ", ".join(f"{k} {old!r} -> {new!r}" for k, (old, new) in ch["changed"].items())
+        print(f"             resume {ch['resume']} at strain {g(ch['strain'])} changed {changed}")
+    a = info["analysis"]
+    print("  analysis   " + ("none" if a is None else
+                             f"{a['frames']} frames, {len(a['datasets'])} measures"
+                             + (", averages (stats)" if a["stats"] else "")))
+    pr = info["progress"]
+    if pr is not None:
+        line = f"{100 * pr['fraction']:.1f} % done" if pr["fraction"] is not None else "no sample yet"
+        if pr["strain_per_hour"]:
+            line += f", {pr['strain_per_hour']:.3g} strain per hour, about {duration(pr['seconds_left'])} to finish"
+        print(f"  progress   {line}")
+    return 0
 
 
 def cmd_plugins(args) -> int:

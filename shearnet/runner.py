@@ -168,6 +168,7 @@ def prepare_run(cfg: dict[str, Any], out: str | Path, *, overwrite: bool = False
                         flush_interval=cfg["output"]["flush_interval"],
                         must_match=RESUME_MUST_MATCH if resume else None,
                         may_change=RESUME_MAY_CHANGE if resume else ())
+    output.writer.begin_segment(target)
     return PreparedRun(cfg, out, sim, output, target, resume, analysis_frames)
 
 

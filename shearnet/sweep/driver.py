@@ -19,6 +19,7 @@ from typing import Any, Callable
 from rich.markup import escape
 
 from ..errors import ConfigError
+from ..io.hdf5.info import duration
 from .point import execute_point, inspect_point, paths, pin_threads, read_json, write_json
 from .spec import SweepSpec
 
@@ -156,9 +157,10 @@ class Reporter:
             self._last_log = time.time()
             el = time.time() - self.t0
             frac = strain / self.total
-            eta = el * (1 - frac) / frac if frac > 0 else math.nan
+            # the start (packing, compilation) is not progress: no estimate from the first percent
+            eta = el * (1 - frac) / frac if frac >= 0.01 else math.nan
             self.line(f"progress: {self._points()}, strain {strain:.2f}/{self.total:.2f} ({100 * frac:.1f} %), "
-                      f"elapsed {el / 3600:.2f} h" + (f", ETA {eta / 3600:.1f} h" if math.isfinite(eta) else ""))
+                      f"elapsed {duration(el)}" + (f", about {duration(eta)} left" if math.isfinite(eta) else ""))
 
     def stop(self) -> None:
         if self.progress is not None:
@@ -203,7 +205,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, scheduler: str | None = None,
             rep.done += 1
             rep.line(f"[dim]skip[/]    phi={pt.phi:g} rate={pt.rate:g} seed={pt.seed}: finished earlier")
         else:
-            how = {"new": "start", "resume": f"resume from strain {strain:.3g}", "analyse": "analyse only"}[action]
+            how = {"new": "new run", "resume": f"to resume from strain {strain:.3g}", "analyse": "analyse only"}[action]
             rep.line(f"[cyan]queue[/]   phi={pt.phi:g} rate={pt.rate:g} seed={pt.seed}: {how}")
             todo.append((pt, action, strain))
     summary = {"out": str(out), "points": len(spec.points), "skipped": rep.done, "done": 0, "failed": rep.failed,
@@ -221,11 +223,16 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, scheduler: str | None = None,
     finished_strain = 0.0
     stop = threading.Event()
 
+    started: set[str] = set()
+
     def poll_progress() -> None:
         while not stop.wait(poll):
             for pt, _, _ in todo:
                 pr = read_json(paths(out, pt.id)["progress"])
                 if pr and pr.get("time", 0) > rep.t0:
+                    if pt.id not in started:  # announced when its first step is reported, not at submission
+                        started.add(pt.id)
+                        rep.line(f"[cyan]running[/] phi={pt.phi:g} rate={pt.rate:g} seed={pt.seed}")
                     live_strain[pt.id] = max(live_strain[pt.id], float(pr["strain"]))
             rep.set_strain(finished_strain + sum(live_strain[p.id] - base_strain[p.id] for p, _, _ in todo
                                                  if index.rows[p.id]["status"] in ("pending", "running")))

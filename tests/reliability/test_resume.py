@@ -301,3 +301,22 @@ def test_resume_may_change_safe_settings_and_records_them(scene, tmp_path, capsy
     capsys.readouterr()
     assert main(["run", str(hotter), "--resume", str(part), "--strain", "0.2", "--quiet"]) == 2
     assert "differs in 'system.phi'" in capsys.readouterr().err
+
+
+def test_no_progress_bar_before_nothing_to_do_or_a_refused_resume(scene, tmp_path, capsys):
+    """The progress bar appears at the first step: none for a resume that has nothing to do or
+    is refused (it used to print ``strain 0.000/0.200 0 steps/s`` first)."""
+    toml, ref = scene
+    done = tmp_path / "done.h5"
+    done.write_bytes(ref.read_bytes())
+    capsys.readouterr()
+    assert main(["run", "--resume", str(done)]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("run already complete at strain 0.12") and "steps/s" not in out
+    other = tmp_path / "other.toml"
+    other.write_text(toml.read_text().replace("phi = 0.56", "phi = 0.5"))
+    assert main(["run", str(other), "--resume", str(done), "--strain", "0.2"]) == 2
+    cap = capsys.readouterr()
+    assert cap.out == "" and "differs in 'system.phi'" in cap.err
+    assert main(["run", "--resume", str(done), "--strain", "0.13"]) == 0
+    assert "strain 0.130/0.130" in capsys.readouterr().out  # a run that steps still shows it

@@ -2,7 +2,8 @@
 
 Modules: :mod:`.layout` (format, datasets, version), :mod:`.commit` (the write ordering that
 makes the file crash-safe), :mod:`.writer`, :mod:`.reader`, :mod:`.lock` (one writer per file),
-:mod:`.stored_config` (the configuration stored in the file, the resume comparison).
+:mod:`.stored_config` (the configuration stored in the file, the resume comparison), :mod:`.info`
+(what a file holds, for ``shearnet info``), :mod:`.faults` (surviving a failed write).
 
 Layout, units and the crash-safety protocol are specified in ``docs/format.md`` and
 ``docs/reliability.md`` (section *Crash-safe output*). In short:
@@ -29,6 +30,7 @@ Layout, units and the crash-safety protocol are specified in ``docs/format.md`` 
 * one writer per file: a lock file ``RUN.h5.lock`` holding the writer's PID (stale locks of
   dead processes are taken over), plus HDF5's own ``flock`` on the file.
 """
+from .info import run_info
 from .layout import FORMAT, FORMAT_VERSION, RHEOLOGY_SCALARS
 from .lock import RunLock
 from .reader import RunReader, open_run
@@ -36,4 +38,4 @@ from .stored_config import config_difference
 from .writer import RunWriter
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "RHEOLOGY_SCALARS", "RunLock", "RunReader", "RunWriter",
-           "config_difference", "open_run"]
+           "config_difference", "open_run", "run_info"]

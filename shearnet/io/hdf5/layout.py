@@ -42,6 +42,68 @@ COMMITTED = "n_committed"
 CHECKPOINT_SLOTS = ("a", "b")
 CHECKPOINT_ATTRS = ("seq", "complete", "strain", "n_rheology", "n_frames", "n_contacts")
 MANIFEST = "_manifest"
+#: root attributes of the current run segment (the run or its latest resume)
+SEGMENT_ATTRS = ("segment_started", "segment_start_strain", "target_strain")
+
+
+#: ``units`` and ``description`` attributes of every dataset outside /checkpoint and /analysis
+#: (docs/format.md). ``{F}`` is the run's force scale (``F_cl``, ``F_r``, ``F_h``), ``{g}`` a
+#: stress group. Geometry: flow x, gradient z, vorticity y; six-component stresses in LF_DEM's
+#: order xx, xy, xz, yz, yy, zz, so the shear stress is column 2 (xz).
+STRESS_ORDER = "xx, xy, xz, yz, yy, zz (flow x, gradient z, vorticity y; shear stress = column 2, xz)"
+TIME_UNIT = "6 pi eta0 a^2 / {F}"
+RATE_UNIT = "{F} / (6 pi eta0 a^2)"
+STRESS_UNIT = "{F} / (6 pi a^2)"
+STRESSLET_UNIT = "{F} a / (6 pi)"
+DATASET_DOCS: dict[str, tuple[str, str]] = {
+    "particles/radius": ("a", "particle radius, in units of the small radius a"),
+    "rheology/strain": ("1", "accumulated shear strain gamma at the sample"),
+    "rheology/time": (TIME_UNIT, "time since the start of the run"),
+    "rheology/shear_rate": (RATE_UNIT, "shear rate gamma-dot (the imposed one under rate control)"),
+    "rheology/viscosity": ("eta0", "relative viscosity eta_r = sigma_xz / (eta0 gamma-dot), solvent included"),
+    "rheology/stress": (STRESS_UNIT, "total bulk stress, components " + STRESS_ORDER),
+    "rheology/stress_{g}": (STRESS_UNIT, "bulk stress of the {g} group, components " + STRESS_ORDER),
+    "rheology/N1": ("eta0 gamma-dot", "first normal stress difference sigma_xx - sigma_zz, over eta0 gamma-dot"),
+    "rheology/N2": ("eta0 gamma-dot", "second normal stress difference sigma_zz - sigma_yy, over eta0 gamma-dot"),
+    "rheology/pressure": (STRESS_UNIT, "particle pressure -(sigma_xx + sigma_yy + sigma_zz) / 3"),
+    "rheology/pressure_contact": (STRESS_UNIT, "contact part of the particle pressure"),
+    "rheology/min_gap": ("1", "smallest reduced gap xi = 2 r / (a_i + a_j) - 2 over interacting pairs "
+                              "(negative: overlap)"),
+    "rheology/max_tangential_stretch": ("a", "largest tangential spring stretch |xi_t|"),
+    "rheology/contacts_per_particle": ("1", "contacts per particle (2 x contacts / N)"),
+    "rheology/frictional_contacts_per_particle": ("1", "frictional (sticking or sliding) contacts per particle"),
+    "rheology/n_interactions": ("1", "number of interacting pairs (contacts and lubrication)"),
+    "rheology/dt_mean": ("internal time (= strain at unit rate)", "mean time step since the previous sample"),
+    "frames/strain": ("1", "accumulated shear strain gamma at the frame"),
+    "frames/time": (TIME_UNIT, "time since the start of the run"),
+    "frames/shear_rate": (RATE_UNIT, "shear rate gamma-dot"),
+    "frames/le_offset": ("a", "Lees-Edwards offset of the images above the box, along x"),
+    "frames/positions": ("a", "particle positions in the primary cell [0, L), columns x (flow), y (vorticity), "
+                              "z (gradient)"),
+    "frames/particle_stress": (STRESSLET_UNIT, "per-particle stresslet, sum of all groups, components "
+                               + STRESS_ORDER),
+    "frames/particle_stress_{g}": (STRESSLET_UNIT, "per-particle stresslet of the {g} group, components "
+                                   + STRESS_ORDER),
+    "frames/contacts/pairs": ("1", "particle indices i < j of each contact; frame t owns rows offsets[t]:offsets[t+1]"),
+    "frames/contacts/state": ("1", "contact state: 1 frictionless, 2 frictional sticking, 3 frictional sliding"),
+    "frames/contacts/normal_force": ("{F}", "spring normal force of each contact"),
+    "frames/contacts/offsets": ("1", "first contact row of each frame (T + 1 entries)"),
+}
+
+
+def dataset_doc(name: str, force_unit: str) -> tuple[str, str] | None:
+    """``(units, description)`` of the dataset at path ``name`` in a run with the given force
+    unit, or None for a dataset the table does not describe."""
+    doc = DATASET_DOCS.get(name)
+    group = None
+    if doc is None:
+        head, _, tail = name.rpartition("_")
+        doc = DATASET_DOCS.get(f"{head}_{{g}}")
+        group = tail
+    if doc is None:
+        return None
+    units, text = doc
+    return units.replace("{F}", f"F_{force_unit}"), text.replace("{g}", group or "")
 
 
 def file_version(f: h5py.File, path: Path) -> int:

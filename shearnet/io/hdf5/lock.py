@@ -66,6 +66,16 @@ class RunLock:
         now = _proc_start(pid)
         return start != "-" and now is not None and now != start
 
+    def holder(self) -> tuple[int, str, bool] | None:
+        """``(pid, host, alive)`` of the process named in the lock file, or None if there is
+        none; ``alive`` is False for a stale lock (a dead process on this host)."""
+        if not self.path.exists():
+            return None
+        info = self._read()
+        if info is None:
+            return None
+        return info[0], info[1], not self._stale(info)
+
     def acquire(self, run_path: Path) -> None:
         for _ in range(5):
             try:

@@ -19,7 +19,8 @@ from ..sample import DEFAULT_STRESS_GROUPS, Checkpoint, FrameSample, RheologySam
 from .commit import (checkpoint_group, commit_lengths, committed_lengths, early, flush_file, grow,
                      grow_gzip, load_checkpoint, reserve, set_attr, superblock_eoa_ok, write_checkpoint_slot)
 from .layout import (CHECKPOINT_ATTRS, CHECKPOINT_SLOTS, COMMITTED, CONTACT_CHUNK, CONTACT_FIELDS, FORMAT,
-                     FORMAT_VERSION, FRAME_SCALARS, MANIFEST, RHEOLOGY_CHUNK, RHEOLOGY_SCALARS, file_version)
+                     FORMAT_VERSION, FRAME_SCALARS, MANIFEST, RHEOLOGY_CHUNK, RHEOLOGY_SCALARS, SEGMENT_ATTRS,
+                     dataset_doc, file_version)
 from .faults import abandon, holdings, in_place, is_disk_full, reason, rescue
 from .lock import RunLock
 from .stored_config import MISSING, config_json, jsonable, resume_difference
@@ -224,6 +225,8 @@ class RunWriter:
         a["closed_cleanly"] = 0
         a["resume_count"] = 0
         a["resume_changes"] = "[]"
+        for name in SEGMENT_ATTRS:  # set by begin_segment (progress and ETA of a live run)
+            a[name] = 0.0
         f.create_group("particles").create_dataset("radius", data=self.radius)
 
         rh = f.create_group("rheology")
@@ -265,6 +268,11 @@ class RunWriter:
                 g.attrs[attr] = 0.0 if attr == "strain" else 0
             g.create_dataset(MANIFEST, (0,), dtype="u1", maxshape=(None,), chunks=(4096,),
                              dcpl=early())
+        for gname in ("particles", "rheology", "frames", "frames/contacts"):  # files describe themselves
+            for name, ds in f[gname].items():
+                doc = dataset_doc(f"{gname}/{name}", str(force_unit)) if isinstance(ds, h5py.Dataset) else None
+                if doc is not None:
+                    ds.attrs["units"], ds.attrs["description"] = doc
         self._n_rheo = self._n_frames = self._n_contacts = 0
         self._seq = 0
         f.flush()
@@ -366,6 +374,20 @@ class RunWriter:
         commit_lengths({"rheology": f["rheology"], "frames": f["frames"], "frames/contacts": ct},
                        n_rheo, n_frames, n_contacts)
         self._n_rheo, self._n_frames, self._n_contacts = n_rheo, n_frames, n_contacts
+
+    def begin_segment(self, target_strain: float) -> None:
+        """Record where this run (or resume) starts and where it goes — wall time, strain,
+        end strain — for the progress and time to finish that ``shearnet info`` reports."""
+        self._check_open()
+        values = {"segment_started": time.time(), "segment_start_strain": float(self._strain),
+                  "target_strain": float(target_strain)}
+        with self._guard("writing to"):
+            for name, v in values.items():
+                if name in self._h5.attrs:
+                    set_attr(self._h5, name, v)
+                else:  # a file written before these attributes existed
+                    self._h5.attrs[name] = v
+            self._h5flush(False)
 
     # -- appending ---------------------------------------------------------------
     @property

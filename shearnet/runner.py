@@ -26,10 +26,11 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .config import build_simulation, duration_seconds
+from .config import build_simulation
 from .errors import ConfigError, InstabilityError, OutputError
 from .io.hdf5 import RunLock, open_run
 from .io.hdf5.stored_config import resume_difference
+from .schema import duration_seconds
 
 #: config keys a resumed run must share with the stored one (the end strain may change).
 RESUME_MUST_MATCH = ["system", "flow", "hydro", "contact", "forces", "integrator", "solver", "boundary",

@@ -45,6 +45,10 @@ network = {network}
 """
 
 
+#: end strain of the shared reference scene (the ``scene`` fixture in conftest.py: 13 samples and frames)
+STRAIN = 0.12
+
+
 def write_scene(path: Path, *, n: int = 60, seed: int = 3, strain: float = 0.2, checkpoint: float = 0.02,
                 flush: float = 0.2, network: bool = True) -> Path:
     path.write_text(SCENE.format(n=n, seed=seed, strain=strain, checkpoint=checkpoint, flush=flush,

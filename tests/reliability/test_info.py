@@ -10,18 +10,8 @@ import pytest
 
 from shearnet.cli import main
 
-from .helpers import Child, write_scene
+from .helpers import STRAIN, Child, write_scene
 
-STRAIN = 0.12
-
-
-@pytest.fixture(scope="module")
-def finished(tmp_path_factory):
-    d = tmp_path_factory.mktemp("info")
-    toml = write_scene(d / "scene.toml", strain=STRAIN)
-    out = d / "run.h5"
-    assert main(["run", str(toml), "--out", str(out), "--quiet"]) == 0
-    return toml, out
 
 
 def _info(path, capsys) -> dict:
@@ -30,8 +20,8 @@ def _info(path, capsys) -> dict:
     return json.loads(capsys.readouterr().out)
 
 
-def test_info_of_a_finished_run_matches_the_file(finished, capsys):
-    toml, out = finished
+def test_info_of_a_finished_run_matches_the_file(scene, capsys):
+    toml, out = scene
     info = _info(out, capsys)
     with h5py.File(out, "r") as f:  # the same facts, read with plain h5py
         cfg = json.loads(f.attrs["config"])
@@ -54,8 +44,8 @@ def test_info_of_a_finished_run_matches_the_file(finished, capsys):
     assert "state      finished, closed cleanly" in text and "analysis   13 frames" in text
 
 
-def test_info_of_a_live_run_shows_progress_then_of_the_stopped_file(finished, tmp_path, capsys):
-    toml, _ = finished
+def test_info_of_a_live_run_shows_progress_then_of_the_stopped_file(scene, tmp_path, capsys):
+    toml, _ = scene
     long = write_scene(tmp_path / "long.toml", strain=1.0, flush=0.1, network=False)
     out = tmp_path / "live.h5"
     child = Child(["run", str(long), "--out", str(out), "--quiet"], tmp_path / "child.log")
@@ -77,8 +67,8 @@ def test_info_of_a_live_run_shows_progress_then_of_the_stopped_file(finished, tm
     assert info["checkpoint_strain"] == info["strain_reached"] < 1.0
 
 
-def test_info_of_a_killed_run_and_of_bad_input(finished, tmp_path, capsys):
-    toml, out = finished
+def test_info_of_a_killed_run_and_of_bad_input(scene, tmp_path, capsys):
+    toml, out = scene
     killed = tmp_path / "killed.h5"
     child = Child(["run", str(toml), "--out", str(killed), "--quiet"], tmp_path / "child.log",
                   env={"SHEARNET_TEST_EXIT_AFTER_OPEN": "1"})
@@ -95,12 +85,12 @@ def test_info_of_a_killed_run_and_of_bad_input(finished, tmp_path, capsys):
     assert "is not an HDF5 file" in capsys.readouterr().err
 
 
-def test_run_file_describes_itself(finished):
+def test_run_file_describes_itself(scene):
     """Every dataset of /particles, /rheology and /frames carries ``units`` and ``description``
     (docs/format.md), and the stated geometry holds: column 2 (xz) of the stress is the shear
     stress, eta_r = sigma_xz / gamma-dot, N1 = (sigma_xx - sigma_zz) / gamma-dot,
     N2 = (sigma_zz - sigma_yy) / gamma-dot."""
-    _, out = finished
+    _, out = scene
     seen = []
     with h5py.File(out, "r") as f:
         def visit(name, obj):
@@ -117,3 +107,24 @@ def test_run_file_describes_itself(finished):
     assert r["viscosity"] == pytest.approx(s[:, 2] / rate, rel=1e-12)
     assert r["N1"] == pytest.approx((s[:, 0] - s[:, 5]) / rate, rel=1e-9, abs=1e-9)
     assert r["N2"] == pytest.approx((s[:, 5] - s[:, 4]) / rate, rel=1e-9, abs=1e-9)
+
+
+def test_durations_and_the_sweep_log_say_what_a_reader_needs(monkeypatch, capsys):
+    """Durations in the unit a reader wants (the sweep log said "ETA 0.0 h" after 0.02 h), and
+    no estimate while less than 1 % of the strain is done (start-up is not progress)."""
+    from shearnet.io.hdf5.info import duration
+    from shearnet.sweep import driver
+
+    assert [duration(x) for x in (45, 89, 600, 5399, 3 * 3600, 3 * 86400)] == [
+        "45 s", "89 s", "10 min", "90 min", "3.0 h", "3.0 d"]
+    clock = {"t": 1000.0}
+    monkeypatch.setattr(driver.time, "time", lambda: clock["t"])
+    rep = driver.Reporter(10.0, 4, enabled=True, log_every=0.0)
+    rep.progress = None  # the log lines of a non-terminal run
+    clock["t"] += 72.0  # 0.02 h
+    rep.set_strain(0.05)  # 0.5 %: no estimate yet
+    clock["t"] += 72.0
+    rep.set_strain(2.0)  # 20 % after 144 s: 576 s = 10 min left
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == "progress: 0/4 done, strain 0.05/10.00 (0.5 %), elapsed 72 s"
+    assert lines[1] == "progress: 0/4 done, strain 2.00/10.00 (20.0 %), elapsed 2 min, about 10 min left"

@@ -11,20 +11,9 @@ import pytest
 
 from shearnet.cli import main
 
-from .helpers import (Child, assert_identical, assert_same_checkpoint, checkpoint_of, committed, run_datasets,
-                      write_scene)
+from .helpers import (STRAIN, Child, assert_identical, assert_same_checkpoint, checkpoint_of, committed,
+                      run_datasets, write_scene)
 
-STRAIN = 0.12
-
-
-@pytest.fixture(scope="module")
-def scene(tmp_path_factory):
-    """The scene and its uninterrupted reference run (in this process)."""
-    d = tmp_path_factory.mktemp("scene")
-    toml = write_scene(d / "scene.toml", strain=STRAIN)
-    ref = d / "ref.h5"
-    assert main(["run", str(toml), "--out", str(ref), "--quiet"]) == 0
-    return toml, ref
 
 
 def _check_killed_file(path, child: Child, ref):

@@ -18,9 +18,8 @@ import pytest
 
 from shearnet.cli import main
 
-from .helpers import Child, assert_identical, assert_same_checkpoint, checkpoint_of, run_datasets, write_scene
+from .helpers import STRAIN, Child, assert_identical, assert_same_checkpoint, checkpoint_of, run_datasets
 
-STRAIN = 0.12
 #: the file is ~90 kB once created (with its first checkpoint) and ~1.2 MB at the end: a
 #: limit of 400 kB is reached in the middle of the run
 LIMIT = 400_000
@@ -28,15 +27,6 @@ MESSAGE = re.compile(r"^shearnet: error: cannot write the run file (?P<path>\S+)
                      r"(?P<why>.+?); the file keeps (?P<rows>\d+) samples up to strain [0-9.e-]+, \d+ frames and "
                      r"a checkpoint at strain (?P<cp>[0-9.e-]+); (free some space|fix the cause), then continue "
                      r"with `shearnet run --resume (?P=path)`$")
-
-
-@pytest.fixture(scope="module")
-def scene(tmp_path_factory):
-    d = tmp_path_factory.mktemp("scene")
-    toml = write_scene(d / "scene.toml", strain=STRAIN)
-    ref = d / "ref.h5"
-    assert main(["run", str(toml), "--out", str(ref), "--quiet"]) == 0
-    return toml, ref
 
 
 def _check_stopped(out: Path, err: str, why: str) -> re.Match:

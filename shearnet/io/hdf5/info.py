@@ -48,6 +48,9 @@ def run_info(path: str | os.PathLike) -> dict[str, Any]:
         f, cfg, attrs = rd.file, rd.config, rd.attrs
         strain = rd.rheology("strain")
         g = checkpoint_group(f)
+        # the last sample, or the checkpoint if a stop wrote one after it
+        reached = [float(strain[-1])] if len(strain) else []
+        reached += [] if g is None else [float(g.attrs["strain"])]
         fl, run = cfg.get("flow", {}), cfg.get("run", {})
         info: dict[str, Any] = {
             "path": str(path),
@@ -66,7 +69,7 @@ def run_info(path: str | os.PathLike) -> dict[str, Any]:
             "solver": cfg.get("solver", {}).get("name"),
             "seed": cfg.get("system", {}).get("seed"),
             "target_strain": float(attrs.get("target_strain") or run.get("strain", math.nan)),
-            "strain_reached": float(strain[-1]) if len(strain) else None,
+            "strain_reached": max(reached, default=None),
             "samples": rd.n_rheology,
             "frames": rd.n_frames,
             "contacts": rd.n_contacts,

@@ -22,7 +22,7 @@ import numpy as np  # noqa: E402
 from ..analysis.run import RunStatistics  # noqa: E402
 from ..errors import InputFileError  # noqa: E402
 from ..io.hdf5 import open_run  # noqa: E402
-from ..sweep.averages import load_point  # noqa: E402
+from ..sweep.averages import DISCARD_STRAIN, XZ, effective_discard, load_point  # noqa: E402
 from .figures import K_COLORS, STYLE, tidy_log_axes  # noqa: E402
 
 #: cycles drawn in the Lissajous panels (the last ones: the steady response)
@@ -64,34 +64,48 @@ def loop_area(x: np.ndarray, y: np.ndarray) -> float:
 
 
 def run_sheet_data(path: str | Path, discard: float | None = None) -> dict[str, Any]:
-    """The numbers of the sheet (tests check these, not pixels)."""
+    """The numbers of the sheet (tests check these, not pixels). A run without frames
+    (``[output] frames = false``) has its rheology panels only (``d["net_strain"]`` is None)."""
     path = Path(path)
-    pd = load_point(path) if discard is None else load_point(path, discard)
     with open_run(path, live=True) as rd:
-        rh = rd.rheology()
-        cfg = rd.config
+        rh, cfg, attrs, n_frames, clean = rd.rheology(), rd.config, rd.attrs, rd.n_frames, not rd.interrupted
         osc = None
         if "oscillatory" in rd.file:
             osc = {k: ds[()] for k, ds in rd.file["oscillatory"].items() if hasattr(ds, "shape")}
-    net = pd.net
-    st = RunStatistics(discard_strain=pd.discard).compute(net)
+    if len(rh["strain"]) == 0:
+        raise InputFileError(f"{path}: no samples yet (nothing flushed to /rheology)")
     flow = cfg.get("flow", {})
-    control = flow.get("control", "rate")
     d: dict[str, Any] = {
-        "path": path, "N": pd.N, "phi": pd.phi, "seed": cfg.get("system", {}).get("seed"),
-        "control": control, "unit": flow.get("unit", ""), "protocol": flow.get("protocol", "steady"),
-        "complete": pd.complete, "discard": pd.discard, "frames_averaged": int(pd.fsel.sum()),
-        "strain": pd.strain, "viscosity": pd.viscosity, "stress": pd.stress,
+        "path": path, "N": int(attrs["N"]), "phi": float(attrs["phi"]), "seed": cfg.get("system", {}).get("seed"),
+        "control": flow.get("control", "rate"), "unit": flow.get("unit", ""),
+        "protocol": flow.get("protocol", "steady"),
         "shear_rate": np.asarray(rh["shear_rate"], float), "time": np.asarray(rh["time"], float),
-        "net_strain": net.strain, "Z": net.Z, "n": net.n, "f_k": net.f_k,
-        "degree_distribution": st.degree_distribution,
-        "mean": {"viscosity": float(np.mean(pd.viscosity[pd.rsel])) if pd.rsel.any() else math.nan,
-                 "Z": st.mean["Z"], "n": st.mean["n"]},
-        "oscillatory": osc,
+        "oscillatory": osc, "net_strain": None,
     }
+    discard = DISCARD_STRAIN if discard is None else discard
+    if n_frames:
+        pd = load_point(path, discard)
+        st = RunStatistics(discard_strain=pd.discard).compute(pd.net)
+        d.update(complete=pd.complete, discard=pd.discard, strain=pd.strain, viscosity=pd.viscosity, stress=pd.stress,
+                 frames_averaged=int(pd.fsel.sum()), net_strain=pd.net.strain, Z=pd.net.Z, n=pd.net.n, f_k=pd.net.f_k,
+                 degree_distribution=st.degree_distribution, mean={"Z": st.mean["Z"], "n": st.mean["n"]})
+    else:
+        strain = np.asarray(rh["strain"], float)
+        d.update(complete=clean, discard=effective_discard(float(strain.max()), discard), strain=strain, viscosity=np.asarray(rh["viscosity"], float),
+                 stress=np.asarray(rh["stress"], float)[:, XZ], frames_averaged=0, mean={})
+    sel = d["strain"] >= d["discard"] - 1e-12
+    d["mean"]["viscosity"] = float(np.mean(d["viscosity"][sel])) if sel.any() else math.nan
     if osc is not None:
         d["lissajous"] = lissajous(d["time"], d["shear_rate"], d["stress"])
     return d
+
+
+def _no_frames(ax, what: str) -> None:
+    ax.cla()  # whatever the panel drew without data (window shading, log scale)
+    ax.text(0.5, 0.5, f"{what}:\nno frames in this run\n([output] frames = false)", ha="center", va="center",
+            transform=ax.transAxes, color="0.4")
+    ax.set_xticks([])
+    ax.set_yticks([])
 
 
 def _window(ax, d) -> None:
@@ -142,8 +156,9 @@ def draw_run_sheet(d: dict[str, Any]):
     ax.legend(h1 + h2, l1 + l2, loc="best")
     ax.set_title(f"flow history ({d['protocol']}, {imposed} control)")
 
+    frames = d["net_strain"] is not None
     ax = axes[0, 2]
-    P = d["degree_distribution"]
+    P = d["degree_distribution"] if frames else np.zeros(0)
     z = np.arange(len(P))
     ax.semilogy(z, np.where(P > 0, P, np.nan), "o-", color="black")
     ax.set_xlim(-0.5, max(len(P) - 0.5, 1.5))
@@ -153,7 +168,7 @@ def draw_run_sheet(d: dict[str, Any]):
     ax.set_title(f"over the window ({d['frames_averaged']} frames)")
 
     for ax, key, lbl in ((axes[1, 0], "Z", r"$Z$ (frictional contacts / particle)"),
-                         (axes[1, 1], "n", r"$n$ (fraction in the network)")):
+                         (axes[1, 1], "n", r"$n$ (fraction in the network)"))[: 2 if frames else 0]:
         _window(ax, d)
         ax.plot(d["net_strain"], d[key], "-", color="black", lw=0.9, label="per frame")
         ax.axhline(d["mean"][key], color="tab:red", ls="--", lw=1, label=f"mean {d['mean'][key]:.3g} over the window")
@@ -163,14 +178,15 @@ def draw_run_sheet(d: dict[str, Any]):
 
     ax = axes[1, 2]
     _window(ax, d)
-    fk = d["f_k"]
+    fk = d["f_k"] if frames else np.zeros((0, 0))
     for k in range(fk.shape[1]):
         ax.plot(d["net_strain"], fk[:, k], "-", lw=0.9, color=K_COLORS.get(k, f"C{k}"),
                 label=f"k = {k}" + (" (outside the LCC)" if k == 0 else ""))
     ax.set_xlabel(strain_lbl)
     ax.set_ylabel(r"$f_k$ (fraction with coreness k)")
     ax.set_ylim(-0.02, 1.02)
-    ax.legend(loc="best", ncol=2)
+    if fk.shape[1]:
+        ax.legend(loc="best", ncol=2)
 
     if osc:
         cmap = plt.get_cmap("viridis")
@@ -196,6 +212,9 @@ def draw_run_sheet(d: dict[str, Any]):
         ax.set_ylabel(r"moduli [$F_{%s}/(6\pi a^2)$]" % unit.upper())
         ax.legend(loc="best")
 
+    if not frames:
+        for a, what in ((axes[0, 2], "P(Z_i)"), (axes[1, 0], "Z"), (axes[1, 1], "n"), (axes[1, 2], "f_k")):
+            _no_frames(a, what)
     seed = f", seed {d['seed']}" if d["seed"] is not None else ""
     state = "" if d["complete"] else " — INCOMPLETE (running or interrupted)"
     fig.suptitle(f"{d['path'].name}: N = {d['N']}, φ = {d['phi']:g}{seed}, strain 0–{float(d['strain'].max()):.3g}, "
@@ -211,11 +230,7 @@ def plot_run(path: str | Path, out: str | Path | None = None, formats=("png", "p
     if not Path(path).exists():
         raise InputFileError(f"run file {path} does not exist")
     with plt.rc_context({**STYLE, "figure.constrained_layout.use": True}):
-        try:
-            d = run_sheet_data(path, discard)
-        except ValueError as exc:  # load_point: no frames yet
-            raise InputFileError(str(exc)) from None
-        fig = draw_run_sheet(d)
+        fig = draw_run_sheet(run_sheet_data(path, discard))
         files = []
         if out is not None:
             out = Path(out)

@@ -18,6 +18,8 @@ from ..analysis.results import NetworkResult
 from ..analysis.run import block_sem
 
 XZ = 2  # LF_DEM stress order xx, xy, xz, yz, yy, zz
+#: default transient (strain) left out of the per-point averages
+DISCARD_STRAIN = 1.0
 
 
 def read_frames(h5: str | Path, *, load_stress: bool = True):
@@ -74,7 +76,7 @@ def effective_discard(strain_end: float, discard: float) -> float:
     return discard if strain_end >= 2 * discard else 0.5 * strain_end
 
 
-def load_point(h5: str | Path, discard: float = 1.0, backend: str = "numba") -> PointData:
+def load_point(h5: str | Path, discard: float = DISCARD_STRAIN, backend: str = "numba") -> PointData:
     """Read a run file; use its ``/analysis`` when it covers every committed frame."""
     from ..analysis.backends import get_backend
     from ..io.hdf5 import open_run
@@ -141,5 +143,5 @@ def averages_of(pd: PointData) -> dict[str, Any]:
     return out
 
 
-def point_averages(h5: str | Path, discard: float = 1.0) -> dict[str, Any]:
+def point_averages(h5: str | Path, discard: float = DISCARD_STRAIN) -> dict[str, Any]:
     return averages_of(load_point(h5, discard))

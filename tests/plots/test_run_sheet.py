@@ -97,3 +97,25 @@ def test_lissajous_loops(oscillatory, tmp_path):
     fig, files = plot_run(path, tmp_path, formats=("png",), discard=0.0)
     assert len([ax for ax in fig.axes]) == 10  # 9 panels + the twin axis
     assert files[0].stat().st_size > 5000
+
+
+def test_run_without_frames_has_its_rheology_panels(tmp_path, capsys):
+    """[output] frames = false: η_r and the flow history are drawn, the network panels say why
+    they are empty (no error, no traceback)."""
+    p = tmp_path / "noframes.h5"
+    strain = np.linspace(0.0, 0.2, 21)
+    with RunWriter(p, config=merge(default_config(), {}), radius=np.ones(8), box=(5.0, 5.0, 5.0), phi=0.3,
+                   force_unit="cl", rate_in_force_units=0.1, flush_interval=None) as wr:
+        for g in strain:
+            wr.append_rheology(RheologySample(strain=g, time=10 * g, shear_rate=0.1, viscosity=10 + g,
+                                              stress=np.array([0, 0, 0.1 * (10 + g), 0, 0, 0.0])))
+    d = run_sheet_data(p)
+    assert d["net_strain"] is None and d["complete"]
+    assert d["discard"] == pytest.approx(0.1)  # a run shorter than twice the transient averages its second half
+    assert d["mean"]["viscosity"] == pytest.approx(np.mean(10 + strain[strain >= 0.1 - 1e-12]))
+    fig, files = plot_run(p, tmp_path, formats=("png",))
+    assert files[0].stat().st_size > 5000
+    texts = [t.get_text() for ax in fig.axes for t in ax.texts]
+    assert sum("no frames in this run" in t for t in texts) == 4
+    assert cli(["plot", str(p), "--out", str(tmp_path / "c")]) == 0
+    capsys.readouterr()

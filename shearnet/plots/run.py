@@ -19,10 +19,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..analysis.run import RunStatistics  # noqa: E402
+from ..analysis.run import RunStatistics, averaging_start  # noqa: E402
 from ..errors import InputFileError  # noqa: E402
 from ..io.hdf5 import open_run  # noqa: E402
-from ..sweep.averages import DISCARD_STRAIN, XZ, effective_discard, load_point  # noqa: E402
+from ..sweep.averages import XZ, load_point  # noqa: E402
 from .figures import K_COLORS, STYLE, tidy_log_axes  # noqa: E402
 
 #: cycles drawn in the Lissajous panels (the last ones: the steady response)
@@ -82,16 +82,15 @@ def run_sheet_data(path: str | Path, discard: float | None = None) -> dict[str, 
         "shear_rate": np.asarray(rh["shear_rate"], float), "time": np.asarray(rh["time"], float),
         "oscillatory": osc, "net_strain": None,
     }
-    discard = DISCARD_STRAIN if discard is None else discard
     if n_frames:
-        pd = load_point(path, discard)
+        pd = load_point(path) if discard is None else load_point(path, discard)
         st = RunStatistics(discard_strain=pd.discard).compute(pd.net)
         d.update(complete=pd.complete, discard=pd.discard, strain=pd.strain, viscosity=pd.viscosity, stress=pd.stress,
                  frames_averaged=int(pd.fsel.sum()), net_strain=pd.net.strain, Z=pd.net.Z, n=pd.net.n, f_k=pd.net.f_k,
                  degree_distribution=st.degree_distribution, mean={"Z": st.mean["Z"], "n": st.mean["n"]})
     else:
         strain = np.asarray(rh["strain"], float)
-        d.update(complete=clean, discard=effective_discard(float(strain.max()), discard), strain=strain, viscosity=np.asarray(rh["viscosity"], float),
+        d.update(complete=clean, discard=averaging_start(float(strain.max()), discard), strain=strain, viscosity=np.asarray(rh["viscosity"], float),
                  stress=np.asarray(rh["stress"], float)[:, XZ], frames_averaged=0, mean={})
     sel = d["strain"] >= d["discard"] - 1e-12
     d["mean"]["viscosity"] = float(np.mean(d["viscosity"][sel])) if sel.any() else math.nan

@@ -1,0 +1,105 @@
+"""How long structures live (issue 15 item 4, docs/rigidity.md).
+
+Input: a membership matrix ``m`` (T × N bool: particle i belongs to the structure in frame t,
+e.g. the 3-core, the largest cluster, the largest rigid cluster) and the frames' strains.
+
+* **lifetimes**: every maximal run of consecutive memberships of one particle, frames a..b,
+  lives ``γ_{b+1} − γ_a`` (the strain until the first frame it is out; the last frame's
+  successor is extrapolated with the last strain step). Runs that touch the first or the last
+  frame are *censored* (their true length is unknown) and flagged.
+* **persistence** P(Δ) = Σ_{t,i} m_i(t) m_i(t+Δ) / Σ_{t,i} m_i(t): probability that a member is a
+  member Δ frames later (1 at Δ = 0).
+* **autocorrelation** C(Δ) = (⟨m m_Δ⟩ − ⟨m⟩⟨m_Δ⟩) / (⟨m⟩ − ⟨m⟩²) over the pairs (t, t + Δ)
+  and particles (1 at Δ = 0, 0 for independent frames).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from ...errors import InputFileError
+
+
+@njit(cache=True)
+def _runs(m, gamma_next, strain):
+    T, N = m.shape
+    cap = T * N // 2 + 1
+    dur = np.empty(cap)
+    cens = np.empty(cap, dtype=np.bool_)
+    start = np.empty(cap, dtype=np.int64)
+    k = 0
+    for i in range(N):
+        t = 0
+        while t < T:
+            if not m[t, i]:
+                t += 1
+                continue
+            a = t
+            while t < T and m[t, i]:
+                t += 1
+            b = t - 1
+            dur[k] = gamma_next[b] - strain[a]
+            cens[k] = a == 0 or b == T - 1
+            start[k] = a
+            k += 1
+    return dur[:k], cens[:k], start[:k]
+
+
+@dataclass
+class Lifetimes:
+    """Lifetimes and correlations of one structure's membership over a run."""
+
+    durations: np.ndarray  # strain each membership run lasted
+    censored: np.ndarray  # run touches the first or last frame
+    start_frame: np.ndarray
+    lag: np.ndarray  # frames
+    lag_strain: np.ndarray  # mean strain separation of the frame pairs at each lag
+    persistence: np.ndarray
+    autocorrelation: np.ndarray
+
+    @property
+    def mean_lifetime(self) -> float:
+        """Mean strain of the uncensored runs (NaN if none)."""
+        d = self.durations[~self.censored]
+        return float(d.mean()) if len(d) else float("nan")
+
+    def distribution(self, bins=30, censored: bool = False):
+        """Histogram density of the lifetimes (uncensored unless ``censored``): (density, edges)."""
+        d = self.durations if censored else self.durations[~self.censored]
+        if not len(d):
+            return np.zeros(0), np.zeros(1)
+        return np.histogram(d, bins=bins, density=True)
+
+
+def membership_lifetimes(member: np.ndarray, strain: np.ndarray, max_lag: int | None = None) -> Lifetimes:
+    """:class:`Lifetimes` of a T × N membership matrix (module docstring)."""
+    m = np.ascontiguousarray(member, dtype=np.bool_)
+    strain = np.asarray(strain, float)
+    if m.ndim != 2 or len(strain) != m.shape[0]:
+        raise InputFileError(f"membership has shape {m.shape} for {len(strain)} strains; expected (T, N)")
+    T = m.shape[0]
+    if T >= 2 and np.any(np.diff(strain) <= 0):
+        raise InputFileError("frame strains must increase to measure lifetimes")
+    step = strain[-1] - strain[-2] if T >= 2 else 0.0
+    gamma_next = np.append(strain[1:], strain[-1] + step) if T else strain
+    dur, cens, start = _runs(m, gamma_next, strain)
+    L = T if max_lag is None else min(T, max_lag + 1)
+    lag = np.arange(L)
+    pers = np.full(L, np.nan)
+    acf = np.full(L, np.nan)
+    lag_strain = np.full(L, np.nan)
+    mf = m.astype(float)
+    for d in lag:
+        a, b = mf[:T - d], mf[d:]
+        n_a = a.sum()
+        if n_a:
+            pers[d] = (a * b).sum() / n_a
+        pa, pb = a.mean(), b.mean()
+        var = np.sqrt(pa * (1 - pa) * pb * (1 - pb))
+        if var > 0:
+            acf[d] = ((a * b).mean() - pa * pb) / var
+        lag_strain[d] = np.mean(strain[d:] - strain[:T - d])
+    return Lifetimes(durations=dur, censored=cens, start_frame=start, lag=lag, lag_strain=lag_strain,
+                     persistence=pers, autocorrelation=acf)

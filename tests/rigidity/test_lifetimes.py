@@ -1,0 +1,47 @@
+"""Membership lifetimes and correlations on hand-made and random (Markov) memberships."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from shearnet.analysis.rigidity.lifetimes import membership_lifetimes
+from shearnet.errors import InputFileError
+
+
+def test_hand_runs():
+    m = np.array([[1, 0], [1, 1], [0, 1], [1, 1], [0, 0]], bool)
+    gam = np.array([0.0, 0.1, 0.2, 0.3, 0.4])
+    lt = membership_lifetimes(m, gam)
+    # particle 0: frames 0-1 (censored, 0.2), frame 3 (0.1); particle 1: frames 1-3 (0.3)
+    np.testing.assert_allclose(lt.durations, [0.2, 0.1, 0.3])
+    np.testing.assert_array_equal(lt.censored, [True, False, False])
+    assert lt.mean_lifetime == pytest.approx(0.2)
+    assert lt.persistence[0] == 1.0 and lt.autocorrelation[0] == pytest.approx(1.0)
+    # lag 1: pairs (t, t+1) with member at t: 0:(1,1) (0,0)... counted by hand: 6 members at
+    # t = 0..3, of which 3 are still members one frame later
+    assert lt.persistence[1] == pytest.approx(3 / 6)
+
+
+def test_markov_membership():
+    # two-state Markov chain per particle, leave rate p_out, enter rate p_in: lifetimes are
+    # geometric with mean 1/p_out frames and C(Δ) = (1 − p_in − p_out)^Δ
+    rng = np.random.default_rng(0)
+    T, N, p_in, p_out = 4000, 60, 0.1, 0.25
+    m = np.zeros((T, N), bool)
+    m[0] = rng.uniform(size=N) < p_in / (p_in + p_out)
+    for t in range(1, T):
+        u = rng.uniform(size=N)
+        m[t] = np.where(m[t - 1], u >= p_out, u < p_in)
+    dg = 0.01
+    lt = membership_lifetimes(m, dg * np.arange(T), max_lag=5)
+    assert lt.mean_lifetime == pytest.approx(dg / p_out, rel=0.02)
+    lam = 1 - p_in - p_out
+    np.testing.assert_allclose(lt.autocorrelation, lam ** np.arange(6), atol=0.01)
+    np.testing.assert_allclose(lt.lag_strain, dg * np.arange(6))
+
+
+def test_bad_input():
+    with pytest.raises(InputFileError, match="increase"):
+        membership_lifetimes(np.ones((3, 2), bool), [0, 0.1, 0.1])
+    with pytest.raises(InputFileError, match="shape"):
+        membership_lifetimes(np.ones((3, 2), bool), [0, 0.1])

@@ -30,7 +30,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 from numba.typed import List
-from scipy.linalg import qr, solve_triangular
+from scipy.linalg import solve_triangular
+from scipy.linalg.lapack import dgeqp3
 
 from ..kernels import edge_separations
 
@@ -547,7 +548,8 @@ class Factorization:
             xt = np.empty((nt, q))
             xt[piv[k:]] = gt
             if k:
-                xt[piv[:k]] = -solve_triangular(R[:k, :k], R[:k, k:nt] @ gt) if nt > k else 0.0
+                xt[piv[:k]] = (-solve_triangular(R[:k, :k], R[:k, k:nt] @ gt, check_finite=False)
+                               if nt > k else 0.0)
             cols = (d * self._tail_parts[:, None] + np.arange(d)).ravel()
             X[cols] = xt
         nfree = d * self._n_elim - int(self._prank[self._order[:self._n_elim]].sum())
@@ -574,15 +576,20 @@ def factorize(n, d, ci, cj, rptr, rows, tol=None, dense_min=48, dense_frac=0.5) 
         where = np.full(n, -1, np.int64)
         where[tail_parts] = np.arange(len(tail_parts))
         nr = sum(fac_mats[f].shape[1] for f in live)
-        A = np.zeros((nr, nt))
+        A = np.zeros((nr, nt), order="F")  # LAPACK's layout: no copy
         r0 = 0
         for f in live:
             parts, B = fac_parts[f], fac_mats[f]
             cols = (d * where[parts][:, None] + np.arange(d)).ravel()
             A[r0:r0 + B.shape[1], cols] = B.T
             r0 += B.shape[1]
-        R, piv = qr(A, mode="r", pivoting=True)
-        diag = np.abs(np.diag(R))
+        # column-pivoted QR; R is the upper triangle of the result (the Householder vectors below
+        # it are never read: solve_triangular uses the upper part only)
+        R, jpvt, _, _, info = dgeqp3(A, overwrite_a=True)
+        if info != 0:
+            raise RuntimeError(f"LAPACK dgeqp3 failed (info {info})")
+        piv = jpvt - 1
+        diag = np.abs(np.diag(R)[:min(R.shape)])
         small = np.flatnonzero(diag <= tol)
         k = int(small[0]) if len(small) else len(diag)
     else:

@@ -177,16 +177,16 @@ def _front_size(p, head, nxt, nfac, fac_alive, fac_parts, stamp, tick):
 
 
 @njit(cache=True)
-def _house_qr(M, nr, ncol, c_lo, c_hi, tol, perm, pivot):
+def _house_qr(M, nr, ncol, c_lo, c_hi, tol, perm, pivot, r_lo=0):
     """Householder QR of the front stored **transposed** (``M[col, row]``, rows ``:nr``, columns
     ``:ncol``) on the columns ``c_lo..c_hi-1`` in order, with column pivoting among them when
-    ``pivot``. With pivoting it stops at the first column whose remaining norm is ≤ ``tol``;
-    without, it skips columns whose remaining norm is ≤ ``tol``.
+    ``pivot``, on the rows from ``r_lo`` on. With pivoting it stops at the first column whose
+    remaining norm is ≤ ``tol``; without, it skips columns whose remaining norm is ≤ ``tol``.
 
     Returns ``(k, dropped, accepted)``: pivots made, largest remaining column norm dropped (0 if
     none), smallest accepted pivot norm (inf if none). ``perm`` records the column swaps.
     """
-    k = 0
+    k = r_lo
     dropped = 0.0
     accepted = np.inf
     for kk in range(c_hi - c_lo):
@@ -245,7 +245,7 @@ def _house_qr(M, nr, ncol, c_lo, c_hi, tol, perm, pivot):
         for rr in range(k + 1, nr):
             M[c, rr] = 0.0
         k += 1
-    return k, dropped, accepted
+    return k - r_lo, dropped, accepted
 
 
 @njit(cache=True)
@@ -368,18 +368,13 @@ def eliminate(n, d, ci, cj, rptr, rows, tol, dense_min, dense_frac):
     accepted = np.inf
     pos = np.full(n, -1, dtype=np.int64)
     n_elim = 0
-    for step in range(n):
+    while n_elim < n:
         while True:
             kk, p, hn = _heap_pop(hkey, hval, hn)
             if not done[p] and kk == key[p]:
                 break
-        if kk >= dense_min and kk >= dense_frac * (n - step):
+        if kk >= dense_min and kk >= dense_frac * (n - n_elim):
             break
-        n_elim += 1
-        done[p] = True
-        order[step] = p
-        for c in range(d):
-            perms[p, c] = c
         # gather alive factors of p and the front
         nfront = 1
         pos[p] = 0
@@ -403,11 +398,36 @@ def eliminate(n, d, ci, cj, rptr, rows, tol, dense_min, dense_frac):
         for f in fl:
             for q in fac_parts[f]:
                 front[pos[q]] = q
+        # supernode: front particles whose every row is in this front are eliminated with p
+        ng = 1
+        for a in range(1, nfront):
+            q = front[a]
+            full = True
+            node = head[q]
+            while node >= 0:
+                if fac_alive[nfac[node]]:
+                    full = False
+                    break
+                node = nxt[node]
+            if full:
+                front[a] = front[ng]
+                front[ng] = q
+                ng += 1
+        for a in range(nfront):
+            pos[front[a]] = a
         ncol = d * nfront
         if nrows == 0:
-            pos[p] = -1
-            Rparts[p] = front
-            Rmats[p] = np.zeros((0, d * nfront))
+            for a in range(nfront):
+                pos[front[a]] = -1
+            for a in range(ng):
+                q = front[a]
+                done[q] = True
+                order[n_elim] = q
+                n_elim += 1
+                for c in range(d):
+                    perms[q, c] = c
+                Rparts[q] = front[a:].copy()
+                Rmats[q] = np.zeros((0, d * (nfront - a)))
             continue
         M = np.zeros((ncol, nrows))  # transposed front: M[column, row]
         r0 = 0
@@ -423,30 +443,38 @@ def eliminate(n, d, ci, cj, rptr, rows, tol, dense_min, dense_frac):
             fac_mats[f] = np.empty((0, 0))
         for q in front:
             pos[q] = -1
-        pr = np.arange(d)
-        kp, dr, ac = _house_qr(M, nrows, ncol, 0, d, tol, pr, True)
-        for c in range(d):
-            perms[p, c] = pr[c]
-        if dr > dropped:
-            dropped = dr
-        if ac < accepted:
-            accepted = ac
-        prank[p] = kp
-        rank += kp
-        Rparts[p] = front
-        Rmats[p] = M[:, :kp].T.copy()
+        kp = 0
+        for a in range(ng):
+            q = front[a]
+            done[q] = True
+            order[n_elim] = q
+            n_elim += 1
+            head[q] = -1
+            pr = np.arange(d)
+            kq, dr, ac = _house_qr(M, nrows, ncol, d * a, d * a + d, tol, pr, True, kp)
+            for c in range(d):
+                perms[q, c] = pr[c]
+            if dr > dropped:
+                dropped = dr
+            if ac < accepted:
+                accepted = ac
+            prank[q] = kq
+            rank += kq
+            Rparts[q] = front[a:].copy()
+            Rmats[q] = M[d * a:, kp:kp + kq].T.copy()
+            kp += kq
         # contribution block: rows kp.., columns of the other front particles
         nr2 = nrows - kp
-        nc2 = ncol - d
+        nc2 = ncol - d * ng
         if nr2 <= 0 or nc2 <= 0:
             continue
-        C = M[d:, kp:].copy()
+        C = M[d * ng:, kp:].copy()
         if nr2 > nc2:
             perm2 = np.arange(nc2)
             k2, _, _ = _house_qr(C, nr2, nc2, 0, nc2, 0.0, perm2, False)
             C = C[:, :k2].copy()  # rows k2.. are exactly zero (tol 0: only zero columns skipped)
             nr2 = k2
-        parts2 = front[1:].copy()
+        parts2 = front[ng:].copy()
         if nf >= cap:
             cap *= 2
             al2 = np.zeros(cap, dtype=np.bool_)

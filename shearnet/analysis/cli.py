@@ -2,6 +2,7 @@
 
     shearnet analyze RUN.h5 [--backend numba|igraph|networkx] [--overwrite]
     shearnet analyze --lfdem PAR INT [--pst PST] --out OUT.h5 [--overwrite]
+    ... [--rigidity [--rigidity-states all|frictional] [--rolling]]   (docs/rigidity.md)
 
 Results go to the ``/analysis`` group (docs/analysis.md); a summary table is printed.
 The lead wires :func:`add_parser` / :func:`main` into ``shearnet/cli.py``.
@@ -16,6 +17,7 @@ import numpy as np
 
 from ..cli import run_subcommand
 from ..errors import ConfigError, OutputError
+from .rigidity import cli as rigidity_cli
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -32,6 +34,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="coreness within the largest component (paper, default) or the whole network")
     p.add_argument("--discard-strain", type=float, default=0.0, help="transient excluded from the averages")
     p.add_argument("--overwrite", action="store_true", help="replace an existing /analysis group")
+    rigidity_cli.add_arguments(p)
     p.set_defaults(func=main)
     return p
 
@@ -81,7 +84,9 @@ def _main(args) -> int:
                     h5.attrs[k] = v
         res.write(h5, overwrite=args.overwrite)
         stats.write(h5["analysis"])
-    print_summary(res, stats, target, backend.name, t_read, t_an)
+        print_summary(res, stats, target, backend.name, t_read, t_an)
+        if args.rigidity:
+            rigidity_cli.run(args, frames, h5, res.coreness)
     return 0
 
 

@@ -286,10 +286,13 @@ class Frames:
         Positions are folded back into the primary cell ``[0, L)³`` (LF_DEM re-centres them
         with z ∈ (−L_z/2, L_z/2], showing the upper half as its images below); the frame's
         ``shear disp`` is the Lees–Edwards offset. The contact state (int_ column 3) gives
-        the network: states 2 and 3 are frictional.
+        the network: states 2 and 3 are frictional. A 2D monolayer (``Ly 0``; LF_DEM writes
+        ``position x`` and ``position z`` columns, older versions ``(x, y, z)`` with y = 0)
+        becomes disks in the y = 0 plane of a box of unit thickness (so that the volume is the
+        area), with ``attrs["dimension"] = 2``.
         """
         from ..boundary.lees_edwards import wrap_positions
-        from ..io.lfdem.output import pst_groups, read_int, read_par, read_lfdem
+        from ..io.lfdem.output import column_index, pst_groups, read_int, read_par, read_lfdem
 
         fp = read_par(par)
         fi = read_int(int_)
@@ -297,6 +300,11 @@ class Frames:
         box = fp.box
         if not np.allclose(fi.box, box):
             raise InputFileError(f"{fi.path} and {fp.path} have different boxes ({fi.box} vs {box})")
+        two_d = box[1] == 0
+        cx, cz = column_index(fp, "position x", -1), column_index(fp, "position z", -1)
+        cols = [cx, cz] if (cx >= 0 and cz >= 0) else [2, 4]
+        if two_d:
+            box = np.array([box[0], 1.0, box[2]])
         if fi.np != n:
             raise InputFileError(f"{fi.path} has np {fi.np} but {fp.path} has np {n}")
         if len(fi) != len(fp):
@@ -322,7 +330,11 @@ class Frames:
                 data = bp.data
             if radii is None:
                 radii = data[:, 1].copy()
-            pos = np.ascontiguousarray(data[:, 2:5])
+            if two_d:
+                pos = np.zeros((n, 3))
+                pos[:, 0], pos[:, 2] = data[:, cols[0]], data[:, cols[1]]
+            else:
+                pos = np.ascontiguousarray(data[:, 2:5])
             wrap_positions(pos, box, bp.shear_disp, np.empty((0, 3)), 0.0)
             positions[t] = pos
             d = bi.data
@@ -356,7 +368,8 @@ class Frames:
             offsets=np.array(offsets), strain=[b.strain for b in fp.blocks],
             le_offset=[b.shear_disp for b in fp.blocks], positions=positions, radii=radii,
             stress=stress, shear_rate=np.array([b.shear_rate for b in fp.blocks]),
-            source=f"{fp.path} + {fi.path}", attrs={"units": fp.units, "phi": float(fp.meta.get("VF", "nan"))},
+            source=f"{fp.path} + {fi.path}",
+            attrs={"units": fp.units, "phi": float(fp.meta.get("VF", "nan")), "dimension": 2 if two_d else 3},
         )
 
 

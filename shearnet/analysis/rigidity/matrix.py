@@ -543,6 +543,33 @@ def default_tol(d: int, n_rows: int, n: int) -> float:
     return 20.0 * (n_rows + d * n) * np.finfo(float).eps * 4.0
 
 
+@njit(cache=True)
+def _tail_matrix(n, d, fac_parts, fac_mats, alive, tail_parts):
+    """The remaining (alive) factors as one dense matrix over the tail particles' columns,
+    Fortran-ordered for LAPACK (rows × d·len(tail_parts))."""
+    where = np.full(n, -1, dtype=np.int64)
+    for a in range(tail_parts.shape[0]):
+        where[tail_parts[a]] = a
+    nr = 0
+    for f in range(alive.shape[0]):
+        if alive[f]:
+            nr += fac_mats[f].shape[1]
+    At = np.zeros((d * tail_parts.shape[0], nr))  # transposed: its C order is A's Fortran order
+    r0 = 0
+    for f in range(alive.shape[0]):
+        if not alive[f]:
+            continue
+        parts = fac_parts[f]
+        B = fac_mats[f]
+        for a in range(parts.shape[0]):
+            c0 = d * where[parts[a]]
+            for c in range(d):
+                for rr in range(B.shape[1]):
+                    At[c0 + c, r0 + rr] = B[d * a + c, rr]
+        r0 += B.shape[1]
+    return At
+
+
 class Factorization:
     """Rank and null space of a rigidity matrix (``n`` particles, ``d`` dof each).
 
@@ -599,18 +626,9 @@ def factorize(n, d, ci, cj, rptr, rows, tol=None, dense_min=48, dense_frac=0.5) 
     done[order[:n_elim]] = True
     tail_parts = np.flatnonzero(~done)
     nt = d * len(tail_parts)
-    live = np.flatnonzero(alive)
-    if nt and len(live):
-        where = np.full(n, -1, np.int64)
-        where[tail_parts] = np.arange(len(tail_parts))
-        nr = sum(fac_mats[f].shape[1] for f in live)
-        A = np.zeros((nr, nt), order="F")  # LAPACK's layout: no copy
-        r0 = 0
-        for f in live:
-            parts, B = fac_parts[f], fac_mats[f]
-            cols = (d * where[parts][:, None] + np.arange(d)).ravel()
-            A[r0:r0 + B.shape[1], cols] = B.T
-            r0 += B.shape[1]
+    if nt and alive.any():
+        A = _tail_matrix(n, d, fac_parts, fac_mats, alive, tail_parts)
+        A = A.T  # a Fortran-ordered view: no copy for LAPACK
         # column-pivoted QR; R is the upper triangle of the result (the Householder vectors below
         # it are never read: solve_triangular uses the upper part only)
         R, jpvt, _, _, info = dgeqp3(A, overwrite_a=True)

@@ -68,8 +68,8 @@ class RigidityAnalysis(GraphAnalyzer):
         self._batch = False
         self.N = 0
 
-    def _frame(self, f: Frame) -> dict[str, Any]:
-        r = frame_rigidity(f, states=self.states, dim=self.dim, lever=self.lever, rolling=self.rolling,
+    def _frame(self, f: Frame, dim=None) -> dict[str, Any]:
+        r = frame_rigidity(f, states=self.states, dim=dim or self.dim, lever=self.lever, rolling=self.rolling,
                            samples=self.samples, seed=self.seed)
         sel = np.isin(f.state, self.states) & (f.state > 0)
         ei = np.ascontiguousarray(f.pairs[sel, 0])
@@ -81,7 +81,9 @@ class RigidityAnalysis(GraphAnalyzer):
 
     def compute(self, frame: Frame | Frames) -> "RigidityAnalysis":
         self._batch = isinstance(frame, Frames)
-        rows = [self._frame(f) for f in (frame if self._batch else [frame])]
+        # LF_DEM monolayers are read as disks in a box of unit thickness: Frames say so
+        dim = frame.attrs.get("dimension", self.dim) if self._batch and self.dim == "auto" else self.dim
+        rows = [self._frame(f, dim) for f in (frame if self._batch else [frame])]
         self._res = assemble(rows)
         self.N = frame.n
         self.dimension = rows[0]["r"].dim if rows else 3

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..kernels import _build_csr_into, _components_bfs, canonical_labels
+from ..kernels import _build_csr_into, _components_bfs, canonical_labels, union_find_components
 
 
 @njit(cache=True)
@@ -68,33 +68,9 @@ def edge_deviation(d, ci, cj, sep, X, length):
     return dev
 
 
-@njit(cache=True)
 def union_pieces(n, ci, cj, rigid):
     """Canonical labels of the components of the rigid contacts (singletons included)."""
-    parent = np.arange(n)
-    for k in range(ci.shape[0]):
-        if not rigid[k]:
-            continue
-        a = ci[k]
-        while parent[a] != a:
-            parent[a] = parent[parent[a]]
-            a = parent[a]
-        b = cj[k]
-        while parent[b] != b:
-            parent[b] = parent[parent[b]]
-            b = parent[b]
-        if a != b:
-            if a < b:
-                parent[b] = a
-            else:
-                parent[a] = b
-    lab = np.empty(n, dtype=np.int64)
-    for v in range(n):
-        a = v
-        while parent[a] != a:
-            a = parent[a]
-        lab[v] = a
-    return canonical_labels(lab)
+    return union_find_components(n, np.ascontiguousarray(ci[rigid]), np.ascontiguousarray(cj[rigid]))
 
 
 def unwrap_components(n, ci, cj, sep, pos):

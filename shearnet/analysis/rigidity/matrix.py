@@ -249,6 +249,24 @@ def _house_qr(M, nr, ncol, c_lo, c_hi, tol, perm, pivot, r_lo=0):
 
 
 @njit(cache=True)
+def _link(parts, f, head, nxt, nfac, nnode):
+    """Push factor ``f`` on the factor lists of its particles (node arrays grown when full)."""
+    if nnode + parts.shape[0] > nxt.shape[0]:
+        cap = 2 * (nnode + parts.shape[0])
+        nxt2 = np.empty(cap, dtype=np.int64)
+        nf2 = np.empty(cap, dtype=np.int64)
+        nxt2[:nnode] = nxt[:nnode]
+        nf2[:nnode] = nfac[:nnode]
+        nxt, nfac = nxt2, nf2
+    for q in parts:
+        nxt[nnode] = head[q]
+        nfac[nnode] = f
+        head[q] = nnode
+        nnode += 1
+    return nxt, nfac, nnode
+
+
+@njit(cache=True)
 def _heap_push(hkey, hval, hn, k, v):
     """Push (k, v) on the binary min-heap (arrays grown when full); returns the arrays and size."""
     if hn >= hkey.shape[0]:
@@ -329,19 +347,7 @@ def eliminate(n, d, ci, cj, rptr, rows, tol, dense_min, dense_frac):
         fac_parts.append(parts)
         fac_mats.append(rows[rptr[k]:rptr[k + 1]].T.copy())
         fac_alive[nf] = True
-        for q in parts:
-            if nnode >= ncap:
-                ncap *= 2
-                nxt2 = np.empty(ncap, dtype=np.int64)
-                nf2 = np.empty(ncap, dtype=np.int64)
-                nxt2[:nnode] = nxt[:nnode]
-                nf2[:nnode] = nfac[:nnode]
-                nxt = nxt2
-                nfac = nf2
-            nxt[nnode] = head[q]
-            nfac[nnode] = nf
-            head[q] = nnode
-            nnode += 1
+        nxt, nfac, nnode = _link(parts, nf, head, nxt, nfac, nnode)
         nf += 1
     stamp = np.full(n, -1, dtype=np.int64)
     tick = 0
@@ -483,19 +489,7 @@ def eliminate(n, d, ci, cj, rptr, rows, tol, dense_min, dense_frac):
         fac_parts.append(parts2)
         fac_mats.append(C)
         fac_alive[nf] = True
-        for q in parts2:
-            if nnode >= ncap:
-                ncap *= 2
-                nxt2 = np.empty(ncap, dtype=np.int64)
-                nf2 = np.empty(ncap, dtype=np.int64)
-                nxt2[:nnode] = nxt[:nnode]
-                nf2[:nnode] = nfac[:nnode]
-                nxt = nxt2
-                nfac = nf2
-            nxt[nnode] = head[q]
-            nfac[nnode] = nf
-            head[q] = nnode
-            nnode += 1
+        nxt, nfac, nnode = _link(parts2, nf, head, nxt, nfac, nnode)
         nf += 1
         for q in parts2:
             key[q] = _front_size(q, head, nxt, nfac, fac_alive, fac_parts, stamp, tick)

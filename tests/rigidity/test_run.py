@@ -60,3 +60,12 @@ def test_write_read_and_writer(lfdem_frames, analysed, tmp_path):
     with h5py.File(tmp_path / "w.h5", "w") as h:
         a = w.finalize(h, coreness=nw.coreness)
     np.testing.assert_array_equal(a.result["rigid_cluster"], analysed.result["rigid_cluster"])
+
+
+def test_run_figure(lfdem_frames, analysed, tmp_path):
+    from shearnet.analysis.rigidity.figures import run_figure
+
+    nw = analyze(lfdem_frames)
+    fig = run_figure(analysed, nw.coreness, nw.Z, tmp_path / "rig.png")
+    assert (tmp_path / "rig.png").stat().st_size > 10_000
+    assert len(fig.axes) == 4

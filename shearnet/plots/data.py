@@ -13,10 +13,11 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis.run import RunStatistics
+from ..analysis.run import DISCARD_STRAIN, RunStatistics
 from ..analysis.sweep_measures import RunSummary, first_core_rate, stress_susceptibility, z_conditioned
 from ..errors import ConfigError
 from ..sweep.averages import PointData, averages_of, load_point
+from ..sweep.compact import snapshot_frame
 from ..sweep.driver import read_index
 
 
@@ -81,7 +82,7 @@ def load_sweep_dir(out: str | Path, discard: float | None = None, min_frames: in
     (only those of the labelled ``part`` when given: a sweep of parts mixes scenes)."""
     out = Path(out)
     idx = read_index(out)
-    d = float(discard if discard is not None else idx["sweep"].get("discard_strain", 1.0))
+    d = float(discard if discard is not None else idx["sweep"].get("discard_strain", DISCARD_STRAIN))
     rows_all = list(idx["points"])
     if part is not None:
         labels = sorted({r.get("label", "") for r in rows_all})
@@ -271,7 +272,7 @@ def z_c_estimates(sd: SweepData, dz: float = 0.05) -> dict[float, dict[str, floa
     out = {}
     for phi, items in sd.by_phi().items():
         Z = np.concatenate([p.net.Z[p.fsel] for p, _, _ in items])
-        z2 = np.concatenate([p.net.z2sum[p.fsel] / p.net.N for p, _, _ in items])
+        z2 = np.concatenate([p.net.Z2[p.fsel] for p, _, _ in items])
         f1 = np.concatenate([p.net.f_k[p.fsel][:, 1] if p.net.kmax >= 1 else np.zeros(p.fsel.sum())
                              for p, _, _ in items])
         c, mf1, cnt = binned_mean(Z, f1, edges)
@@ -366,26 +367,52 @@ def pick_core_stress_points(sd: SweepData) -> dict[str, dict[float, PointData]]:
     return out
 
 
-# ------------------------------------------------------------------ snapshot (Figs. 10-11)
-def snapshot(sd: SweepData) -> dict[str, Any]:
-    """The frame with the largest 3-core (else largest max coreness) of the point with the
-    largest mean 3-core fraction: positions, radii, coreness, box."""
+# ------------------------------------------------------------------ snapshots (Figs. 10-11)
+def snapshot(sd: SweepData, k: int = 3) -> dict[str, Any]:
+    """The frame (after the transient) whose largest coreness is exactly ``k`` and whose
+    k-core is the largest, over all points: positions, radii, coreness, box (paper Fig. 10 is
+    such a frame with k = 2, Fig. 11 with k = 3). ConfigError if no frame has max coreness k."""
     from ..io.hdf5 import open_run
 
-    best = max(sd.points, key=lambda p: (float(p.net.core_fraction[p.fsel][:, -1].mean()) if p.net.kmax >= 1 else 0.0,
-                                         p.net.kmax, p.rate))
-    f = np.nonzero(best.fsel)[0]
-    score = best.net.core_fraction[f][:, best.net.kmax] + best.net.max_coreness[f]
-    t = int(f[np.argmax(score)])
-    with open_run(best.path, live=True) as rd:
-        if rd.compact:  # a compact study copy keeps the positions of this one frame
-            t = int(rd.file["snapshot"].attrs["frame"])
-            pos = np.asarray(rd.file["snapshot/positions"], float)
+    best, score = None, -1.0
+    for p in sd.points:
+        t = snapshot_frame(p.net.f_k, p.net.max_coreness, p.net.strain, p.discard, k)
+        if t is not None and p.net.core_fraction[t, k] > score:
+            best, score = (p, t), float(p.net.core_fraction[t, k])
+    if best is None:
+        raise ConfigError(f"no frame after the transient has maximum coreness {k}")
+    p, t = best
+    with open_run(p.path, live=True) as rd:
+        if rd.compact:  # a compact study copy keeps the positions of the snapshot frames only
+            pos = np.asarray(rd.file[f"snapshot/k{k}/positions"], float)
         else:
             pos = np.asarray(rd.frame(t).positions)
         rad, box = rd.radius, rd.box
-    return {"positions": pos, "radii": rad, "coreness": best.net.coreness[t], "box": box,
-            "strain": float(best.net.strain[t]), "phi": best.phi, "rate": best.rate, "frame": t}
+    return {"positions": pos, "radii": rad, "coreness": p.net.coreness[t], "box": box, "k": k,
+            "strain": float(p.net.strain[t]), "phi": p.phi, "rate": p.rate, "frame": t, "core_fraction": score}
+
+
+# ------------------------------------------------------------------ what every figure states
+def describe(sd: SweepData) -> str:
+    """N, φ, seeds and the averaging window of the loaded points, for every figure's footer
+    and caption: e.g. ``N = 500; φ = 0.54, 0.56; 1 seed per point (seed 1); averages over
+    strain ≥ 1 of runs to 3–6 (200–500 frames per point)``."""
+    Ns = sorted({int(a["N"]) for a in sd.averages})
+    seeds = sorted({r.get("seed") for r in sd.rows if r.get("seed") not in (None, "")})
+    per = {}
+    for p, r in zip(sd.points, sd.rows):
+        per.setdefault((key(p.phi), p.rate), set()).add(r.get("seed"))
+    nseed = sorted({len(v) for v in per.values()})
+
+    def rng(a):
+        return f"{min(a):g}" if min(a) == max(a) else f"{min(a):g}–{max(a):g}"
+
+    seed_txt = (f"{rng(nseed)} seed{'s' if max(nseed) > 1 else ''} per point"
+                + (f" (seed {', '.join(str(x) for x in seeds)})" if 0 < len(seeds) <= 4 else ""))
+    return (f"N = {', '.join(str(n) for n in Ns)}; φ = {', '.join(f'{x:g}' for x in sd.phis)}; {seed_txt}; "
+            f"averages over strain ≥ {rng([round(float(a['averaged_from']), 6) for a in sd.averages])} of runs to "
+            f"{rng([round(float(a['strain_end']), 2) for a in sd.averages])} "
+            f"({rng([int(a['frames']) for a in sd.averages])} frames per point)")
 
 
 # ------------------------------------------------------------------ small CSV of per-point averages
@@ -393,6 +420,50 @@ CSV_COLUMNS = ["phi", "rate", "seed", "N", "status", "complete", "strain_end", "
                "wall_per_strain", "viscosity", "viscosity_err", "stress", "stress_err", "n", "n_err", "Z", "Z_err",
                "Z_net", "lcc_fraction", "lcc_fraction_net", "lcc_extent_x", "lcc_extent_y", "lcc_extent_z",
                "molloy_reed", "f0", "f1", "f2", "f3", "core3", "presence3", "max_degree", "max_coreness_seen"]
+
+
+@dataclass
+class AveragesOnly:
+    """A point known by its per-point averages only (a row of a points CSV, no run file)."""
+
+    phi: float
+    rate: float
+    N: int
+    complete: bool
+    strain: np.ndarray  # (strain_end,): what the partial-data note quotes
+
+
+def load_points_csv(path: str | Path) -> SweepData:
+    """The points of a CSV written by :func:`write_points_csv` (``study/*_points.csv``): enough
+    for the figures of per-point averages (:data:`AVERAGE_FIGURES`), not for per-frame ones."""
+    import csv
+
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: no such points CSV")
+    with path.open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    missing = [c for c in ("phi", "rate", "N", "complete", "strain_end", "averaged_from", "frames") if rows and c not in rows[0]]
+    if not rows or missing:
+        raise ConfigError(f"{path}: not a points CSV of `shearnet figures --csv` "
+                          + (f"(missing columns {missing})" if missing else "(no rows)"))
+
+    def num(v):
+        try:
+            return float(v)
+        except ValueError:
+            return math.nan
+
+    pts, avs, meta = [], [], []
+    for r in rows:
+        a = {k: num(v) for k, v in r.items() if k not in ("status", "complete", "seed")}
+        a["complete"] = r["complete"] == "True"
+        pts.append(AveragesOnly(phi=a["phi"], rate=a["rate"], N=int(a["N"]), complete=a["complete"],
+                                strain=np.array([a["strain_end"]])))
+        avs.append(a)
+        meta.append({"seed": r.get("seed"), "status": r.get("status", "")})
+    return SweepData(out=path.parent, name=path.stem, points=pts, rows=meta, n_planned=len(rows),
+                     discard=min(a["averaged_from"] for a in avs), averages=avs, all_rows=meta)
 
 
 def write_points_csv(sd: SweepData, path: str | Path) -> Path:

@@ -6,12 +6,13 @@ A sweep file is TOML::
     name = "reduced"                  # label (default: the file name)
     base = "../examples/paper.toml"   # base run configuration (relative to this file); optional
     phi = [0.54, 0.56]                # volume fractions
-    rate = [0.005, 0.01, 0.02]        # shear rates in the base's force unit ([flow] unit)
+    rate = [0.005, 0.01, 0.02]        # shear rates in the base's force unit ([flow] unit; or "0.01cl")
     seed = [1]                        # packing seeds (default [base seed])
     strain = 3                        # end strain of every point (default: the base's)
     N = 500                           # particles (default: the base's)
     model = "critical_load"           # contact model (default: the base's)
-    discard_strain = 1.0              # transient left out of the per-point averages
+    discard_strain = 1.0              # transient left out of the per-point averages (the
+                                      # averaging rule of docs/analysis.md: strain < min(D, end/2))
     out = "../runs/reduced"           # default output folder (relative to this file)
     order = "spread"                  # run order: "grid" (phi, then rate, then seed) or
                                       # "spread" (rates by bisection: the middle one first, then
@@ -47,8 +48,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..analysis.run import DISCARD_STRAIN
 from ..config import default_config, load_toml, merge, read_toml
 from ..errors import ConfigError, ShearnetError, suggest
+from ..units import UNIT_SUFFIXES, parse_quantity
 
 SWEEP_KEYS = {"name", "base", "phi", "rate", "seed", "strain", "N", "model", "discard_strain", "out", "order", "part"}
 #: keys a part may set (the rest belong to the whole sweep)
@@ -89,7 +92,7 @@ def point_id(phi: float, rate: float, seed: int, label: str = "") -> str:
 class SweepSpec:
     name: str
     points: list[Point]
-    discard_strain: float = 1.0
+    discard_strain: float = DISCARD_STRAIN
     out: Path | None = None
     source: str = ""
     raw: dict[str, Any] = field(default_factory=dict)
@@ -99,10 +102,14 @@ class SweepSpec:
                 "sweep": self.raw}
 
 
-def _list(v, key: str, source: str, kind=float) -> list:
+def _list(v, key: str, source: str, kind=float, unit: str | None = None) -> list:
+    """Numbers (``kind``); with ``unit``, strings with that suffix too (``"0.02cl"``, spec §1)."""
     vals = v if isinstance(v, list) else [v]
     out = []
     for x in vals:
+        if unit is not None and isinstance(x, str):
+            x, _ = parse_quantity(x, f"{source}: [sweep] {key} = {x!r}", {unit: UNIT_SUFFIXES[unit]},
+                                  "the base configuration's force unit is")
         if isinstance(x, bool) or not isinstance(x, (int, float)) or (kind is int and not isinstance(x, int)):
             raise ConfigError(f"{source}: [sweep] {key} must be {'integers' if kind is int else 'numbers'}, got {x!r}")
         out.append(kind(x))
@@ -142,7 +149,7 @@ def expand(raw: dict[str, Any], base_dir: str | Path = ".", source: str = "sweep
     if not isinstance(overrides, dict):
         raise ConfigError(f"{source}: [config] must be a table of run-config sections")
     base = merge(base, overrides, source=f"{source} [config]")
-    discard = float(sw.get("discard_strain", 1.0))
+    discard = float(sw.get("discard_strain", DISCARD_STRAIN))
     if not (math.isfinite(discard) and discard >= 0):
         raise ConfigError(f"{source}: [sweep] discard_strain must be >= 0, got {discard!r}")
     order = str(sw.get("order", "grid"))
@@ -196,7 +203,7 @@ def _part_points(sw: dict[str, Any], base: dict[str, Any], label: str, source: s
         if key not in sw:
             raise ConfigError(f"{source}: [sweep] needs '{key}' (a list of values)")
     phis = _list(sw["phi"], "phi", source)
-    rates = _list(sw["rate"], "rate", source)
+    rates = _list(sw["rate"], "rate", source, unit=base["flow"]["unit"])
     seeds = _list(sw.get("seed", base["system"]["seed"]), "seed", source, int)
     strain = float(sw.get("strain", base["run"]["strain"]))
     N = sw.get("N", base["system"]["N"])

@@ -11,6 +11,7 @@ import textwrap
 from pathlib import Path
 
 import h5py
+import networkx as nx
 import numpy as np
 import pytest
 
@@ -99,32 +100,61 @@ def test_all_points_finish_and_failures_are_reported(sweep):
             assert r["status"] == "failed" and "random packer" in r["error"]
 
 
+def _raw_network_averages(f, start):
+    """Z, LCC fraction and f_3 averaged over the frames at strain >= start, from the raw
+    /frames contacts through networkx (not shearnet's analysis)."""
+    N = int(f.attrs["N"])
+    off, pairs, state = f["frames/contacts/offsets"][()], f["frames/contacts/pairs"][()], f["frames/contacts/state"][()]
+    strain = f["frames/strain"][()]
+    Z, lcc, f3 = [], [], []
+    for t in np.flatnonzero(strain >= start - 1e-12):
+        sel = np.isin(state[off[t]:off[t + 1]], (2, 3))
+        g = nx.empty_graph(N)
+        g.add_edges_from(map(tuple, pairs[off[t]:off[t + 1]][sel]))
+        Z.append(2 * sel.sum() / N)
+        comps = sorted((c for c in nx.connected_components(g) if len(c) > 1), key=len, reverse=True)
+        lcc.append(len(comps[0]) / N if comps else 0.0)
+        core = nx.core_number(g.subgraph(comps[0])) if comps else {}
+        f3.append(sum(k == 3 for k in core.values()) / N)
+    return {"Z": np.mean(Z), "lcc_fraction": np.mean(lcc), "f3": np.mean(f3), "frames": len(Z)}
+
+
 def test_index_is_correct(sweep):
     out = sweep["out"]
     idx = read_index(out)
     assert idx["sweep"]["name"] == "tiny" and len(idx["points"]) == 6
     rows = rows_by_id(out)
+    done = 0
     for p in idx["points"]:
         r = rows[p["id"]]
         assert float(r["phi"]) == p["phi"] and float(r["rate"]) == p["rate"] and int(r["seed"]) == 3
         assert r["file"] == f"points/{p['id']}.h5"
         if p["status"] != "done":
             continue
+        done += 1
         h5 = out / p["file"]
+        av = p["averages"]
+        # the averaging rule with the sweep's discard_strain = 0.01: strain >= min(0.01, 0.03/2)
+        assert av["averaged_from"] == 0.01
         with h5py.File(h5, "r") as f:
             assert "analysis" in f and "stats" in f["analysis"]
             assert f.attrs["phi"] == pytest.approx(p["phi"]) and int(f.attrs["N"]) == 40
             assert json.loads(f.attrs["config"])["system"]["seed"] == 3
-            Z = f["analysis/Z"][()]
-            fs = f["analysis/strain"][()]
-            eta = f["rheology/viscosity"][()]
             rs = f["rheology/strain"][()]
-        av = point_averages(h5, 0.01)
-        assert av == pytest.approx({k: v for k, v in p["averages"].items()}, nan_ok=True)
-        assert p["averages"]["Z"] == pytest.approx(Z[fs >= 0.01 - 1e-12].mean())
-        assert p["averages"]["viscosity"] == pytest.approx(eta[rs >= 0.01 - 1e-12].mean())
-        assert float(r["Z"]) == pytest.approx(p["averages"]["Z"], rel=1e-5, abs=1e-9)
-        assert float(r["viscosity"]) == pytest.approx(p["averages"]["viscosity"], rel=1e-5)
+            keep = rs >= 0.01 - 1e-12
+            eta = f["rheology/viscosity"][()][keep]
+            sig = f["rheology/stress"][()][keep, 2]
+            raw = _raw_network_averages(f, 0.01)
+            assert f["analysis/stats"].attrs["averaged_from"] == 0.01
+            assert f["analysis/stats"].attrs["n_frames"] == raw["frames"]
+        assert av["samples"] == keep.sum() == 5 and av["frames"] == raw["frames"] == 5  # 0.01 ... 0.03
+        assert av["viscosity"] == pytest.approx(eta.mean(), rel=1e-14)
+        assert av["stress"] == pytest.approx(sig.mean(), rel=1e-14)
+        for name in ("Z", "lcc_fraction", "f3"):
+            assert av[name] == pytest.approx(raw[name], rel=1e-14, abs=1e-15), name
+        assert float(r["Z"]) == pytest.approx(av["Z"], rel=1e-5, abs=1e-9)  # the csv, 6 digits
+        assert float(r["viscosity"]) == pytest.approx(av["viscosity"], rel=1e-5)
+    assert done == 2
 
 
 def test_deterministic_per_point(sweep):
@@ -206,7 +236,12 @@ def test_figures_are_written(sweep, sd, tmp_path):
     done = make_figures(sd, tmp_path / "figs", formats=("png",), dpi=40)
     assert set(done) == set(FIGURES)
     written = [n for n, v in done.items() if isinstance(v, list)]
-    assert len(written) >= len(FIGURES) - 2, done  # 17-19 may lack a suitable point in a tiny sweep
+    skipped = {n: v for n, v in done.items() if not isinstance(v, list)}
+    # a tiny sweep may lack a frame with a 2- or 3-core (snapshots) or a point for 17-19: said, not silent
+    assert set(skipped) <= {"fig10_snapshot_2core", "fig11_snapshot_3core", "fig17_core_stress_onset",
+                            "fig18_core_stress_below_3core", "fig19_core_stress_first_3core"}, skipped
+    assert all(v.startswith("skipped: ") for v in skipped.values())
+    assert len(written) >= 14, done
     for n in written:
         f = tmp_path / "figs" / f"{n}.png"
         assert f.exists() and f.stat().st_size > 1000
@@ -317,7 +352,7 @@ def test_parts_are_labelled_subgrids_interleaved_by_rank():
 def test_compact_copy_regenerates_the_same_figure_data(sweep, sd, tmp_path):
     """shearnet.sweep.compact keeps what the figures need: the same per-point averages, core stress
     series and snapshot from a folder a fraction of the size; dropped arrays are a clear error."""
-    from shearnet.errors import InputFileError
+    from shearnet.errors import ConfigError, InputFileError
     from shearnet.io.hdf5 import open_run
     from shearnet.plots import data as D
     from shearnet.sweep.compact import compact_sweep
@@ -335,10 +370,17 @@ def test_compact_copy_regenerates_the_same_figure_data(sweep, sd, tmp_path):
         assert sorted(a) == sorted(b) and all(np.array_equal(a[k], b[k], equal_nan=True) for k in b)
         assert np.array_equal(p.net.coreness, q.net.coreness) and np.array_equal(p.net.degree, q.net.degree)
         assert p.path.stat().st_size < q.path.stat().st_size / 2
-    s_small, s_full = D.snapshot(small), D.snapshot(sd)
-    assert s_small["frame"] == s_full["frame"]
-    np.testing.assert_allclose(s_small["positions"], s_full["positions"], rtol=1e-6, atol=1e-5)
-    assert np.array_equal(s_small["coreness"], s_full["coreness"])
+    for k in (2, 3):  # the snapshots of Figs. 10-11 (tests/plots checks one with a 2-core)
+        try:
+            s_full = D.snapshot(sd, k)
+        except ConfigError:
+            with pytest.raises(ConfigError, match=f"maximum coreness {k}"):
+                D.snapshot(small, k)
+            continue
+        s_small = D.snapshot(small, k)
+        assert s_small["frame"] == s_full["frame"]
+        np.testing.assert_allclose(s_small["positions"], s_full["positions"], rtol=1e-6, atol=1e-5)
+        assert np.array_equal(s_small["coreness"], s_full["coreness"])
     with open_run(small.points[0].path) as rd:
         assert rd.compact
         with pytest.raises(InputFileError, match="compact study copy"):

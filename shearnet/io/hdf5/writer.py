@@ -123,7 +123,7 @@ class RunWriter:
             return h5py.File(path or self.path, mode)
         except (OSError, BlockingIOError) as exc:
             msg = str(exc)
-            if "lock" in msg.lower():
+            if "unable to lock" in msg.lower():  # not "sblock" of a truncated file
                 raise OutputError(
                     f"{self.path} is open in another process (HDF5 file lock): {msg}"
                 ) from None

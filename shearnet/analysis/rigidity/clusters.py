@@ -17,7 +17,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..kernels import _build_csr_into, _components_bfs, canonical_labels, union_find_components
+from ...errors import InputFileError
+from ..kernels import ERR_OK, _build_csr_into, _components_bfs, _components_csr, build_csr, canonical_labels
 
 
 @njit(cache=True)
@@ -68,9 +69,20 @@ def edge_deviation(d, ci, cj, sep, X, length):
     return dev
 
 
+def component_labels(n, ei, ej):
+    """Canonical component labels of the graph (ei, ej) (isolated nodes are their own), by the
+    BFS kernel of the network analysis."""
+    indptr, nbr, err, bad = build_csr(n, np.ascontiguousarray(ei), np.ascontiguousarray(ej))
+    if err != ERR_OK:
+        raise InputFileError(f"contact {bad} is a self-contact, a duplicate or out of range")
+    labels = np.empty(n, np.int64)
+    _components_csr(n, indptr, nbr, np.ones(n, np.bool_), labels, np.empty(n, np.int64))
+    return labels
+
+
 def union_pieces(n, ci, cj, rigid):
     """Canonical labels of the components of the rigid contacts (singletons included)."""
-    return union_find_components(n, np.ascontiguousarray(ci[rigid]), np.ascontiguousarray(cj[rigid]))
+    return component_labels(n, ci[rigid], cj[rigid])
 
 
 def unwrap_components(n, ci, cj, sep, pos):

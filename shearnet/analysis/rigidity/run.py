@@ -10,7 +10,7 @@ import numpy as np
 from ...errors import NotComputedError, OutputError
 from ...interfaces import GraphAnalyzer
 from ..frames import Frame, Frames
-from ..kernels import connected_components
+from .clusters import component_labels
 from .cores import constraint_core_numbers, constraint_weights
 from .frame import ALL_CONTACTS, frame_dimension, frame_rigidity
 from .lifetimes import Lifetimes, membership_lifetimes
@@ -75,7 +75,7 @@ class RigidityAnalysis(GraphAnalyzer):
         ei = np.ascontiguousarray(f.pairs[sel, 0])
         ej = np.ascontiguousarray(f.pairs[sel, 1])
         cc = constraint_core_numbers(f.n, ei, ej, constraint_weights(f.state[sel], r.dim))
-        lab = connected_components(f.n, ei, ej)
+        lab = component_labels(f.n, ei, ej)
         csz = np.bincount(lab)
         return {"r": r, "cc": cc, "csz": csz[csz >= 2], "strain": f.strain}
 

@@ -1,5 +1,5 @@
 """Run configuration: the TOML file, checked against the schema with "did you mean", and
-building a :class:`~shearnet.simulation.Simulation` from it.
+building a :class:`~shearnet.engine.Simulation` from it.
 
 The sections, their keys, defaults, types, units and ranges are the dataclasses of
 :mod:`shearnet.schema` (the one place for defaults); ``docs/config.md`` is generated from
@@ -21,14 +21,14 @@ from dataclasses import asdict, fields
 from pathlib import Path
 from typing import Any
 
-from .contact.models import ContactModel
+from .engine import Simulation
 from .errors import ConfigError, InputFileError, PluginError, ShearnetError, suggest
 from .io.lfdem.config import read_configuration
+from .models.contact import ContactModel
 from .packing import random_packing
 from .plugins import Registry, get_registry
 from .schema import (BY_NAME, OPEN_SECTIONS, SECTIONS, UNIT_WORDS, FlowParams, HydroParams, RunParams, defaults,
                      flow_quantity)
-from .simulation import Simulation
 from .units import FORCE_SCALES, UNIT_SUFFIXES, parse_quantity
 
 #: ``{section: {key: default}}``, from the schema

@@ -2,11 +2,13 @@
 non-finite positions. Each failure raises one line naming the cause and what to change."""
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import ConfigError, InstabilityError
+from ..units import parse_quantity
 
 if TYPE_CHECKING:  # pragma: no cover
     from .simulation import Simulation
@@ -49,5 +51,19 @@ def check_step(sim: "Simulation") -> None:
     if ov > sim.max_overlap:
         raise InstabilityError(
             f"overlap {100 * ov:.1f} % of a radius exceeds the {100 * sim.max_overlap:.0f} % limit at strain "
-            f"{st.strain:.4g}: increase kn or decrease disp_max"
+            f"{st.strain:.4g}: increase kn or decrease disp_max — {stiffer_kn(sim, ov)}, or a smaller "
+            f"[integrator] disp_max, or accept it with [run] max_overlap = {math.ceil(100 * ov) / 100:g}"
         )
+
+
+def stiffer_kn(sim: "Simulation", overlap: float) -> str:
+    """An estimate of the ``[contact] kn`` that would keep ``overlap`` under the limit if the forces
+    stayed the same (δ ∝ 1/kn), with a 50 % margin, in the units the user wrote it in. An
+    estimate only: stiffer contacts change the dynamics."""
+    kn = getattr(sim.contact, "kn", None)
+    factor = 1.5 * overlap / sim.max_overlap
+    try:
+        value, suffix = parse_quantity(kn, "kn")
+    except ConfigError:  # a contact model without a plain kn parameter
+        return f"stiffer contacts ([contact] kn about {factor:.2g}× larger)"
+    return f"[contact] kn ≈ \"{value * factor:.3g}{suffix or ''}\" (now {kn!r}; at equal forces overlaps scale as 1/kn)"

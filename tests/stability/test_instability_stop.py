@@ -33,7 +33,21 @@ def test_soft_contacts_stop_with_overlap_message_and_last_good_checkpoint(tmp_pa
     err = capsys.readouterr().err
     assert rc == 2
     assert "exceeds the 5 % limit at strain" in err and "increase kn or decrease disp_max" in err
+    # the message names the three keys, a stiffer kn (an estimate, in the user's units) and the
+    # max_overlap that would have passed: with it the same run gets past the strain where it stopped
+    import re
+
+    assert "[integrator] disp_max" in err, err
+    kn = re.search(r'\[contact\] kn ≈ "([0-9.e+]+)cl" \(now \'20cl\'', err)
+    assert kn and float(kn.group(1)) > 20, err
+    limit = re.search(r"\[run\] max_overlap = ([0-9.]+)", err)
+    assert limit and float(limit.group(1)) > 0.05, err
     assert "Traceback" not in err
+    stop = float(re.search(r"limit at strain ([0-9.]+)", err).group(1))
+    ok = tmp_path / "ok.toml"
+    ok.write_text(SCENE.replace("max_overlap = 0.05", f"max_overlap = {limit.group(1)}")
+                  .replace("strain = 0.5", f"strain = {stop + 0.005:.4g}"))
+    assert main(["run", str(ok), "--out", str(tmp_path / "ok.h5"), "--quiet"]) == 0
     with open_run(out) as rd:
         cp = rd.checkpoint()
         strain = rd.rheology("strain")

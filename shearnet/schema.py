@@ -197,8 +197,39 @@ class RunParams(Section):
     sample_step: str = key("lfdem", "'lfdem': each sample instant takes an interaction update of length 0 first, "
                                     "as LF_DEM (HEAD) does (new pairs enter the sample, slip speeds re-evaluated for "
                                     "the next dt); 'none': samples leave the state alone", choices=("lfdem", "none"))
+    checkpoint_wall: float | str = key("10min", "wall time between checkpoints besides the strain clock (taken "
+                                                "between steps; 0 = off); suffixes ms, s, min, h, d",
+                                       unit="seconds")
+
     threads: int | None = key(None, "threads of the numba kernels (unset: every core the process may use); "
                                     "results do not depend on it", lo=1, lo_open=False)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        duration_seconds(self.checkpoint_wall, "[run] checkpoint_wall")
+
+
+#: suffixes of a wall-clock duration (``checkpoint_wall = "10min"``), in seconds
+DURATION_UNITS = {"ms": 1e-3, "s": 1.0, "min": 60.0, "h": 3600.0, "d": 86400.0}
+
+
+def duration_seconds(value: Any, what: str) -> float:
+    """A wall-clock duration in seconds: a number (seconds) or a string with a suffix of
+    :data:`DURATION_UNITS` (``"90s"``, ``"10min"``, ``"2h"``); ``0`` means off."""
+    if isinstance(value, str):
+        text = value.strip()
+        unit = next((u for u in sorted(DURATION_UNITS, key=len, reverse=True) if text.endswith(u)), None)
+        try:
+            number = float(text[: -len(unit)] if unit else text)
+        except ValueError:
+            number = math.nan
+        if unit is None or not math.isfinite(number):
+            raise ConfigError(f"{what} must be a duration such as '10min' (units: {', '.join(DURATION_UNITS)}; "
+                              f"a bare number is seconds), got {value!r}")
+        value = number * DURATION_UNITS[unit]
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+        raise ConfigError(f"{what} must be a duration >= 0 (seconds, or a string such as '10min'), got {value!r}")
+    return float(value)
 
 
 @dataclass

@@ -45,6 +45,10 @@ network = {network}
 """
 
 
+#: end strain of the shared reference scene (the ``scene`` fixture in conftest.py: 13 samples and frames)
+STRAIN = 0.12
+
+
 def write_scene(path: Path, *, n: int = 60, seed: int = 3, strain: float = 0.2, checkpoint: float = 0.02,
                 flush: float = 0.2, network: bool = True) -> Path:
     path.write_text(SCENE.format(n=n, seed=seed, strain=strain, checkpoint=checkpoint, flush=flush,
@@ -113,9 +117,9 @@ class Child:
     """``shearnet`` CLI in a subprocess (tests/reliability/kill_child.py) whose flushes and
     checkpoints are logged, one line each, to ``log``."""
 
-    def __init__(self, args: list[str], log: Path):
+    def __init__(self, args: list[str], log: Path, env: dict[str, str] | None = None):
         self.log = log
-        env = dict(os.environ)
+        env = {**os.environ, **(env or {})}
         env.pop("PYTHONHASHSEED", None)  # each child gets its own random hash seed
         self.fh = open(log, "w")
         self.proc = subprocess.Popen([sys.executable, str(HERE / "kill_child.py"), *args],

@@ -200,7 +200,6 @@ class RunParams(Section):
     checkpoint_wall: float | str = key("10min", "wall time between checkpoints besides the strain clock (taken "
                                                 "between steps; 0 = off); suffixes ms, s, min, h, d",
                                        unit="seconds")
-
     threads: int | None = key(None, "threads of the numba kernels (unset: every core the process may use); "
                                     "results do not depend on it", lo=1, lo_open=False)
 

@@ -150,7 +150,7 @@ def measure_window(sim, strain: float, *, steps: int | None = None) -> dict:
     s0, g0 = sim.steps, sim.state.strain
     t0, c0 = time.perf_counter(), time.process_time()
     if steps is None:
-        sim.run(g0 + strain)
+        sim.run(strain)
     else:
         sim.initialize()
         for _ in range(steps):

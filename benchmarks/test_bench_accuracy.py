@@ -55,7 +55,7 @@ def _run_short(method, disp_max=1e-3, dt=None):
     sim = _sim(method, disp_max, dt)
     s0 = sim.steps
     t0, c0 = time.perf_counter(), time.process_time()
-    sim.run(START + SHORT)
+    sim.run(until=START + SHORT)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     smp = sim.sample(per_particle=False)
     return {"pos": sim.state.pos.copy(), "box": sim.state.box.copy(), "offset": sim.state.offset,
@@ -152,7 +152,7 @@ def test_mean_viscosity(benchmark, setting):
         sim.add_writer(rec, 0.01)
         t0, c0 = time.perf_counter(), time.process_time()
         try:
-            sim.run(START + LONG)
+            sim.run(until=START + LONG)
         except S.ShearnetError as exc:
             res["unstable"] = str(exc)
         res.update(wall=time.perf_counter() - t0, cpu=time.process_time() - c0, steps=sim.steps)

@@ -32,7 +32,7 @@ def _scene(rate: str, state: str, tmp_path):
     out = HDF5Output(str(tmp_path / f"bench_{rate}_{state}.h5"), sim, cfg, overwrite=True, frames=True)
     out.attach(cfg["run"]["sample_interval"], cfg["run"]["frame_interval"])
     counter = S.use_counting_solver(sim)
-    sim.run(sim.state.strain + pre)
+    sim.run(pre)
     return sim, out, counter
 
 

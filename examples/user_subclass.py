@@ -5,10 +5,10 @@ the brushes, thickness L), added to frictionless contacts. Run:  python examples
 """
 import numpy as np
 
-from shearnet.models.contact import FrictionlessContact
-from shearnet.interfaces import ForceModel, PairForces
-from shearnet.packing import random_packing
 from shearnet.engine import Simulation
+from shearnet.interfaces import ForceModel, PairForces
+from shearnet.models.contact import FrictionlessContact
+from shearnet.packing import random_packing
 from shearnet.units import Units
 
 

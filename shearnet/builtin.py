@@ -1,13 +1,23 @@
-"""Registers shearnet's built-in models through the public plugin hook."""
+"""shearnet's own models, registered through the public ``shearnet_register`` hook exactly as
+a plugin distribution registers its own (docs/plugins.md)."""
 from __future__ import annotations
 
+from .analysis import register as register_analysis
+from .hydro.solver import SOLVERS
+from .models.boundaries import LeesEdwards
+from .models.contact import CoulombContact, CriticalLoadContact, FrictionlessContact
+from .models.integrators import Euler, PredictorCorrector
+from .models.repulsion import Repulsion
 from .plugins import hookimpl
 
 
 @hookimpl
 def shearnet_register(registry) -> None:
-    # Each subsystem registers its own classes; imports are local so that a missing
-    # optional dependency only disables what needs it.
-    from . import _builtin_models
-
-    _builtin_models.register(registry)
+    for cls in (FrictionlessContact, CoulombContact, CriticalLoadContact, Repulsion):
+        registry.add("force_model", cls)
+    for cls in (Euler, PredictorCorrector):
+        registry.add("integrator", cls)
+    for cls in SOLVERS:
+        registry.add("solver", cls)
+    registry.add("boundary", LeesEdwards)
+    register_analysis(registry)  # graph backends and analysers

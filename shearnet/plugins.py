@@ -23,6 +23,7 @@ unless the test is marked ``@pytest.mark.entry_points``.
 from __future__ import annotations
 
 import contextlib
+import importlib
 import os
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -30,12 +31,15 @@ from typing import Any
 
 import pluggy
 
+from . import __version__
 from .errors import PluginError, suggest
 
 PROJECT = "shearnet"
 hookspec = pluggy.HookspecMarker(PROJECT)
 hookimpl = pluggy.HookimplMarker(PROJECT)
 
+#: the modules registering shearnet's own models (through the same hook as any plugin)
+BUILTIN_PLUGINS = ("shearnet.builtin",)
 KINDS = ("force_model", "integrator", "boundary", "solver", "graph_backend", "analyzer")
 
 
@@ -65,9 +69,10 @@ class Registry:
         # Historic: every plugin registered later gets the call as it is registered.
         self.pm.hook.shearnet_register.call_historic(kwargs={"registry": self})
         if builtins:
-            from . import builtin
-
-            self.register_plugin(builtin, source="shearnet")
+            # loaded by name, as entry points are: the built-in models import the analysis
+            # package, which looks up its backends in this module's registry
+            for module in BUILTIN_PLUGINS:
+                self.register_plugin(importlib.import_module(module), source="shearnet")
         if load_entry_points:
             self._load_entry_points()
 
@@ -89,7 +94,7 @@ class Registry:
 
         seen: set[tuple[str, str]] = set()
         for ep in entry_points(group=PROJECT):
-            if ep.value == "shearnet.builtin":
+            if ep.value in BUILTIN_PLUGINS:
                 continue
             key = (ep.dist.name if ep.dist is not None else "", ep.value)
             if key in seen:  # one distribution visible twice on sys.path
@@ -160,8 +165,6 @@ def _qualname(obj: Any) -> str:
 
 
 def _own_version() -> str:
-    from . import __version__
-
     return __version__
 
 

@@ -218,7 +218,7 @@ def _execute(prep: PreparedRun, stop: dict[str, Any], progress: Callable | None)
         sim.add_checkpoint(checkpoint, runc["checkpoint_interval"])
         analysis = _attach_analysis(sim, cfg, output.writer._h5 if prep.resume else None, prep.analysis_frames)
         try:
-            sim.run(prep.target, progress=step_done)
+            sim.run(until=prep.target, progress=step_done)
         except _Stop:
             pass
         except InstabilityError as exc:
@@ -325,6 +325,3 @@ def block_error(x: np.ndarray, blocks: int = 10) -> float:
     m = np.array([v.mean() for v in b])
     return float(m.std(ddof=1) / math.sqrt(blocks))
 
-
-def config_json(cfg: dict[str, Any]) -> str:
-    return json.dumps(cfg, indent=1, default=str)

@@ -3,15 +3,15 @@
 Contact states (LF_DEM codes): 0 no contact, 1 frictionless contact, 2 frictional
 sticking, 3 frictional sliding. Friction laws: 0 none (μ = 0), 1 Coulomb (static/dynamic
 μ), 2 critical load (friction only above F_CL, bound μ(f_n − F_CL) or μ f_n), 3 critical
-load with μ = ∞.
+load with μ = ∞, 4 a per-pair bound given by the contact model
+(:class:`shearnet.interfaces.FrictionBound`).
 """
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
 
-LAW_NONE, LAW_COULOMB, LAW_CRITICAL_LOAD, LAW_CRITICAL_LOAD_INF = 0, 1, 2, 3
-BOUND_SHIFTED, BOUND_PLAIN = 0, 1
+LAW_NONE, LAW_COULOMB, LAW_CRITICAL_LOAD, LAW_CRITICAL_LOAD_INF, LAW_LIMIT = 0, 1, 2, 3, 4
 
 
 @njit(cache=True)
@@ -60,14 +60,29 @@ def increment_stretch(pi, pj, nvec, dvec, state, radius, vel, rate, dt, xt_old, 
 
 
 @njit(cache=True)
-def friction_law(pi, pj, nvec, xi, state, radius, xt, fn_out, kn, kt, mu_s, mu_d, fcl, law, bound):
+def linear_normal_force(pi, pj, xi, radius, kn, fn_out):
+    """The linear spring f_n = kn ā² |ξ| for ξ ≤ 0, 0 otherwise (spec §5.1), in place."""
+    for p in range(pi.shape[0]):
+        if xi[p] > 0.0:
+            fn_out[p] = 0.0
+            continue
+        abar = 0.5 * (radius[pi[p]] + radius[pj[p]])
+        fn_out[p] = -kn * abar * abar * xi[p]
+
+
+@njit(cache=True)
+def friction_law(pi, pj, nvec, xi, state, radius, xt, fn, fn_out, kt, kt_pair, law, mu_s, mu_d, fcl, shifted,
+                 limit):
     """Contact on/off, projection of ξ_t, normal load and the friction law, in place.
 
     Spec §5.1–§5.4: contact iff ξ ≤ 0 (new contacts start with ξ_t = 0); ξ_t projected on
-    the new tangent plane; f_n = kn ā |h| (spring only); Coulomb or critical-load bound,
-    sliding rescales the stored stretch so |F_t| equals the bound.
+    the new tangent plane; f_n = ``fn`` (the model's normal law) stored in ``fn_out``;
+    F_t = k_t ξ_t with k_t = ``kt_pair[p]``, or kt ā when ``kt_pair`` is empty; the bound of
+    ``law`` (Coulomb, critical load shifted or plain, or the per-pair ``limit``, negative:
+    frictionless); sliding rescales the stored stretch so |F_t| equals the bound.
     """
     n_slide = 0
+    per_pair_kt = kt_pair.shape[0] > 0
     for p in range(pi.shape[0]):
         i, j = pi[p], pj[p]
         abar = 0.5 * (radius[i] + radius[j])
@@ -87,33 +102,36 @@ def friction_law(pi, pj, nvec, xi, state, radius, xt, fn_out, kn, kt, mu_s, mu_d
         dot = xt[p, 0] * n[0] + xt[p, 1] * n[1] + xt[p, 2] * n[2]
         for c in range(3):
             xt[p, c] -= dot * n[c]
-        fn = -kn * abar * abar * xi[p]
-        fn_out[p] = fn
-        if law == LAW_NONE:
+        f = fn[p]
+        fn_out[p] = f
+        frictionless = law == LAW_NONE
+        if law == LAW_LIMIT:
+            frictionless = limit[p] < 0.0
+        elif law == LAW_CRITICAL_LOAD or law == LAW_CRITICAL_LOAD_INF:
+            frictionless = f < fcl
+        if frictionless:
             state[p] = 1
             xt[p, 0] = 0.0
             xt[p, 1] = 0.0
             xt[p, 2] = 0.0
             continue
-        if law >= LAW_CRITICAL_LOAD:
-            if fn < fcl:
-                state[p] = 1
-                xt[p, 0] = 0.0
-                xt[p, 1] = 0.0
-                xt[p, 2] = 0.0
-                continue
-            if law == LAW_CRITICAL_LOAD_INF:
-                state[p] = 2
-                continue
-            limit = mu_s * (fn - fcl) if bound == BOUND_SHIFTED else mu_s * fn
-            slide_to = limit
+        if law == LAW_CRITICAL_LOAD_INF:
+            state[p] = 2
+            continue
+        if law == LAW_LIMIT:
+            bound = limit[p]
+            slide_to = bound
+        elif law == LAW_CRITICAL_LOAD:
+            bound = mu_s * (f - fcl) if shifted else mu_s * f
+            slide_to = bound
         else:
             if was == 0 or was == 1:
                 was = 2
-            limit = mu_s * fn if was == 2 else mu_d * fn
-            slide_to = mu_d * fn
-        ft = kt * abar * np.sqrt(xt[p, 0] ** 2 + xt[p, 1] ** 2 + xt[p, 2] ** 2)
-        if ft > limit:
+            bound = mu_s * f if was == 2 else mu_d * f
+            slide_to = mu_d * f
+        k = kt_pair[p] if per_pair_kt else kt * abar
+        ft = k * np.sqrt(xt[p, 0] ** 2 + xt[p, 1] ** 2 + xt[p, 2] ** 2)
+        if ft > bound:
             state[p] = 3
             n_slide += 1
             scale = slide_to / ft if ft > 0.0 else 0.0
@@ -125,12 +143,14 @@ def friction_law(pi, pj, nvec, xi, state, radius, xt, fn_out, kn, kt, mu_s, mu_d
 
 
 @njit(cache=True)
-def spring_forces(pi, pj, nvec, xi, state, radius, xt, kn, kt):
-    """Spring force on i and torques of every contact (spec §5.1–§5.2, §5.6)."""
+def spring_forces(pi, pj, nvec, state, radius, fn, xt, kt, kt_pair):
+    """Spring force −f_n n + F_t on i and torques of every contact (spec §5.1–§5.2, §5.6);
+    F_t = k_t ξ_t for frictional contacts, k_t = ``kt_pair[p]`` or kt ā."""
     m = pi.shape[0]
     f = np.zeros((m, 3))
     ti = np.zeros((m, 3))
     tj = np.zeros((m, 3))
+    per_pair_kt = kt_pair.shape[0] > 0
     for p in range(m):
         if state[p] == 0:
             continue
@@ -138,13 +158,14 @@ def spring_forces(pi, pj, nvec, xi, state, radius, xt, kn, kt):
         ai, aj = radius[i], radius[j]
         abar = 0.5 * (ai + aj)
         n = nvec[p]
-        kn_s = kn * abar * abar * xi[p]
+        fnorm = -fn[p]
         ft = np.zeros(3)
         if state[p] >= 2:
+            k = kt_pair[p] if per_pair_kt else kt * abar
             for c in range(3):
-                ft[c] = kt * abar * xt[p, c]
+                ft[c] = k * xt[p, c]
         for c in range(3):
-            f[p, c] = kn_s * n[c] + ft[c]
+            f[p, c] = fnorm * n[c] + ft[c]
         cx = n[1] * ft[2] - n[2] * ft[1]
         cy = n[2] * ft[0] - n[0] * ft[2]
         cz = n[0] * ft[1] - n[1] * ft[0]

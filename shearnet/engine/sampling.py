@@ -4,23 +4,48 @@ from __future__ import annotations
 
 import math
 import time as _time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..hydro import resistance as HR
+from ..io.sample import DEFAULT_STRESS_GROUPS
 from ..stress import bulk, derived, solvent, stresslet_gu, stresslet_me, stresslet_xf
+from ..units import Units
 
 if TYPE_CHECKING:  # pragma: no cover
     from .simulation import Simulation
 
-GROUPS = ("contact", "dashpot", "hydro", "repulsion")
+#: LF_DEM's stress groups, in every sample and run file; force models add their own
+GROUPS = DEFAULT_STRESS_GROUPS
+
+
+@dataclass(frozen=True)
+class OutputSample:
+    """A sample in the run's output units, as the run file stores it (docs/format.md; spec
+    §1.4): stresses in F_X/(6π a²) of the run's force scale X, the shear rate in F_H/F_X
+    (γ̇_tilde), time in 1/γ̇_tilde, viscosities and N1, N2 relative (η_r units)."""
+
+    strain: float
+    time: float
+    shear_rate: float
+    #: group → (6,) bulk stress, plus "total" (order xx, xy, xz, yz, yy, zz)
+    stress: dict[str, np.ndarray]
+    #: group → (N, 6) per-particle stresslets, plus "total" (None when not computed)
+    particle_stress: dict[str, np.ndarray] | None
+    viscosity: float
+    N1: float
+    N2: float
+    pressure: float
+    pressure_contact: float
 
 
 @dataclass
 class Sample:
-    """Bulk quantities at one output instant (internal units; see :func:`measure`)."""
+    """Bulk quantities at one output instant, in internal units (LF_DEM's hydro units:
+    γ̇ = 1, time = strain, force F_H); :attr:`output` holds the same in output units."""
 
     strain: float
     time: float
@@ -28,6 +53,20 @@ class Sample:
     stress: dict[str, np.ndarray]  # group → (6,), plus "total"
     particle_stress: dict[str, np.ndarray] | None  # group → (N, 6), plus "total"
     derived: dict[str, float]
+    units: Units = field(default_factory=Units)
+
+    @cached_property
+    def output(self) -> OutputSample:
+        """This sample in the run's output units (what the run file stores)."""
+        u, d = self.units, self.derived
+        sf = u.stress_factor
+        ps = None if self.particle_stress is None else {g: v * sf for g, v in self.particle_stress.items()}
+        return OutputSample(
+            strain=self.strain, time=self.time / u.force_factor, shear_rate=self.rate * u.force_factor,
+            stress={g: v * sf for g, v in self.stress.items()}, particle_stress=ps,
+            viscosity=d["viscosity"], N1=d["N1"], N2=d["N2"],
+            pressure=d["pressure"] * sf, pressure_contact=d["pressure_contact"] * sf,
+        )
 
 
 def stresslets(sim: "Simulation", comps: dict[str, np.ndarray], vel: np.ndarray, rate: float,
@@ -42,7 +81,7 @@ def stresslets(sim: "Simulation", comps: dict[str, np.ndarray], vel: np.ndarray,
     kind, lub = hs.kind, hs.lub
     rot = hp.rot_code
     N = st.n
-    S = {g: np.zeros((N, 6)) for g in sorted(set(GROUPS) | set(comps))}  # fixed order: bit-identical sums
+    S = {g: np.zeros((N, 6)) for g in sorted(set(sim.stress_groups) | set(comps))}  # fixed order: bit-identical sums
     for g, v in comps.items():
         stresslet_gu(pl.i, pl.j, pl.n, pl.xi, kind, st.radius, lub, hp.delta, v, rot, S[g])
     if rate != 0.0:
@@ -85,7 +124,7 @@ def measure(sim: "Simulation", per_particle: bool = True) -> Sample:
     bulk_s["total"] = bulk_s["total"] + sol
     d = derived(bulk_s["total"], st.rate)
     d["pressure_contact"] = -(bulk_s["contact"][0] + bulk_s["contact"][4] + bulk_s["contact"][5]) / 3.0
-    for g in GROUPS:
+    for g in sim.stress_groups:
         d[f"viscosity_{g}"] = 6.0 * math.pi * bulk_s[g][2] / st.rate
     sim.timers["stress"] += _time.perf_counter() - t0
-    return Sample(st.strain, st.time, st.rate, bulk_s, S if per_particle else None, d)
+    return Sample(st.strain, st.time, st.rate, bulk_s, S if per_particle else None, d, sim.units)

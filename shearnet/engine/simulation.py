@@ -33,15 +33,14 @@ from ..contact import kernels as CK
 from ..errors import ConfigError
 from ..hydro import resistance as HR
 from ..hydro.solver import CGSolver
-from ..interfaces import Boundary, ForceModel, Integrator, LinearSolver
+from ..interfaces import Boundary, ContactModel, ForceModel, Integrator, LinearSolver
 from ..models.boundaries import LeesEdwards
-from ..models.contact import ContactModel
 from ..models.integrators import PredictorCorrector
 from ..units import Units
 from . import health
 from .hydrosystem import HydroParams, HydroSystem
 from .operations import Operation, Operations
-from .sampling import Sample, measure
+from .sampling import GROUPS, Sample, measure
 from .state import PAIR_ARRAYS, PairList, State
 from .triggers import Trigger, as_trigger
 
@@ -78,12 +77,16 @@ class Simulation:
             raise ConfigError("positions must be finite and radii positive")
         if not (max_overlap > 0):
             raise ConfigError(f"max_overlap must be > 0 (a fraction of the radius), got {max_overlap!r}")
+        if not isinstance(contact, ContactModel):
+            raise ConfigError(f"the contact model must be a ContactModel (springs, dashpot, friction bound), got "
+                              f"{type(contact).__name__}; pass other force models in forces=[...]")
         self.units = units or Units()
         self.hydro = hydro or HydroParams()
+        #: the one owner of positions, box, strain, Lees–Edwards offset, time, rate and dt
+        self.state = State(pos=pos, radius=rad, box=boxa, strain=float(strain), offset=float(le_offset))
         self.boundary = boundary or LeesEdwards()
-        self.boundary.setup(boxa, strain, le_offset)
-        self.state = State(pos=pos, radius=rad, box=boxa, strain=float(strain), offset=self.boundary.offset)
-        self.boundary.wrap(self.state.pos)
+        self.boundary.setup(self.state)
+        self.boundary.wrap(self.state, self.state.pos)
         self.contact = contact
         self.forces = list(forces)
         self.integrator = integrator or PredictorCorrector()
@@ -94,13 +97,13 @@ class Simulation:
         for m in self.models:
             m.bind(self)
         self.needs = set(self.contact.needs).union(*(m.needs for m in self.forces))
-        self.tangential = "tangential" in self.needs and getattr(self.contact, "frictional", True)
+        self.tangential = "tangential" in self.needs and self.contact.frictional
         self.rolling = "rolling" in self.needs
         #: rotations decouple from translations (hydro/resistance.py): no tangential lubrication,
         #: no tangential dashpot, no friction; the 3N system is solved whenever no torque acts
         self.translational = (self.hydro.lub_code != HR.LUB_TANGENTIAL and self.contact.ct == 0.0
                               and not self.tangential and not self.rolling
-                              and 3 in getattr(self.solver, "block_sizes", (6,)))
+                              and 3 in self.solver.block_sizes)
         #: largest slip speed of the last interaction update: over every active contact (LF_DEM's
         #: step rule) and over frictional contacts only (the ``slip_rule = "frictional"`` option)
         self.max_slip = 0.0
@@ -127,6 +130,16 @@ class Simulation:
     def models(self) -> list[ForceModel]:
         """The contact model followed by the other force models, in the order they act."""
         return [self.contact, *self.forces]
+
+    @property
+    def stress_groups(self) -> tuple[str, ...]:
+        """The stress groups of samples and run files: LF_DEM's four (hydro, contact, dashpot,
+        repulsion), then the group of every other force model, in model order."""
+        out = list(GROUPS)
+        for m in self.models:
+            if m.group not in out:
+                out.append(m.group)
+        return tuple(out)
 
     # ------------------------------------------------------------------ operations ---
     def add_writer(self, writer: Any, period: float | Trigger, phase: float = 0.0) -> None:
@@ -180,7 +193,7 @@ class Simulation:
         n_old = pl.n
         pl.update_geometry(st)
         pl.active[:] = True
-        if self.tangential and getattr(self.contact, "stretch_transport", "project") == "rotate":
+        if self.tangential and self.contact.stretch_transport == "rotate":
             CK.rotate_stretch(n_old, pl.n, pl.state, pl.xt)
         t2 = _time.perf_counter()
         for m in self.models:
@@ -193,10 +206,8 @@ class Simulation:
         """Advance time, strain and the Lees–Edwards offset over a step ``dt`` (spec §2.3)."""
         st = self.state
         self.step_rate = st.rate
-        self.boundary.advance(st.time, dt, st.rate)
+        self.boundary.advance(st, dt, st.rate)
         st.time += dt
-        st.strain = self.boundary.strain
-        st.offset = self.boundary.offset
         st.dt = dt
         self._dt_sum += dt
         self._dt_count += 1
@@ -212,7 +223,7 @@ class Simulation:
         # the non-affine part of this move (for the Verlet-list bound); the last call of a step wins
         self._last_move = pos - x0
         self._last_move[:, 0] -= rate * x0[:, 2] * dt
-        self.boundary.wrap(pos)
+        self.boundary.wrap(st, pos)
         st.pos = pos
         self.hydrosystem.invalidate()
 
@@ -260,11 +271,18 @@ class Simulation:
             arrays[f"components_{k}"] = v.copy()
         scalars = {
             "strain": st.strain, "time": st.time, "offset": st.offset, "rate": st.rate, "dt": st.dt,
-            "boundary_strain": self.boundary.strain, "steps": self.steps, "max_slip": self.max_slip,
+            "steps": self.steps, "max_slip": self.max_slip,
             "max_slip_frictional": self.max_slip_frictional,
             "dt_sum": self._dt_sum, "dt_count": self._dt_count, "initialized": self._initialized,
         }
+        for role, m in self._stateful_models():
+            scalars.update({f"{role}.{k}": v for k, v in m.checkpoint_scalars().items()})
         return arrays, scalars
+
+    def _stateful_models(self) -> list[tuple[str, Any]]:
+        """(checkpoint prefix, model) of every model that may keep state of its own."""
+        return [("contact", self.contact), *((f"forces{k}", m) for k, m in enumerate(self.forces)),
+                ("integrator", self.integrator), ("boundary", self.boundary), ("solver", self.solver)]
 
     def restore_state(self, arrays: dict[str, np.ndarray], scalars: dict[str, Any]) -> None:
         """Inverse of :meth:`checkpoint_state`."""
@@ -272,7 +290,6 @@ class Simulation:
         st.pos = np.array(arrays["positions"], dtype=float)
         st.strain, st.time, st.offset = scalars["strain"], scalars["time"], scalars["offset"]
         st.rate, st.dt = scalars["rate"], scalars["dt"]
-        self.boundary.strain, self.boundary.offset = scalars["boundary_strain"], scalars["offset"]
         self.steps, self.max_slip = int(scalars["steps"]), scalars["max_slip"]
         self.max_slip_frictional = scalars.get("max_slip_frictional", self.max_slip)
         self._dt_sum, self._dt_count = scalars["dt_sum"], int(scalars["dt_count"])
@@ -293,6 +310,10 @@ class Simulation:
         hs.components = None
         self._initialized = bool(scalars["initialized"])
         self._fired_upto = st.strain
+        for role, model in self._stateful_models():
+            own = {k[len(role) + 1:]: v for k, v in scalars.items() if k.startswith(role + ".")}
+            if own:
+                model.restore_scalars(own)
 
     # ------------------------------------------------------------------ run loop ------
     def initialize(self) -> None:
@@ -306,10 +327,20 @@ class Simulation:
         self.contact.update(self.state, self.pairs, 0.0)
         self._initialized = True
 
-    def run(self, strain: float, progress: Callable[["Simulation"], None] | None = None) -> None:
-        """Integrate to cumulative strain ``strain`` (see the module docstring for the order)."""
-        if not (math.isfinite(strain)):
-            raise ConfigError(f"end strain must be finite, got {strain!r}")
+    def run(self, strain: float | None = None, *, until: float | None = None,
+            progress: Callable[["Simulation"], None] | None = None) -> None:
+        """Advance the run by ``strain`` (a second ``run(0.1)`` shears 0.1 more, as HOOMD-blue's
+        ``run(steps)`` runs more steps), or up to the total strain ``until`` (nothing to do if
+        the run is there already). ``progress(sim)`` is called after every step. The order of
+        the work is in the module docstring."""
+        if (strain is None) == (until is None):
+            raise ConfigError("Simulation.run takes the strain to advance by, or until= the total strain, "
+                              f"exactly one of them (got strain={strain!r}, until={until!r})")
+        if strain is not None and not (isinstance(strain, (int, float)) and math.isfinite(strain) and strain >= 0):
+            raise ConfigError(f"the strain to run must be a finite number >= 0, got {strain!r}")
+        if until is not None and not (isinstance(until, (int, float)) and math.isfinite(until)):
+            raise ConfigError(f"the end strain (until=) must be a finite number, got {until!r}")
+        end = self.state.strain + strain if until is None else float(until)
         if self.last_good is None:  # the starting state, until a sample instant replaces it
             self.last_good = self.checkpoint_state()
         self.initialize()
@@ -318,15 +349,15 @@ class Simulation:
             self._fire(st.strain)
             self._fired_upto = st.strain
         ops = self.operations
-        while st.strain < strain - 1e-10:
-            nxt = ops.next_instant(st.strain, strain)
+        while st.strain < end - 1e-10:
+            nxt = ops.next_instant(st.strain, end)
             self.integrator.step(self, nxt - st.strain)
             self.steps += 1
             # outputs fire once per instant, even if the strain (stress control) runs back and forth
             due = abs(st.strain - nxt) < 1e-8 and nxt > self._fired_upto + 1e-10
             if due:
                 # snap the strain to the output instant (LF_DEM hits it within 1e-8)
-                st.strain = self.boundary.strain = nxt
+                st.strain = nxt
             health.check_step(self)
             if due:
                 self._fired_upto = nxt

@@ -1,4 +1,5 @@
-"""The HDF5 output operation: converts engine samples to output units and hands them to
+"""The HDF5 output operation: hands the output-unit view of engine samples
+(:attr:`Sample.output <shearnet.engine.sampling.Sample.output>`) to
 :class:`~shearnet.io.hdf5.RunWriter` (layout: docs/format.md).
 
 Unit conversions follow LF_DEM (spec §1.4): stresses and stresslets × 6π γ̇_tilde,
@@ -16,23 +17,13 @@ from .sample import FrameSample, RheologySample
 if TYPE_CHECKING:  # pragma: no cover
     from ..engine import Sample, Simulation
 
-GROUPS = ("hydro", "contact", "dashpot", "repulsion")
-
-
 def rheology_record(sim: "Simulation", smp: "Sample") -> RheologySample:
-    u = sim.units
-    sf = u.stress_factor
-    d = smp.derived
+    o = smp.output
     diag = sim.diagnostics()
     return RheologySample(
-        strain=smp.strain,
-        time=smp.time / u.force_factor,
-        shear_rate=smp.rate * u.force_factor,
-        viscosity=d["viscosity"],
-        stress=smp.stress["total"] * sf,
-        group_stress={g: smp.stress[g] * sf for g in GROUPS if g in smp.stress},
-        N1=d["N1"], N2=d["N2"],
-        pressure=d["pressure"] * sf, pressure_contact=d["pressure_contact"] * sf,
+        strain=o.strain, time=o.time, shear_rate=o.shear_rate, viscosity=o.viscosity,
+        stress=o.stress["total"], group_stress={g: o.stress[g] for g in sim.stress_groups},
+        N1=o.N1, N2=o.N2, pressure=o.pressure, pressure_contact=o.pressure_contact,
         min_gap=diag["min_gap"], max_tangential_stretch=diag["max_tangential_stretch"],
         contacts_per_particle=diag["contacts_per_particle"],
         frictional_contacts_per_particle=diag["frictional_contacts_per_particle"],
@@ -41,17 +32,17 @@ def rheology_record(sim: "Simulation", smp: "Sample") -> RheologySample:
 
 
 def frame_record(sim: "Simulation", smp: "Sample", particle_stress: bool = True) -> FrameSample:
-    u = sim.units
+    o = smp.output
     pl = sim.pairs
     c = pl.state > 0
     ps: dict[str, np.ndarray] = {}
-    if particle_stress and smp.particle_stress is not None:
-        ps = {g: v * u.stress_factor for g, v in smp.particle_stress.items() if g in GROUPS or g == "total"}
+    if particle_stress and o.particle_stress is not None:
+        ps = {g: o.particle_stress[g] for g in ("total", *sim.stress_groups)}
     return FrameSample(
-        strain=smp.strain, time=smp.time / u.force_factor, shear_rate=smp.rate * u.force_factor,
+        strain=o.strain, time=o.time, shear_rate=o.shear_rate,
         le_offset=sim.state.offset, positions=sim.state.pos.copy(), particle_stress=ps,
         pairs=np.stack([pl.i[c], pl.j[c]], axis=1).astype(np.int32),
-        state=pl.state[c].astype(np.int8), normal_force=pl.fn[c] * u.force_factor,
+        state=pl.state[c].astype(np.int8), normal_force=pl.fn[c] * sim.units.force_factor,
     )
 
 
@@ -71,7 +62,7 @@ class HDF5Output:
         self.writer = RunWriter(
             path, config=config, radius=sim.state.radius, box=sim.state.box, phi=sim.state.phi,
             force_unit=sim.units.scale, rate_in_force_units=sim.units.rate, overwrite=overwrite,
-            resume=resume, stress_groups=GROUPS, compression=compression or None,
+            resume=resume, stress_groups=sim.stress_groups, compression=compression or None,
             flush_interval=flush_interval, must_match=must_match,
         )
 

@@ -9,7 +9,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-#: Stress groups of the bulk stress and of the per-particle stresslets (spec §8.1).
+#: LF_DEM's stress groups of the bulk stress and of the per-particle stresslets (spec §8.1);
+#: a run file has these and one per further force-model group (``Simulation.stress_groups``).
 DEFAULT_STRESS_GROUPS: tuple[str, ...] = ("hydro", "contact", "dashpot", "repulsion")
 
 #: LF_DEM's contact state codes, as stored in ``/frames/contacts/state``.

@@ -1,9 +1,10 @@
-"""Contact force models: frictionless, Coulomb and critical-load contacts (spec §5).
+"""The built-in contact models: frictionless, Coulomb and critical-load contacts (spec §5).
 
-All three share one set of numba kernels (:mod:`.kernels`); they differ in the friction
-law code and in what the engine must compute for them (``needs``): a frictionless
-contact needs no slip velocities, no tangential stretch history and no rotational
-coupling through friction.
+All are LF_DEM's linear springs with a dashpot (:class:`SpringContact`) on the
+:class:`~shearnet.interfaces.ContactModel` template, whose update and forces run the numba
+kernels of :mod:`shearnet.contact.kernels`; they differ in the friction bound and in what the
+engine must compute for them (``needs``): a frictionless contact needs no slip velocities, no
+tangential stretch history and no rotational coupling through friction.
 """
 from __future__ import annotations
 
@@ -12,10 +13,10 @@ from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
-from ..errors import ConfigError
-from ..interfaces import ForceModel, PairForces
-from ..units import parse_quantity
 from ..contact import kernels as K
+from ..errors import ConfigError
+from ..interfaces import ContactModel, FrictionBound, PairForces
+from ..units import parse_quantity
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..engine.simulation import Simulation
@@ -27,7 +28,7 @@ def _positive(name: str, value: float) -> float:
     return value
 
 
-class ContactModel(ForceModel):
+class SpringContact(ContactModel):
     """Linear normal and tangential springs with a dashpot (spec §5.1–§5.2, §4.7).
 
     Parameters are in the run's force units unless a suffix says otherwise
@@ -35,9 +36,6 @@ class ContactModel(ForceModel):
     Relaxation times ≤ 0 mean "use the lubrication value at contact" (c_n = 1/δ).
     """
 
-    group: ClassVar[str] = "contact"
-    law: ClassVar[int] = K.LAW_NONE
-    needs: ClassVar[frozenset[str]] = frozenset({"contacts", "dashpot"})
     param_names: ClassVar[tuple[str, ...]] = (
         "kn", "kt", "contact_relaxation_time", "contact_relaxation_time_tan", "stretch_transport",
     )
@@ -48,7 +46,6 @@ class ContactModel(ForceModel):
                  stretch_transport: str = "project") -> None:
         if stretch_transport not in ("project", "rotate"):
             raise ConfigError(f"stretch_transport must be 'project' (LF_DEM) or 'rotate', got {stretch_transport!r}")
-        #: how ξ_t follows the contact normal: LF_DEM projects it, "rotate" keeps its length
         self.stretch_transport = stretch_transport
         self.kn = kn
         self.kt = kt
@@ -60,17 +57,9 @@ class ContactModel(ForceModel):
         parse_quantity(contact_relaxation_time_tan, "contact_relaxation_time_tan")
         # internal values, set by bind()
         self.kn_i = self.kt_i = self.cn = self.ct = 0.0
-        self.fcl_i = 0.0
-
-    @property
-    def frictional(self) -> bool:
-        """False when the law can never produce a tangential force (μ = 0): the engine then
-        skips slip velocities, stretch history and tangential springs altogether."""
-        return self.law_code != K.LAW_NONE
-
-    @property
-    def law_code(self) -> int:
-        return K.LAW_NONE if getattr(self, "mu", 1.0) == 0 else self.law
+        #: dashpot relaxation times in internal units (None: the dashpot does not follow k)
+        self.tau_n: float | None = None
+        self.tau_t: float | None = None
 
     def bind(self, sim: "Simulation") -> None:
         u = sim.units
@@ -82,8 +71,10 @@ class ContactModel(ForceModel):
         tt_v, tt_s = parse_quantity(self.contact_relaxation_time_tan, "contact_relaxation_time_tan")
         hp = sim.hydro
         delta = hp.delta
+        self.tau_n = self.tau_t = None
         if tn_v > 0:
-            self.cn = 4.0 * self.kn_i * u.time(tn_v, tn_s)
+            self.tau_n = u.time(tn_v, tn_s)
+            self.cn = 4.0 * self.kn_i * self.tau_n
         else:
             if hp.lubrication == "none":
                 raise ConfigError("contact_relaxation_time <= 0 takes the dashpot from the lubrication, "
@@ -95,49 +86,42 @@ class ContactModel(ForceModel):
             if hp.lubrication != "none":
                 raise ConfigError("contact_relaxation_time_tan > 0 is only allowed without lubrication "
                                   "(LF_DEM rule); set it <= 0 to use ln(1/δ)")
-            self.ct = 6.0 * self.kt_i * u.time(tt_v, tt_s)
+            self.tau_t = u.time(tt_v, tt_s)
+            self.ct = 6.0 * self.kt_i * self.tau_t
         else:
             self.ct = math.log(1.0 / delta) if delta < 1 else 0.0
 
-    # the friction-law parameters of subclasses
-    def _law_args(self) -> tuple[float, float, float, int]:
-        return 0.0, 0.0, 0.0, K.BOUND_SHIFTED
+    def normal_force(self, state, pairs) -> np.ndarray:
+        """The linear spring f_n = k_n ā² |ξ| (spec §5.1), a numba kernel."""
+        fn = np.empty(len(pairs))
+        K.linear_normal_force(pairs.i, pairs.j, pairs.xi, state.radius, self.kn_i, fn)
+        return fn
 
-    def update(self, state, pairs, dt: float = 0.0, subset: np.ndarray | None = None) -> None:
-        """Contact on/off, projection and friction law on the current geometry (spec §5.3–§5.4)."""
-        mu_s, mu_d, fcl, bound = self._law_args()
-        if subset is None:
-            K.friction_law(pairs.i, pairs.j, pairs.n, pairs.xi, pairs.state, state.radius, pairs.xt,
-                           pairs.fn, self.kn_i, self.kt_i, mu_s, mu_d, fcl, self.law_code, bound)
-            return
-        st, xt, fn = pairs.state[subset], pairs.xt[subset], pairs.fn[subset]
-        K.friction_law(pairs.i[subset], pairs.j[subset], pairs.n[subset], pairs.xi[subset], st,
-                       state.radius, xt, fn, self.kn_i, self.kt_i, mu_s, mu_d, fcl, self.law_code, bound)
-        pairs.state[subset], pairs.xt[subset], pairs.fn[subset] = st, xt, fn
-
-    def forces(self, state, pairs) -> PairForces:
-        f, ti, tj = K.spring_forces(pairs.i, pairs.j, pairs.n, pairs.xi, pairs.state, state.radius,
-                                    pairs.xt, self.kn_i, self.kt_i)
-        ai, aj = state.radius[pairs.i], state.radius[pairs.j]
-        return PairForces(f, ti, tj, ai / (ai + aj))
+    def stiffness_changed(self) -> None:
+        """A dashpot given by a relaxation time follows the stiffness (c_n = 4 k_n τ,
+        c_t = 6 k_t τ_t); one taken from the lubrication (1/δ, ln 1/δ) does not. A ``kt``
+        given relative to kn (``"0.5kn"``) does not follow a later ``set_stiffness(kn=…)``."""
+        if self.tau_n is not None:
+            self.cn = 4.0 * self.kn_i * self.tau_n
+        if self.tau_t is not None:
+            self.ct = 6.0 * self.kt_i * self.tau_t
 
 
-class FrictionlessContact(ContactModel):
+class FrictionlessContact(SpringContact):
     """μ = 0: normal spring and dashpot only; every contact is in state 1."""
 
     name = "frictionless"
 
 
-class CoulombContact(ContactModel):
+class CoulombContact(SpringContact):
     """Coulomb friction |F_t| ≤ μ f_n with static/dynamic μ (LF_DEM friction_model 1),
     optionally with rolling resistance |F_r| ≤ μ_r f_n (spec §5.5; ``mu_rolling > 0``,
     ``kr > 0``). μ = 0 is a frictionless contact; use ``"frictionless"`` to skip the
     tangential machinery entirely."""
 
     name = "coulomb"
-    law = K.LAW_COULOMB
     needs = frozenset({"contacts", "dashpot", "tangential"})
-    param_names = ContactModel.param_names + ("mu", "mu_dynamic", "mu_rolling", "kr")
+    param_names = SpringContact.param_names + ("mu", "mu_dynamic", "mu_rolling", "kr")
 
     def __init__(self, mu: float = 1.0, mu_dynamic: float = -1.0, mu_rolling: float = 0.0,
                  kr: float | str = "0.5kn", **kw) -> None:
@@ -156,11 +140,20 @@ class CoulombContact(ContactModel):
         if self.mu_rolling > 0:
             self.needs = self.needs | {"rolling"}
 
+    @property
+    def frictional(self) -> bool:
+        return self.mu != 0
+
     def bind(self, sim) -> None:
         super().bind(sim)
         if self.mu_rolling > 0:
             v, s = parse_quantity(self.kr, "kr")
             self.kr_i = _positive("kr", v * self.kn_i if s == "kn" else sim.units.force(v, s))
+
+    def friction_bound(self, state, pairs, fn) -> FrictionBound:
+        if self.mu == 0:
+            return FrictionBound.none()
+        return FrictionBound.coulomb(self.mu, self.mu if self.mu_dynamic < 0 else self.mu_dynamic)
 
     def update(self, state, pairs, dt: float = 0.0, subset=None) -> None:
         super().update(state, pairs, dt, subset)
@@ -174,12 +167,8 @@ class CoulombContact(ContactModel):
                                   pf.torque_i, pf.torque_j)
         return pf
 
-    def _law_args(self):
-        mud = self.mu if self.mu_dynamic < 0 else self.mu_dynamic
-        return self.mu, mud, 0.0, K.BOUND_SHIFTED
 
-
-class CriticalLoadContact(ContactModel):
+class CriticalLoadContact(SpringContact):
     """Critical-load model: frictionless below F_CL, Coulomb above (spec §5.4).
 
     ``clm_bound = "shifted"`` (LF_DEM) bounds |F_t| by μ(f_n − F_CL); ``"plain"`` by μ f_n.
@@ -187,9 +176,8 @@ class CriticalLoadContact(ContactModel):
     """
 
     name = "critical_load"
-    law = K.LAW_CRITICAL_LOAD
     needs = frozenset({"contacts", "dashpot", "tangential"})
-    param_names = ContactModel.param_names + ("mu", "critical_load", "clm_bound")
+    param_names = SpringContact.param_names + ("mu", "critical_load", "clm_bound")
 
     def __init__(self, mu: float = 1.0, critical_load: float | str = "1cl", clm_bound: str = "shifted", **kw) -> None:
         super().__init__(**kw)
@@ -201,18 +189,16 @@ class CriticalLoadContact(ContactModel):
         self.critical_load = critical_load
         self.clm_bound = clm_bound
         parse_quantity(critical_load, "critical_load")
+        self.fcl_i = 0.0  # F_CL in internal units, set by bind()
+
+    @property
+    def frictional(self) -> bool:
+        return self.mu != 0
 
     def bind(self, sim) -> None:
         super().bind(sim)
         v, s = parse_quantity(self.critical_load, "critical_load")
         self.fcl_i = _positive("critical_load", sim.units.force(v, s or "cl"))
 
-    @property
-    def law_code(self) -> int:
-        if self.mu == 0:
-            return K.LAW_NONE
-        return K.LAW_CRITICAL_LOAD_INF if math.isinf(self.mu) else K.LAW_CRITICAL_LOAD
-
-    def _law_args(self):
-        bound = K.BOUND_SHIFTED if self.clm_bound == "shifted" else K.BOUND_PLAIN
-        return self.mu, self.mu, self.fcl_i, bound
+    def friction_bound(self, state, pairs, fn) -> FrictionBound:
+        return FrictionBound.critical_load(self.mu, self.fcl_i, shifted=self.clm_bound == "shifted")

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 
 from ..errors import ConfigError
-from ..interfaces import Integrator
+from ..interfaces import Integrator, time_step_cap
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..engine.simulation import Simulation
@@ -47,7 +47,7 @@ class _Stepper(Integrator):
     def choose_dt(self, sim: "Simulation", vel: np.ndarray, strain_cap: float) -> float:
         rate = sim.state.rate
         # under stress control the rate can be ≤ 0 for a while: then no output instant is ahead
-        dt_cap = strain_cap / rate if rate > 0 else math.inf
+        dt_cap = time_step_cap(strain_cap, rate)
         rate = abs(rate)
         if self.fixed_dt:
             dt = self.dt

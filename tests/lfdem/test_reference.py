@@ -122,7 +122,7 @@ def clm_run():
     sim.add_writer(rec, 0.01)
     sim.run(0.05)
     at005 = sim.diagnostics()
-    sim.run(0.3)
+    sim.run(until=0.3)
     return sim, rec.rows, at005
 
 

@@ -39,7 +39,7 @@ def toml_for(kind: str, name: str, obj) -> str:
     base = '[system]\nN = 24\nphi = 0.5\nseed = 3\n[run]\nstrain = 0.004\nsample_interval = 0.002\n' \
            'frame_interval = 0.002\ncheckpoint_interval = 0.004\n'
     if kind == "force_model":
-        from shearnet.models.contact import ContactModel
+        from shearnet.interfaces import ContactModel
 
         if issubclass(obj, ContactModel):
             return base + f'[contact]\nmodel = "{name}"\n'

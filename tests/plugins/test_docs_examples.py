@@ -1,5 +1,6 @@
 """docs/plugins.md stays true: every code block marked ``<!-- file: PATH -->`` is that file
-verbatim, the user-subclassing example runs, and blocks marked ``<!-- run -->`` execute."""
+verbatim, the user-subclassing example runs, and the blocks marked ``<!-- run -->`` execute (in
+order, in one namespace: one example per interface, writer, analyser and trigger)."""
 from __future__ import annotations
 
 import re
@@ -40,8 +41,13 @@ def test_user_subclass_example_runs(capsys):
 
 
 @pytest.mark.entry_points
-@pytest.mark.parametrize("code", [c for _, c in blocks("run")])
-def test_docs_snippets_run(code, monkeypatch):
+def test_docs_snippets_run(monkeypatch):
+    """The ``<!-- run -->`` blocks run in order in one namespace, as a reader would paste them
+    (the first defines the shared scene)."""
     monkeypatch.syspath_prepend(str(ROOT / "examples"))
     monkeypatch.delitem(sys.modules, "user_subclass", raising=False)
-    exec(compile(code, str(DOC), "exec"), {"__name__": "docs_snippet"})
+    codes = [c for _, c in blocks("run")]
+    assert len(codes) >= 8
+    ns = {"__name__": "docs_snippet"}
+    for k, code in enumerate(codes):
+        exec(compile(code, f"{DOC} (run block {k + 1})", "exec"), ns)

@@ -18,8 +18,6 @@ import numpy as np
 import pytest
 
 from shearnet.models.contact import CoulombContact, CriticalLoadContact, FrictionlessContact
-from shearnet.packing import random_packing
-from shearnet.engine import Simulation
 from shearnet.units import Units
 
 KN, KT = "10000cl", "5000cl"
@@ -31,10 +29,9 @@ def contact(mu: float):
     return CriticalLoadContact(mu=mu, kn=KN, kt=KT, contact_relaxation_time=-1)
 
 
-def viscosity(mu: float, rate: float, strain: float = 0.3, window: tuple[float, float] = (0.2, 0.3), n: int = 100,
-              check=None) -> float:
-    pk = random_packing(n, 0.56, 1)
-    sim = Simulation(pk.positions, pk.radii, pk.box, contact=contact(mu), units=Units("cl", rate))
+def viscosity(make, mu: float, rate: float, strain: float = 0.3, window: tuple[float, float] = (0.2, 0.3),
+              n: int = 100, check=None) -> float:
+    sim = make(n=n, phi=0.56, seed=1, contact=contact(mu), units=Units("cl", rate))
     eta: list[tuple[float, float]] = []
 
     class Recorder:
@@ -49,8 +46,8 @@ def viscosity(mu: float, rate: float, strain: float = 0.3, window: tuple[float, 
 
 
 @pytest.fixture(scope="module")
-def two_rates():
-    return {(mu, r): viscosity(mu, r) for mu in (0.0, 1.0) for r in (0.01, 0.2)}
+def two_rates(simulation_factory):
+    return {(mu, r): viscosity(simulation_factory, mu, r) for mu in (0.0, 1.0) for r in (0.01, 0.2)}
 
 
 def test_frictionless_shows_no_discontinuous_thickening(two_rates):
@@ -68,10 +65,10 @@ def test_frictional_critical_load_thickens_by_more_than_five(two_rates):
 
 
 @pytest.mark.slow
-def test_rate_sweep_mu0_flat_mu1_jumps():
+def test_rate_sweep_mu0_flat_mu1_jumps(simulation_factory):
     rates = (0.01, 0.02, 0.05, 0.1, 0.2)
-    eta0 = [viscosity(0.0, r, strain=0.5, window=(0.3, 0.5)) for r in rates]
-    eta1 = [viscosity(1.0, r, strain=0.5, window=(0.3, 0.5)) for r in rates]
+    eta0 = [viscosity(simulation_factory, 0.0, r, strain=0.5, window=(0.3, 0.5)) for r in rates]
+    eta1 = [viscosity(simulation_factory, 1.0, r, strain=0.5, window=(0.3, 0.5)) for r in rates]
     print("rates", rates, "\nmu=0", np.round(eta0, 1), "\nmu=1", np.round(eta1, 1))
     assert max(eta0) / min(eta0) < 2.0
     assert max(eta1) / min(eta1) > 5.0
@@ -79,12 +76,11 @@ def test_rate_sweep_mu0_flat_mu1_jumps():
 
 
 @pytest.mark.parametrize("model", ["critical_load", "coulomb"])
-def test_mu_infinity_gives_no_sliding_contacts(model):
+def test_mu_infinity_gives_no_sliding_contacts(model, simulation_factory):
     """μ = ∞ (CLM and Coulomb): contacts stick (state 2) or are below F_CL, never slide (state 3)."""
-    pk = random_packing(60, 0.56, 1)
     c = (CriticalLoadContact(mu=math.inf, kn=KN, kt=KT, contact_relaxation_time=-1) if model == "critical_load"
          else CoulombContact(mu=math.inf, kn=KN, kt=KT, contact_relaxation_time=-1))
-    sim = Simulation(pk.positions, pk.radii, pk.box, contact=c, units=Units("cl", 0.2))
+    sim = simulation_factory(n=60, phi=0.56, seed=1, contact=c, units=Units("cl", 0.2))
     seen = {"sticking": 0, "sliding": 0}
 
     def check(sim):

@@ -1,20 +1,21 @@
-"""shearnet-adaptive: error control against a fine reference, identity with the engine's
-predictor–corrector at a fixed step, rejection, TOML config."""
+"""shearnet-adaptive: error control against a fine reference (rate and stress control), identity
+with the engine's predictor–corrector at a fixed step, rejection, step counts under stress
+control, bit-identical resume from a checkpoint, TOML config."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
+import shearnet_adaptive  # not importorskip: a dev environment without the plugin must fail here
 
 from shearnet.config import build_simulation, default_config, merge
-from shearnet.models.contact import CriticalLoadContact
+from shearnet.engine import Simulation
 from shearnet.errors import ConfigError
+from shearnet.models.contact import CriticalLoadContact
 from shearnet.models.integrators import PredictorCorrector
 from shearnet.packing import random_packing
 from shearnet.plugins import Registry
-from shearnet.engine import Simulation
 from shearnet.units import Units
 
-shearnet_adaptive = pytest.importorskip("shearnet_adaptive")
 AdaptiveHeun = shearnet_adaptive.AdaptiveHeun
 
 
@@ -23,9 +24,17 @@ def packing():
     return random_packing(40, 0.55, 3)
 
 
-def make(pk, integrator):
-    return Simulation(pk.positions, pk.radii, pk.box, integrator=integrator, units=Units("cl", 0.5),
+def make(pk, integrator, control="rate"):
+    units = Units("cl", 0.5) if control == "rate" else Units("cl", 0.5, control="stress", stress=1.0)
+    return Simulation(pk.positions, pk.radii, pk.box, integrator=integrator, units=units,
                       contact=CriticalLoadContact(mu=1.0, kn="2000cl", kt="1000cl"))
+
+
+class Clock:
+    """A writer on the 0.01 strain clock (the step that reaches an output lands on it)."""
+
+    def write(self, sim, smp) -> None:
+        pass
 
 
 def pos_diff(a, b):
@@ -52,6 +61,57 @@ def test_global_error_follows_the_tolerance(packing, reference):
         assert errs[tol] < 10 * tol
         assert integ.accepted == sim.steps and integ.last_error <= tol
     assert errs[1e-5] < 0.1 * errs[1e-3], errs
+
+
+def test_stress_control_steps_are_strains_not_times(packing):
+    """Under stress control (γ̇ ≈ 0.06 here) the cap and the step sizes are strains: as many
+    steps as under rate control and within 2× of predictor–corrector (it took 438 steps
+    against predictor–corrector's 22 when the cap was read as a time)."""
+    steps = {}
+    for name, integ in (("pc", PredictorCorrector()), ("adaptive", AdaptiveHeun(tol=1e-4))):
+        sim = make(packing, integ, "stress")
+        sim.add_writer(Clock(), 0.01)
+        sim.run(0.02)
+        assert sim.state.strain == pytest.approx(0.02, abs=1e-12)
+        assert 0.03 < sim.state.rate < 0.1
+        steps[name] = sim.steps
+    assert steps["adaptive"] <= 2 * steps["pc"], steps
+    rate = make(packing, AdaptiveHeun(tol=1e-4))
+    rate.add_writer(Clock(), 0.01)
+    rate.run(0.02)
+    assert steps["adaptive"] == rate.steps, (steps, rate.steps)
+
+
+def test_stress_control_error_follows_the_tolerance(packing):
+    ref = make(packing, PredictorCorrector(fixed_dt=True, dt=2e-5), "stress")
+    ref.run(0.01)
+    for tol in (1e-3, 1e-5):
+        sim = make(packing, AdaptiveHeun(tol=tol), "stress")
+        sim.run(0.01)
+        assert pos_diff(sim, ref) < 10 * tol
+        assert sim.state.rate == pytest.approx(ref.state.rate, rel=100 * tol)
+
+
+def test_resume_from_a_checkpoint_is_bit_identical(packing):
+    """The proposed next step (dt_next) travels in the checkpoint: a fresh integrator restored
+    from it takes exactly the steps of the uninterrupted run."""
+    straight = make(packing, AdaptiveHeun(tol=1e-5), "stress")
+    straight.add_writer(Clock(), 0.01)
+    straight.run(0.02)
+    first = make(packing, AdaptiveHeun(tol=1e-5), "stress")
+    first.add_writer(Clock(), 0.01)
+    first.run(0.01)
+    arrays, scalars = first.checkpoint_state()
+    assert scalars["integrator.dt_next"] == first.integrator.dt_next != AdaptiveHeun().dt_next
+    resumed = make(packing, AdaptiveHeun(tol=1e-5), "stress")
+    resumed.add_writer(Clock(), 0.01)
+    resumed.restore_state(arrays, scalars)
+    assert resumed.integrator.dt_next == first.integrator.dt_next
+    resumed.run(until=0.02)
+    assert resumed.steps == straight.steps
+    assert resumed.state.pos.tobytes() == straight.state.pos.tobytes()
+    assert resumed.pairs.xt.tobytes() == straight.pairs.xt.tobytes()
+    assert resumed.state.rate == straight.state.rate
 
 
 def test_fixed_step_is_the_engine_predictor_corrector(packing):

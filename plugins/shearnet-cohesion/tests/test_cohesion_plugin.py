@@ -1,20 +1,23 @@
 """shearnet-cohesion: force law against its analytic form, central forces, config, a short run."""
 from __future__ import annotations
 
+import json
 import pickle
 
+import h5py
 import numpy as np
 import pytest
+import shearnet_cohesion  # not importorskip: a dev environment without the plugin must fail here
 
 from shearnet.config import build_simulation, default_config, merge
-from shearnet.models.contact import FrictionlessContact
-from shearnet.errors import ConfigError
-from shearnet.packing import random_packing
-from shearnet.plugins import Registry
 from shearnet.engine import Simulation
+from shearnet.errors import ConfigError
+from shearnet.models.contact import FrictionlessContact
+from shearnet.packing import random_packing
+from shearnet.plugins import Registry, use_registry
+from shearnet.runner import run_config
 from shearnet.units import Units
 
-shearnet_cohesion = pytest.importorskip("shearnet_cohesion")
 Cohesion = shearnet_cohesion.Cohesion
 
 
@@ -77,14 +80,21 @@ def test_momentum_and_angular_momentum_conserved():
     np.testing.assert_allclose(np.cross(pl.d, pf.force), 0.0, atol=1e-12)
 
 
-def test_short_sheared_run_with_cohesion_from_toml_config():
+def cohesion_scene(**run):
+    """A registry with the plugin and a 40-particle frictionless config with cohesion."""
     reg = Registry(load_entry_points=False)
     reg.register_plugin(shearnet_cohesion, source="shearnet-cohesion")
     cfg = merge(default_config(), {
         "system": {"N": 40, "phi": 0.5, "seed": 2}, "flow": {"rate": 1.0, "unit": "h"},
         "contact": {"model": "frictionless", "kn": "2000h"},
         "forces": [{"model": "cohesion", "amplitude": "0.5h", "range": 0.05}],
+        "run": run,
     })
+    return reg, cfg
+
+
+def test_short_sheared_run_with_cohesion_from_toml_config():
+    reg, cfg = cohesion_scene()
     sim = build_simulation(cfg, registry=reg)
     assert isinstance(sim.forces[0], Cohesion) and sim.forces[0].params() == {"amplitude": "0.5h", "range": 0.05}
     sim.run(0.05)
@@ -93,6 +103,29 @@ def test_short_sheared_run_with_cohesion_from_toml_config():
     assert np.isfinite(s).all() and np.any(s != 0)
     # attraction puts the suspension under tension: negative cohesive pressure
     assert -(s[0] + s[4] + s[5]) / 3.0 < 0
+
+
+def test_cohesion_stress_group_reaches_the_run_file(tmp_path):
+    """The plugin's group is a stress group of the file: /rheology/stress_cohesion,
+    /frames/particle_stress_cohesion and the stress_groups attribute, in output units, and the
+    groups still add up to the total."""
+    reg, cfg = cohesion_scene(strain=0.02, sample_interval=0.01, frame_interval=0.01)
+    out = tmp_path / "cohesion.h5"
+    with use_registry(reg):
+        run_config(cfg, out)
+    with h5py.File(out, "r") as f:
+        groups = json.loads(f.attrs["stress_groups"])
+        assert groups == ["hydro", "contact", "dashpot", "repulsion", "cohesion"]
+        rh, fr = f["rheology"], f["frames"]
+        coh = rh["stress_cohesion"][()]
+        assert coh.shape == (3, 6) and np.all(coh[1:, 0] != 0)
+        total = sum(rh[f"stress_{g}"][()] for g in groups)
+        np.testing.assert_allclose(total, rh["stress"][()], rtol=1e-12, atol=1e-12)
+        ps = fr["particle_stress_cohesion"][()]
+        assert ps.shape == (3, 40, 6)
+        # the bulk stress is the volume average of the stresslets: Σ_i S_i / V
+        vol = float(np.prod(f.attrs["box"]))
+        np.testing.assert_allclose(ps.sum(axis=1) / vol, coh, rtol=1e-10, atol=1e-14)
 
 
 def test_validation_and_pickle():

@@ -8,15 +8,13 @@ changes (:meth:`HydroSystem.invalidate`) and warm-start the next solve.
 """
 from __future__ import annotations
 
-import math
 import time as _time
-from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..contact import kernels as CK
-from ..errors import ConfigError, InstabilityError
+from ..errors import InstabilityError
 from ..hydro import resistance as HR
 from ..interfaces import PairForces
 from ..stress import ROT_YH, ROT_YM
@@ -28,50 +26,6 @@ if TYPE_CHECKING:  # pragma: no cover
 LUB_CODES = {"none": HR.LUB_NONE, "normal": HR.LUB_NORMAL, "tangential": HR.LUB_TANGENTIAL}
 
 
-@dataclass
-class HydroParams:
-    """Hydrodynamic model (spec §4): lubrication model, δ, cut-off, Stokes drag."""
-
-    lubrication: str = "tangential"
-    delta: float = 1e-3
-    lub_max_gap: float = 0.5
-    sd_coeff: float = 1.0
-    interaction_range: float = -1.0
-    #: LF_DEM quirk switches (spec §13): "YM" reproduces LF_DEM, "YH" is textbook
-    rotational_stresslet: str = "YM"
-    #: add the one-body Einstein stresslet (10/9) a³ Ê (off in LF_DEM)
-    einstein_stresslet: bool = False
-    #: remove the trace of the lubrication stresslets (LF_DEM keeps it, spec §4.6 item 2)
-    traceless_stresslet: bool = False
-    #: torques of the dashpot's affine forcing: "lever" (LF_DEM's contact-point rule) or
-    #: "block" (the block product, consistent with the matrix), spec §4.7
-    dashpot_torque: str = "lever"
-
-    def __post_init__(self) -> None:
-        if self.lubrication not in LUB_CODES:
-            raise ConfigError(f"lubrication must be one of {', '.join(LUB_CODES)}, got {self.lubrication!r}")
-        for k in ("delta", "lub_max_gap"):
-            v = getattr(self, k)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ConfigError(f"{k} must be a positive number, got {v!r}")
-        if not (isinstance(self.sd_coeff, (int, float)) and self.sd_coeff > 0 and math.isfinite(self.sd_coeff)):
-            raise ConfigError(f"sd_coeff must be > 0 (Stokes drag keeps R positive definite), got {self.sd_coeff!r}")
-        if self.lubrication == "tangential" and self.lub_max_gap >= 1:
-            raise ConfigError("lub_max_gap must be < 1 with tangential lubrication (the log terms change sign)")
-        if self.rotational_stresslet not in ("YM", "YH"):
-            raise ConfigError(f"rotational_stresslet must be 'YM' (LF_DEM) or 'YH', got {self.rotational_stresslet!r}")
-        if self.dashpot_torque not in ("lever", "block"):
-            raise ConfigError(f"dashpot_torque must be 'lever' (LF_DEM) or 'block', got {self.dashpot_torque!r}")
-
-    @property
-    def lub_code(self) -> int:
-        return LUB_CODES[self.lubrication]
-
-    @property
-    def rot_code(self) -> int:
-        return ROT_YM if self.rotational_stresslet == "YM" else ROT_YH
-
-
 class HydroSystem:
     """R, F and u of the simulation's current configuration (spec §4.7–§4.9, §7.5)."""
 
@@ -79,7 +33,9 @@ class HydroSystem:
         #: the simulation whose state, pairs, models, parameters (``sim.hydro``) and solver
         #: (``sim.solver``) this system reads
         self.sim = sim
-        self.lub = sim.hydro.lub_code
+        self.lub = LUB_CODES[sim.hydro.lubrication]
+        #: the rotational stresslet convention (spec §13)
+        self.rot = ROT_YM if sim.hydro.rotational_stresslet == "YM" else ROT_YH
         #: pair kinds of the last assembly (HR.KIND_*), read by the stresslets of that instant
         self.kind = np.zeros(0, np.int8)
         #: forces of every force model at the last right-hand side, by ``id(model)``

@@ -36,9 +36,10 @@ from ..hydro.solver import CGSolver
 from ..interfaces import Boundary, ContactModel, ForceModel, Integrator, LinearSolver
 from ..models.boundaries import LeesEdwards
 from ..models.integrators import PredictorCorrector
+from ..schema import HydroParams, RunParams
 from ..units import Units
 from . import health
-from .hydrosystem import HydroParams, HydroSystem
+from .hydrosystem import HydroSystem
 from .operations import Operation, Operations
 from .sampling import GROUPS, Sample, measure
 from .state import PAIR_ARRAYS, PairList, State
@@ -61,10 +62,9 @@ class Simulation:
         boundary: Boundary | None = None,
         hydro: HydroParams | None = None,
         units: Units | None = None,
+        run: RunParams | None = None,
         strain: float = 0.0,
         le_offset: float = 0.0,
-        max_overlap: float = 0.1,
-        neighbour_skin: float = 0.3,
     ) -> None:
         pos = np.array(positions, dtype=float, copy=True)
         rad = np.array(radius, dtype=float, copy=True)
@@ -75,13 +75,12 @@ class Simulation:
             raise ConfigError(f"need at least N = 2 particles, got {pos.shape[0]}")
         if not np.isfinite(pos).all() or not np.isfinite(rad).all() or (rad <= 0).any():
             raise ConfigError("positions must be finite and radii positive")
-        if not (max_overlap > 0):
-            raise ConfigError(f"max_overlap must be > 0 (a fraction of the radius), got {max_overlap!r}")
         if not isinstance(contact, ContactModel):
             raise ConfigError(f"the contact model must be a ContactModel (springs, dashpot, friction bound), got "
                               f"{type(contact).__name__}; pass other force models in forces=[...]")
         self.units = units or Units()
         self.hydro = hydro or HydroParams()
+        run = run or RunParams()
         #: the one owner of positions, box, strain, Lees–Edwards offset, time, rate and dt
         self.state = State(pos=pos, radius=rad, box=boxa, strain=float(strain), offset=float(le_offset))
         self.boundary = boundary or LeesEdwards()
@@ -101,7 +100,7 @@ class Simulation:
         self.rolling = "rolling" in self.needs
         #: rotations decouple from translations (hydro/resistance.py): no tangential lubrication,
         #: no tangential dashpot, no friction; the 3N system is solved whenever no torque acts
-        self.translational = (self.hydro.lub_code != HR.LUB_TANGENTIAL and self.contact.ct == 0.0
+        self.translational = (self.hydrosystem.lub != HR.LUB_TANGENTIAL and self.contact.ct == 0.0
                               and not self.tangential and not self.rolling
                               and 3 in self.solver.block_sizes)
         #: largest slip speed of the last interaction update: over every active contact (LF_DEM's
@@ -111,14 +110,14 @@ class Simulation:
         #: the rate of this step's affine flow (LE offset, positions, slip), fixed by the predictor
         self.step_rate = self.state.rate
         #: candidate pairs within r_c + skin, refreshed only when the skin may have been crossed
-        self.neighbours = VerletList(neighbour_skin)
+        self.neighbours = VerletList(run.neighbour_skin)
         self._last_move: np.ndarray | None = None
         #: writers, analysers and checkpoint callbacks, each on its trigger
         self.operations = Operations()
         self.steps = 0
         self.timers: dict[str, float] = {k: 0.0 for k in ("search", "geometry", "contacts", "assembly", "solve", "stress", "output")}
         #: largest overlap |h| / min(a_i, a_j) tolerated before the run stops (spec §3.4)
-        self.max_overlap = float(max_overlap)
+        self.max_overlap = float(run.max_overlap)
         #: snapshot (checkpoint_state) of the last sample instant, saved if the run goes unstable
         self.last_good: tuple[dict[str, np.ndarray], dict[str, Any]] | None = None
         self._initialized = False

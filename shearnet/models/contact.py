@@ -39,6 +39,9 @@ class SpringContact(ContactModel):
     param_names: ClassVar[tuple[str, ...]] = (
         "kn", "kt", "contact_relaxation_time", "contact_relaxation_time_tan", "stretch_transport",
     )
+    #: units of the dimensional parameters (shearnet.schema.UNIT_WORDS), for docs/config.md
+    param_units: ClassVar[dict[str, str]] = {"kn": "force", "kt": "force", "contact_relaxation_time": "time",
+                                             "contact_relaxation_time_tan": "time"}
 
     def __init__(self, kn: float | str = 2000.0, kt: float | str = "0.5kn",
                  contact_relaxation_time: float | str = 1e-3,
@@ -122,6 +125,7 @@ class CoulombContact(SpringContact):
     name = "coulomb"
     needs = frozenset({"contacts", "dashpot", "tangential"})
     param_names = SpringContact.param_names + ("mu", "mu_dynamic", "mu_rolling", "kr")
+    param_units = {**SpringContact.param_units, "kr": "force"}
 
     def __init__(self, mu: float = 1.0, mu_dynamic: float = -1.0, mu_rolling: float = 0.0,
                  kr: float | str = "0.5kn", **kw) -> None:
@@ -178,6 +182,7 @@ class CriticalLoadContact(SpringContact):
     name = "critical_load"
     needs = frozenset({"contacts", "dashpot", "tangential"})
     param_names = SpringContact.param_names + ("mu", "critical_load", "clm_bound")
+    param_units = {**SpringContact.param_units, "critical_load": "force"}
 
     def __init__(self, mu: float = 1.0, critical_load: float | str = "1cl", clm_bound: str = "shifted", **kw) -> None:
         super().__init__(**kw)
@@ -198,7 +203,7 @@ class CriticalLoadContact(SpringContact):
     def bind(self, sim) -> None:
         super().bind(sim)
         v, s = parse_quantity(self.critical_load, "critical_load")
-        self.fcl_i = _positive("critical_load", sim.units.force(v, s or "cl"))
+        self.fcl_i = _positive("critical_load", sim.units.force(v, s))  # bare: the run's unit
 
     def friction_bound(self, state, pairs, fn) -> FrictionBound:
         return FrictionBound.critical_load(self.mu, self.fcl_i, shifted=self.clm_bound == "shifted")

@@ -141,6 +141,7 @@ class CoulombContact(SpringContact):
         self.kr = kr
         parse_quantity(kr, "kr")
         self.kr_i = 0.0
+        self._bound = FrictionBound.none()  # the Coulomb bound, set by bind()
         if self.mu_rolling > 0:
             self.needs = self.needs | {"rolling"}
 
@@ -150,14 +151,14 @@ class CoulombContact(SpringContact):
 
     def bind(self, sim) -> None:
         super().bind(sim)
+        self._bound = (FrictionBound.none() if self.mu == 0 else
+                       FrictionBound.coulomb(self.mu, self.mu if self.mu_dynamic < 0 else self.mu_dynamic))
         if self.mu_rolling > 0:
             v, s = parse_quantity(self.kr, "kr")
             self.kr_i = _positive("kr", v * self.kn_i if s == "kn" else sim.units.force(v, s))
 
     def friction_bound(self, state, pairs, fn) -> FrictionBound:
-        if self.mu == 0:
-            return FrictionBound.none()
-        return FrictionBound.coulomb(self.mu, self.mu if self.mu_dynamic < 0 else self.mu_dynamic)
+        return self._bound
 
     def update(self, state, pairs, dt: float = 0.0, subset=None) -> None:
         super().update(state, pairs, dt, subset)
@@ -195,6 +196,7 @@ class CriticalLoadContact(SpringContact):
         self.clm_bound = clm_bound
         parse_quantity(critical_load, "critical_load")
         self.fcl_i = 0.0  # F_CL in internal units, set by bind()
+        self._bound = FrictionBound.none()  # the critical-load bound, set by bind()
 
     @property
     def frictional(self) -> bool:
@@ -204,6 +206,7 @@ class CriticalLoadContact(SpringContact):
         super().bind(sim)
         v, s = parse_quantity(self.critical_load, "critical_load")
         self.fcl_i = _positive("critical_load", sim.units.force(v, s))  # bare: the run's unit
+        self._bound = FrictionBound.critical_load(self.mu, self.fcl_i, shifted=self.clm_bound == "shifted")
 
     def friction_bound(self, state, pairs, fn) -> FrictionBound:
-        return FrictionBound.critical_load(self.mu, self.fcl_i, shifted=self.clm_bound == "shifted")
+        return self._bound

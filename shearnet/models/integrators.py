@@ -69,17 +69,23 @@ class _Stepper(Integrator):
             dt = dt_cap
         return dt
 
-
-class Euler(_Stepper):
-    name = "euler"
-
-    def step(self, sim: "Simulation", strain_cap: float) -> float:
+    def euler_move(self, sim: "Simulation", strain_cap: float) -> tuple[np.ndarray, float, np.ndarray]:
+        """The explicit Euler move X' = X_n + (u + U∞) dt with interactions updated at X'
+        (spec §7.1 steps 1–4); returns (u at X_n, dt, X_n)."""
         vel = sim.velocities()
         dt = self.choose_dt(sim, vel, strain_cap)
         x0 = sim.state.pos.copy()
         sim.advance_cell(dt)
         sim.displace(x0, vel, dt)
         sim.update_interactions(vel, dt, save_old=True)
+        return vel, dt, x0
+
+
+class Euler(_Stepper):
+    name = "euler"
+
+    def step(self, sim: "Simulation", strain_cap: float) -> float:
+        _, dt, _ = self.euler_move(sim, strain_cap)
         sim.search_pairs()
         return dt
 
@@ -90,12 +96,7 @@ class PredictorCorrector(_Stepper):
     name = "predictor_corrector"
 
     def step(self, sim: "Simulation", strain_cap: float) -> float:
-        vel_m = sim.velocities()
-        dt = self.choose_dt(sim, vel_m, strain_cap)
-        x0 = sim.state.pos.copy()
-        sim.advance_cell(dt)
-        sim.displace(x0, vel_m, dt)
-        sim.update_interactions(vel_m, dt, save_old=True)
+        vel_m, dt, x0 = self.euler_move(sim, strain_cap)
         vel_p = sim.velocities()
         vel = 0.5 * (vel_m + vel_p)
         sim.displace(x0, vel, dt, predictor_vel=vel_m)

@@ -69,6 +69,10 @@ class Configurable:
 
     @classmethod
     def kind_label(cls) -> str:
+        """The interface the class implements (``ContactModel``, ``Integrator``, ...), for messages."""
+        for klass in cls.__mro__[1:]:
+            if klass.__module__ == __name__ and klass is not Configurable:
+                return klass.__name__
         return cls.__mro__[1].__name__ if len(cls.__mro__) > 1 else cls.__name__
 
     def checkpoint_scalars(self) -> dict[str, float | int | bool | str]:

@@ -2,6 +2,7 @@
 
     shearnet analyze RUN.h5 [--backend numba|igraph|networkx] [--overwrite]
     shearnet analyze --lfdem PAR INT [--pst PST] --out OUT.h5 [--overwrite]
+    ... [--rigidity [--rigidity-states all|frictional] [--rolling]]   (docs/rigidity.md)
 
 Results go to the ``/analysis`` group (docs/analysis.md); a summary table is printed.
 The lead wires :func:`add_parser` / :func:`main` into ``shearnet/cli.py``.
@@ -20,6 +21,7 @@ from ..errors import ConfigError, OutputError
 from .backends import get_backend
 from .frames import Frames
 from .measures import analyze
+from .rigidity import cli as rigidity_cli
 from .run import DISCARD_STRAIN, RunStatistics
 
 
@@ -39,6 +41,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help=f"transient left out of the averages: strain < min(D, end/2), D = {DISCARD_STRAIN:g} "
                         "unless given (the rule of every table, docs/analysis.md)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing /analysis group")
+    rigidity_cli.add_arguments(p)
     p.set_defaults(func=main)
     return p
 
@@ -82,7 +85,9 @@ def _main(args) -> int:
                     h5.attrs[k] = v
         res.write(h5, overwrite=args.overwrite)
         stats.write(h5["analysis"])
-    print_summary(res, stats, target, backend.name, t_read, t_an)
+        print_summary(res, stats, target, backend.name, t_read, t_an)
+        if args.rigidity:
+            rigidity_cli.run(args, frames, h5, res.coreness)
     return 0
 
 

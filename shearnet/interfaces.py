@@ -223,7 +223,8 @@ class ContactModel(ForceModel):
         return {"kn": self.kn_i, "kt": self.kt_i}
 
     def restore_scalars(self, scalars: dict[str, Any]) -> None:
-        self.kn_i, self.kt_i = float(scalars["kn"]), float(scalars["kt"])
+        self.kn_i = float(scalars.get("kn", self.kn_i))
+        self.kt_i = float(scalars.get("kt", self.kt_i))
         self.stiffness_changed()
 
     def update(self, state: "State", pairs: "PairList", dt: float = 0.0,

@@ -95,6 +95,10 @@ class Simulation:
         self.hydrosystem = HydroSystem(self)
         for m in self.models:
             m.bind(self)
+        #: each model's own state as configured (its checkpoint_scalars right after bind): a resume
+        #: whose configuration changed one of them (e.g. kn) takes the new value, otherwise the
+        #: value the run had reached (e.g. a kn changed with set_stiffness) continues
+        self._configured = {role: m.checkpoint_scalars() for role, m in self._stateful_models()}
         self.needs = set(self.contact.needs).union(*(m.needs for m in self.forces))
         self.tangential = "tangential" in self.needs and self.contact.frictional
         self.rolling = "rolling" in self.needs
@@ -278,7 +282,9 @@ class Simulation:
             "dt_sum": self._dt_sum, "dt_count": self._dt_count, "initialized": self._initialized,
         }
         for role, m in self._stateful_models():
-            scalars.update({f"{role}.{k}": v for k, v in m.checkpoint_scalars().items()})
+            for k, v in m.checkpoint_scalars().items():
+                scalars[f"{role}.{k}"] = v
+                scalars[f"{role}.{k}@configured"] = self._configured[role].get(k, v)
         return arrays, scalars
 
     def _stateful_models(self) -> list[tuple[str, Any]]:
@@ -313,7 +319,13 @@ class Simulation:
         self._initialized = bool(scalars["initialized"])
         self._fired_upto = st.strain
         for role, model in self._stateful_models():
-            own = {k[len(role) + 1:]: v for k, v in scalars.items() if k.startswith(role + ".")}
+            now = self._configured[role]
+            own = {}
+            for key, v in scalars.items():
+                if key.startswith(role + ".") and not key.endswith("@configured"):
+                    k = key[len(role) + 1:]
+                    if scalars.get(key + "@configured", now.get(k)) == now.get(k):
+                        own[k] = v  # else the configuration of the resume changed it: keep that
             if own:
                 model.restore_scalars(own)
 

@@ -227,7 +227,7 @@ def _execute(prep: PreparedRun, stop: dict[str, Any], progress: Callable | None)
         sim.add_checkpoint(checkpoint, runc["checkpoint_interval"])
         analysis = _attach_analysis(sim, cfg, output.writer._h5 if prep.resume else None, prep.analysis_frames)
         try:
-            sim.run(prep.target, progress=step_done)
+            sim.run(until=prep.target, progress=step_done)
         except _Stop:
             pass
         except InstabilityError as exc:
@@ -262,7 +262,3 @@ def _attach_analysis(sim, cfg, h5=None, n_frames: int = 0):
         a.replay(h5, n_frames, sim.state.radius, sim.state.box)
     sim.add_analyzer(a, cfg["run"]["frame_interval"], cfg["run"]["frame_phase"])
     return a
-
-
-def config_json(cfg: dict[str, Any]) -> str:
-    return json.dumps(cfg, indent=1, default=str)

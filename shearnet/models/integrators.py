@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 
 from ..errors import ConfigError
-from ..interfaces import Integrator
+from ..interfaces import Integrator, time_step_cap
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..engine.simulation import Simulation
@@ -41,7 +41,7 @@ class _Stepper(Integrator):
     def choose_dt(self, sim: "Simulation", vel: np.ndarray, strain_cap: float) -> float:
         rate = sim.state.rate
         # under stress control the rate can be ≤ 0 for a while: then no output instant is ahead
-        dt_cap = strain_cap / rate if rate > 0 else math.inf
+        dt_cap = time_step_cap(strain_cap, rate)
         rate = abs(rate)
         if self.fixed_dt:
             dt = self.dt
@@ -62,17 +62,23 @@ class _Stepper(Integrator):
             dt = dt_cap
         return dt
 
-
-class Euler(_Stepper):
-    name = "euler"
-
-    def step(self, sim: "Simulation", strain_cap: float) -> float:
+    def euler_move(self, sim: "Simulation", strain_cap: float) -> tuple[np.ndarray, float, np.ndarray]:
+        """The explicit Euler move X' = X_n + (u + U∞) dt with interactions updated at X'
+        (spec §7.1 steps 1–4); returns (u at X_n, dt, X_n)."""
         vel = sim.velocities()
         dt = self.choose_dt(sim, vel, strain_cap)
         x0 = sim.state.pos.copy()
         sim.advance_cell(dt)
         sim.displace(x0, vel, dt)
         sim.update_interactions(vel, dt, save_old=True)
+        return vel, dt, x0
+
+
+class Euler(_Stepper):
+    name = "euler"
+
+    def step(self, sim: "Simulation", strain_cap: float) -> float:
+        _, dt, _ = self.euler_move(sim, strain_cap)
         sim.search_pairs()
         return dt
 
@@ -83,12 +89,7 @@ class PredictorCorrector(_Stepper):
     name = "predictor_corrector"
 
     def step(self, sim: "Simulation", strain_cap: float) -> float:
-        vel_m = sim.velocities()
-        dt = self.choose_dt(sim, vel_m, strain_cap)
-        x0 = sim.state.pos.copy()
-        sim.advance_cell(dt)
-        sim.displace(x0, vel_m, dt)
-        sim.update_interactions(vel_m, dt, save_old=True)
+        vel_m, dt, x0 = self.euler_move(sim, strain_cap)
         sim.extrapolate_guess(vel_m, dt)
         vel_p = sim.velocities()
         vel = 0.5 * (vel_m + vel_p)

@@ -48,5 +48,5 @@ def test_example_is_stable_well_past_its_strain(example, strain):
     cfg = load_toml(ROOT / "examples" / example)
     assert cfg["run"]["strain"] * 3 <= strain or example == "paper.toml"
     sim = build_simulation(cfg)
-    sim.run(until=strain) if "until" in sim.run.__code__.co_varnames else sim.run(strain)
+    sim.run(until=strain)
     assert sim.state.strain == pytest.approx(strain)

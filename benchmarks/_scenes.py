@@ -61,7 +61,7 @@ def load_checkpoint(sim, path: Path) -> dict:
         meta = json.loads(str(z["__meta__"]))
     # pair arrays added to the engine after the checkpoint was written (e.g. rolling stretch):
     # zero history, the shape and dtype of the engine's empty PairList
-    from shearnet.state import PAIR_ARRAYS, PairList
+    from shearnet.engine.state import PAIR_ARRAYS, PairList
 
     empty, m = PairList(), len(arrays["pairs_i"])
     for name in PAIR_ARRAYS:
@@ -150,7 +150,7 @@ def measure_window(sim, strain: float, *, steps: int | None = None) -> dict:
     s0, g0 = sim.steps, sim.state.strain
     t0, c0 = time.perf_counter(), time.process_time()
     if steps is None:
-        sim.run(g0 + strain)
+        sim.run(strain)
     else:
         sim.initialize()
         for _ in range(steps):

@@ -2,7 +2,7 @@
 
 Each field carries its default, its type (the annotation), its unit and its allowed range or
 choices (``metadata``); :mod:`shearnet.config` derives its defaults, type checks, validation
-and the reference ``docs/config.md`` from these classes, and :class:`~shearnet.simulation.Simulation`
+and the reference ``docs/config.md`` from these classes, and :class:`~shearnet.engine.Simulation`
 takes :class:`HydroParams` and :class:`RunParams` directly. Constructing a section checks it
 (a :class:`~shearnet.errors.ConfigError` ``[section] key must be …``).
 

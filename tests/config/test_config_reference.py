@@ -13,7 +13,7 @@ from shearnet.config import DEFAULTS, build_simulation, default_config, load_tom
 from shearnet.errors import ConfigError, InputFileError
 from shearnet.io.lfdem.params import convert_units, parse_lfdem_params
 from shearnet.schema import HydroParams, RunParams
-from shearnet.simulation import Simulation
+from shearnet.engine import Simulation
 from shearnet.units import Units
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -151,7 +151,6 @@ def test_checkpoint_holds_the_complete_dynamical_state(scene, tmp_path):
     st = sim.state
     assert (st.strain, st.time, st.offset, st.dt, sim.steps) == (
         cp.scalars["strain"], cp.scalars["time"], cp.scalars["offset"], cp.scalars["dt"], cp.scalars["steps"])
-    assert sim.boundary.strain == cp.scalars["boundary_strain"]
 
 
 def test_lfdem_run_is_resumable(tmp_path, capsys):

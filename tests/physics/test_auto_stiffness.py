@@ -107,3 +107,21 @@ def test_overlap_stays_at_the_target_through_thickening():
     assert eta[-10:, 1].mean() > 10 * eta[0, 1]
     wmax = _window_max(steps, 0.45, 0.6) / 0.05
     assert wmax.min() > 0.8 and wmax.max() < 1.2, wmax
+
+
+def test_stiffness_history_in_the_run_file(tmp_path):
+    """/rheology/kn and /rheology/kt hold the stiffness of every sample (run force units)."""
+    import h5py
+
+    from shearnet.runner import run_config
+
+    cfg = merge(default_config(), {"system": {"N": 50, "phi": 0.56, "seed": 3}, "flow": {"rate": 0.1, "unit": "cl"},
+                                   "contact": {**AUTO, "kn_min": 20.0}, "output": {"frames": False},
+                                   "run": {"strain": 0.08, "max_overlap": 0.5}})
+    out = tmp_path / "auto.h5"
+    run_config(cfg, out)
+    with h5py.File(out, "r") as f:
+        kn, kt = f["rheology/kn"][:], f["rheology/kt"][:]
+    assert len(kn) == len(kt) == 9
+    assert kn[0] == kt[0] * 2 == 20.0  # the start: kn_min (cl units), kt = kn_min/2
+    assert np.all(np.diff(kn) >= 0) and kn[-1] > kn[0]  # stiffened as contacts formed

@@ -100,9 +100,10 @@ def _window_max(steps, start, end, width=0.05):
 
 @pytest.mark.slow
 def test_overlap_stays_at_the_target_through_thickening():
-    """N = 200 to strain 0.6: η_r rises ≈ 100× (19 → ~2000, a DST-like jump at γ ≈ 0.3); after the
+    """N = 200 to strain 0.6: η_r rises ≈ 100× (19 → ~2000, a DST-like jump at γ ≈ 0.3 where the
+    largest overlap overshoots to 1.45× the target while kn stiffens 1e4 → 1.9e5 h); after the
     adaptation settles (γ ≥ 0.45) the largest overlap of every 0.05-strain window is within 20 %
-    of the 5 % target (~5 min)."""
+    of the 5 % target (measured 0.99, 1.05, 1.02; ~1 min on an idle core)."""
     eta, steps, sim = _thickening(200, 0.6)
     assert eta[-10:, 1].mean() > 10 * eta[0, 1]
     wmax = _window_max(steps, 0.45, 0.6) / 0.05

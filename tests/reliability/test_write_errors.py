@@ -21,8 +21,8 @@ from shearnet.cli import main
 from .helpers import STRAIN, Child, assert_identical, assert_same_checkpoint, checkpoint_of, run_datasets
 
 #: the file is ~90 kB once created (with its first checkpoint) and ~1.2 MB at the end: a
-#: limit of 400 kB is reached in the middle of the run
-LIMIT = 400_000
+#: limit of 800 kB is reached in the middle of the run (the checkpoint grew with the engine state)
+LIMIT = 800_000
 MESSAGE = re.compile(r"^shearnet: error: cannot write the run file (?P<path>\S+) at strain (?P<strain>[0-9.e-]+): "
                      r"(?P<why>.+?); the file keeps (?P<rows>\d+) samples up to strain [0-9.e-]+, \d+ frames and "
                      r"a checkpoint at strain (?P<cp>[0-9.e-]+); (free some space|fix the cause), then continue "

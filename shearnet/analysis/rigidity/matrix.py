@@ -39,6 +39,17 @@ STICK = 2
 
 
 @njit(cache=True)
+def _n_rows(s, counted, d, rolling):
+    """Constraint rows of a contact in state ``s``: 0 if its state does not count; sticking 3
+    (+2 rolling) in 3D, 2 in 2D; every other counted contact 1."""
+    if s < 0 or s > 3 or not counted[s]:
+        return 0
+    if s == STICK:
+        return (3 + (2 if rolling else 0)) if d == 6 else 2
+    return 1
+
+
+@njit(cache=True)
 def contact_rows(d, n_c, ei, ej, state, sep, radii, counted, lever_contact, rolling):
     """Rows of the rigidity matrix, contact by contact.
 
@@ -49,14 +60,10 @@ def contact_rows(d, n_c, ei, ej, state, sep, radii, counted, lever_contact, roll
     m = 0
     nrow = 0
     for e in range(n_c):
-        s = state[e]
-        if s < 0 or s > 3 or not counted[s]:
-            continue
-        m += 1
-        if s == STICK:
-            nrow += (3 + (2 if rolling else 0)) if d == 6 else 2
-        else:
-            nrow += 1
+        nr = _n_rows(state[e], counted, d, rolling)
+        if nr:
+            m += 1
+            nrow += nr
     ci = np.empty(m, dtype=np.int64)
     cj = np.empty(m, dtype=np.int64)
     rptr = np.zeros(m + 1, dtype=np.int64)
@@ -65,7 +72,8 @@ def contact_rows(d, n_c, ei, ej, state, sep, radii, counted, lever_contact, roll
     r0 = 0
     for e in range(n_c):
         s = state[e]
-        if s < 0 or s > 3 or not counted[s]:
+        nr = _n_rows(s, counted, d, rolling)
+        if not nr:
             continue
         i = ei[e]
         j = ej[e]
@@ -103,7 +111,6 @@ def contact_rows(d, n_c, ei, ej, state, sep, radii, counted, lever_contact, roll
                     rows[rw, 9] = -lj * cx
                     rows[rw, 10] = -lj * cy
                     rows[rw, 11] = -lj * cz
-                nr = 3
                 if rolling:
                     # tangents: t1 ⊥ n from the smallest |n| component, t2 = n × t1
                     if abs(nx) <= abs(ny) and abs(nx) <= abs(nz):
@@ -125,7 +132,6 @@ def contact_rows(d, n_c, ei, ej, state, sep, radii, counted, lever_contact, roll
                         for c in range(3):
                             rows[rw, 3 + c] = -t[q][c]
                             rows[rw, 9 + c] = t[q][c]
-                    nr = 5
             else:
                 rows[r0, 0] = -nx
                 rows[r0, 1] = -ny
@@ -133,7 +139,6 @@ def contact_rows(d, n_c, ei, ej, state, sep, radii, counted, lever_contact, roll
                 rows[r0, 6] = nx
                 rows[r0, 7] = ny
                 rows[r0, 8] = nz
-                nr = 1
         else:
             # 2D: dof (U_x, U_z, Ω_y); e_y × n = (n_z, 0, −n_x)
             if s == STICK:
@@ -145,13 +150,11 @@ def contact_rows(d, n_c, ei, ej, state, sep, radii, counted, lever_contact, roll
                 rows[r0 + 1, 4] = 1.0
                 rows[r0 + 1, 2] = li * nx
                 rows[r0 + 1, 5] = lj * nx
-                nr = 2
             else:
                 rows[r0, 0] = -nx
                 rows[r0, 1] = -nz
                 rows[r0, 3] = nx
                 rows[r0, 4] = nz
-                nr = 1
         r0 += nr
         rptr[k + 1] = r0
         k += 1

@@ -177,6 +177,9 @@ def _execute(cfg, out: Path, args, resume: bool = False, end_strain=None) -> int
         print(f"  frictional network: <n> = {nw['n']:.3g}, <Z> = {nw['Z']:.3g}, largest cluster "
               f"{nw['lcc_fraction']:.3g} of N, max coreness {nw['max_coreness']}, <f_3> = {nw['f3']:.3g}  "
               f"({window_text(nw['averaged_from'], nw['frames'], 'frames')})")
+        if "largest_rigid_fraction" in nw:
+            print(f"  rigidity: largest rigid cluster {nw['largest_rigid_fraction']:.3g} of N, "
+                  f"floppy modes {nw['floppy_per_particle']:.3g} per particle (same window)")
     created = f" (created the folder {missing})" if missing is not None and missing.exists() else ""
     print(f"  output: {Path(out).resolve()}{created}")
     return 130 if res["interrupted"] else 0

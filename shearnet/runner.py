@@ -26,6 +26,7 @@ from typing import Any, Callable
 
 from .analysis.backends import get_backend
 from .analysis.online import OnlineNetworkAnalysis
+from .analysis.rigidity.frame import rigidity_options
 from .config import build_simulation
 from .errors import ConfigError, InstabilityError, OutputError
 from .io.hdf5 import RunLock, open_run
@@ -153,6 +154,9 @@ def prepare_run(cfg: dict[str, Any], out: str | Path, *, overwrite: bool = False
         sim.restore_state(checkpoint.arrays, checkpoint.scalars)
     if cfg["analysis"]["network"]:
         get_backend(cfg["analysis"]["backend"])
+    elif cfg["analysis"]["rigidity"]:
+        raise ConfigError("[analysis] rigidity = true needs network = true (the rigidity measures are part of "
+                          "the on-the-fly network analysis)")
     analysis_frames = checkpoint.n_frames if checkpoint is not None else 0
     if before_writer is not None:
         before_writer()
@@ -257,7 +261,7 @@ def _attach_analysis(sim, cfg, h5=None, n_frames: int = 0):
     written once at the end, covers every frame of the run."""
     if not cfg["analysis"]["network"]:
         return None
-    a = OnlineNetworkAnalysis(backend=cfg["analysis"]["backend"])
+    a = OnlineNetworkAnalysis(backend=cfg["analysis"]["backend"], rigidity=rigidity_options(cfg["analysis"]))
     if h5 is not None and n_frames:
         a.replay(h5, n_frames, sim.state.radius, sim.state.box)
     sim.add_analyzer(a, cfg["run"]["frame_interval"], cfg["run"]["frame_phase"])

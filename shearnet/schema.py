@@ -250,6 +250,10 @@ class AnalysisParams(Section):
     section: ClassVar[str] = "analysis"
     network: bool = key(False, "analyse the frictional contact network at every frame")
     backend: str = key("numba", "graph backend")
+    rigidity: bool = key(False, "also the rigidity measures (floppy modes, rigid clusters, constraint cores; "
+                                "docs/rigidity.md), dearer than the network analysis; needs network = true")
+    rigidity_contacts: str = key("all", "contacts that constrain in the rigidity measures: every contact or the "
+                                        "frictional ones (states 2, 3)", choices=("all", "frictional"))
 
 
 #: every section, in the order of docs/config.md (``[[forces]]`` is a list of open tables)

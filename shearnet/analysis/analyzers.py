@@ -22,7 +22,8 @@ import numpy as np
 from ..errors import ConfigError, NotComputedError
 from ..interfaces import GraphAnalyzer
 from .frames import FRICTIONAL_STATES, Frame, Frames
-from .measures import analyze
+from .measures import RIGIDITY_MEASURES, analyze, default_measures
+from .rigidity.frame import RigidityOptions
 from .results import NetworkResult
 
 
@@ -41,6 +42,8 @@ class _NetworkAnalyzer(GraphAnalyzer):
     param_names: ClassVar[tuple[str, ...]] = ("backend", "coreness_scope", "frictional_states")
     #: the measures (shearnet.analysis.measures) this analyser reports
     measures: ClassVar[tuple[str, ...]] = ()
+    #: how the rigidity measures are computed (only :class:`NetworkAnalysis` runs them)
+    rigidity: RigidityOptions | None = None
 
     def __init__(self, backend: str = "numba", coreness_scope: str = "lcc",
                  frictional_states: tuple[int, ...] = FRICTIONAL_STATES) -> None:
@@ -52,10 +55,14 @@ class _NetworkAnalyzer(GraphAnalyzer):
         self._result: NetworkResult | None = None
         self._batch = False
 
+    def _measures(self) -> list[str] | None:
+        """The measures :meth:`compute` runs (``None``: every default measure)."""
+        return list(self.measures) or None
+
     def compute(self, frame: Frame | Frames) -> "_NetworkAnalyzer":
         self._batch = isinstance(frame, Frames)
-        self._result = analyze(frame, self.backend, self.measures or None, coreness_scope=self.coreness_scope,
-                               frictional_states=self.frictional_states)
+        self._result = analyze(frame, self.backend, self._measures(), coreness_scope=self.coreness_scope,
+                               frictional_states=self.frictional_states, rigidity=self.rigidity)
         return self
 
     def _require(self, what: str) -> NetworkResult:
@@ -185,10 +192,21 @@ class CoreStress(_NetworkAnalyzer):
 
 
 class NetworkAnalysis(Degrees, MolloyReed, LargestCluster, KCore, CoreStress):
-    """Every default measure at once (what ``shearnet analyze`` writes to ``/analysis``)."""
+    """Every default measure at once (what ``shearnet analyze`` writes to ``/analysis``);
+    with ``rigidity`` (a :class:`~shearnet.analysis.rigidity.frame.RigidityOptions`) also the
+    opt-in rigidity measures (``shearnet analyze --rigidity``, docs/rigidity.md)."""
 
     name = "network"
+    param_names: ClassVar[tuple[str, ...]] = _NetworkAnalyzer.param_names + ("rigidity",)
     measures = ()  # all default measures
+
+    def __init__(self, backend: str = "numba", coreness_scope: str = "lcc",
+                 frictional_states: tuple[int, ...] = FRICTIONAL_STATES, rigidity: RigidityOptions | None = None) -> None:
+        super().__init__(backend, coreness_scope, frictional_states)
+        self.rigidity = rigidity
+
+    def _measures(self) -> list[str] | None:
+        return None if self.rigidity is None else default_measures() + list(RIGIDITY_MEASURES)
     s = MolloyReed.s
     total = CoreStress.total
     plot = KCore.plot

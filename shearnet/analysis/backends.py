@@ -39,16 +39,21 @@ _ERRMSG = {K.ERR_RANGE: "particle index out of range", K.ERR_SELF: "a particle i
 
 #: the primitives a backend can supply (degrees always come with the graph)
 PRIMITIVES = ("components", "coreness", "core_clusters", "geometry")
+#: primitives the measure layer computes itself, frame by frame (not graph algorithms, opt-in:
+#: :func:`shearnet.analysis.measures.analyze`): the rigidity counts and the rigid clusters
+FRAME_PRIMITIVES = ("rigidity", "rigid_clusters")
 #: what each primitive is built on
-_REQUIRES = {"core_clusters": ("coreness",), "coreness": ("components",), "geometry": ("components",)}
+_REQUIRES = {"core_clusters": ("coreness",), "coreness": ("components",), "geometry": ("components",),
+             "rigid_clusters": ("rigidity",)}
 
 
 def closure(needs) -> frozenset[str]:
     """``needs`` with everything they are built on (coreness within the LCC needs the components)."""
     out = set(needs)
-    unknown = out - set(PRIMITIVES) - {"degree", "stress"}
+    unknown = out - set(PRIMITIVES) - set(FRAME_PRIMITIVES) - {"degree", "stress"}
     if unknown:
-        raise ConfigError(f"unknown primitive(s) {sorted(unknown)}; available: degree, stress, {', '.join(PRIMITIVES)}")
+        raise ConfigError(f"unknown primitive(s) {sorted(unknown)}; available: degree, stress, "
+                          f"{', '.join(PRIMITIVES + FRAME_PRIMITIVES)}")
     todo = list(out)
     while todo:
         for r in _REQUIRES.get(todo.pop(), ()):
@@ -69,7 +74,10 @@ class Primitives:
     empty network), ``lcc_size`` (T); ``coreness`` (T, N) within the scope (the LCC for
     ``lcc_only``, paper §IV; 0 outside it); ``core_clusters`` (frame, k, size) of every
     connected component of every k-core of the scope; ``extent``, ``percolating`` (T, 3) of
-    the LCC through the Lees–Edwards images (NaN / False without positions).
+    the LCC through the Lees–Edwards images (NaN / False without positions); ``rigidity``
+    (T) the :class:`~shearnet.analysis.rigidity.FrameRigidity` of every frame (with its rigid
+    clusters for ``rigid_clusters``) and ``rigidity_options`` how they are computed (set by
+    the measure layer, not the backend).
     """
 
     frames: Frames
@@ -85,6 +93,8 @@ class Primitives:
     core_clusters: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
     extent: np.ndarray | None = None
     percolating: np.ndarray | None = None
+    rigidity: list | None = None
+    rigidity_options: Any = None
     #: threads a measure may use for per-frame kernels (:meth:`map_frames`)
     threads: int = 1
 

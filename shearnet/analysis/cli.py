@@ -20,7 +20,7 @@ from ..cli import run_subcommand
 from ..errors import ConfigError, OutputError
 from .backends import get_backend
 from .frames import Frames
-from .measures import analyze
+from .measures import RIGIDITY_MEASURES, analyze, default_measures
 from .rigidity import cli as rigidity_cli
 from .run import DISCARD_STRAIN, RunStatistics
 
@@ -67,8 +67,10 @@ def _main(args) -> int:
         frames = Frames.from_h5(args.run)
         target, mode = Path(args.run), "a"
     t_read = time.perf_counter() - t0
+    rig = rigidity_cli.options(args)  # None: the default measures only
     t0 = time.perf_counter()
-    res = analyze(frames, backend, coreness_scope=args.scope)
+    res = analyze(frames, backend, None if rig is None else default_measures() + list(RIGIDITY_MEASURES),
+                  coreness_scope=args.scope, rigidity=rig)
     t_an = time.perf_counter() - t0
     stats = RunStatistics(discard_strain=args.discard_strain).compute(res)
     try:
@@ -87,7 +89,7 @@ def _main(args) -> int:
         stats.write(h5["analysis"])
         print_summary(res, stats, target, backend.name, t_read, t_an)
         if args.rigidity:
-            rigidity_cli.run(args, frames, h5, res.coreness)
+            rigidity_cli.finish(res, stats, h5)
     return 0
 
 

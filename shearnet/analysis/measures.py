@@ -21,9 +21,11 @@ import numpy as np
 
 from ..errors import ConfigError
 from . import kernels as K
-from .backends import GraphBackend, Primitives, as_frames, closure, get_backend
+from .backends import FRAME_PRIMITIVES, GraphBackend, Primitives, as_frames, closure, get_backend
 from .frames import FRICTIONAL_STATES, STRESS_PARTS, XZ, Frame, Frames
 from .results import SERIES, NetworkResult, Series
+from .rigidity.cores import frame_constraint_coreness
+from .rigidity.frame import RigidityOptions, frames_rigidity
 
 
 @dataclass(frozen=True)
@@ -45,7 +47,7 @@ def measure(name: str, *, needs=(), series: dict[str, Series], default: bool = T
     """Register ``fn(primitives) -> {series name: array}`` as the measure ``name``.
 
     ``needs``: primitives (``degree``, ``components``, ``coreness``, ``core_clusters``,
-    ``geometry``, ``stress``); ``series``: what it returns, each declared once; ``default``:
+    ``geometry``, ``stress``, ``rigidity``, ``rigid_clusters``); ``series``: what it returns, each declared once; ``default``:
     part of the full analysis (``shearnet analyze``, :class:`NetworkAnalysis`) — an expensive
     measure can be opt-in (``analyze(frames, measures=[...])``).
     """
@@ -68,11 +70,14 @@ def default_measures() -> list[str]:
 
 
 def analyze(frames: Frame | Frames, backend: str | GraphBackend = "numba", measures=None, *,
-            coreness_scope: str = "lcc", frictional_states=FRICTIONAL_STATES) -> NetworkResult:
+            coreness_scope: str = "lcc", frictional_states=FRICTIONAL_STATES,
+            rigidity: RigidityOptions | None = None) -> NetworkResult:
     """The measures ``measures`` (names; default: every default measure) of ``frames``.
 
     ``coreness_scope``: "lcc" (coreness within the largest component, paper §IV) or
-    "network". The result always holds ``strain`` and ``shear_rate``.
+    "network"; ``rigidity``: how the opt-in rigidity measures (:data:`RIGIDITY_MEASURES`)
+    are computed (default :class:`~shearnet.analysis.rigidity.frame.RigidityOptions`: every
+    contact constrains). The result always holds ``strain`` and ``shear_rate``.
     """
     if coreness_scope not in ("lcc", "network"):
         raise ConfigError(f"coreness_scope must be 'lcc' (paper §IV) or 'network', got {coreness_scope!r}")
@@ -84,13 +89,22 @@ def analyze(frames: Frame | Frames, backend: str | GraphBackend = "numba", measu
     ms = [MEASURES[m] for m in dict.fromkeys(names)]
     needs = closure(set().union(*(m.needs for m in ms)) - {"degree", "stress"})
     be = get_backend(backend)
-    p = be.primitives(frames, needs, lcc_only=coreness_scope == "lcc", states=frictional_states)
+    rigidity = rigidity or RigidityOptions()
+    p = be.primitives(frames, needs - set(FRAME_PRIMITIVES), lcc_only=coreness_scope == "lcc",
+                      states=frictional_states)
+    p.rigidity_options = rigidity
+    if "rigidity" in needs:  # the rigid clusters only when a measure asks for them
+        p.rigidity = frames_rigidity(frames, rigidity, clusters="rigid_clusters" in needs)
     data: dict[str, np.ndarray] = {}
     for m in ms:
         data.update(m.compute(p))
     meta: dict[str, Any] = {"backend": be.name, "source": frames.source, "coreness_scope": coreness_scope,
                             "frictional_states": np.asarray(sorted(frictional_states), dtype=np.int64),
                             "box": frames.box, "measures": ",".join(m.name for m in ms)}
+    if any(m.name in RIGIDITY_MEASURES for m in ms):
+        meta.update(rigidity_states=np.asarray(rigidity.states, np.int64), rigidity_rolling=rigidity.rolling,
+                    rigidity_dim=rigidity.dimension(frames[0], frames.attrs) if len(frames) else 3,
+                    rigidity_lever=rigidity.lever, rigidity_samples=rigidity.samples, rigidity_seed=rigidity.seed)
     return NetworkResult(frames.n, float(np.prod(frames.box)), data, meta)
 
 
@@ -207,3 +221,86 @@ def _core_stress(p):
     vol = float(np.prod(p.frames.box))
     out["sigma_xz"] = sums["total"].sum(axis=1) / vol if "total" in sums else np.full(p.T, np.nan)
     return out
+
+
+# ---------------------------------------------------------------------------------------
+# rigidity (issue 15, docs/rigidity.md): opt-in, each dearer than the whole k-core analysis
+# ---------------------------------------------------------------------------------------
+#: the rigidity measures, not part of the default analysis (``analyze(..., measures=...)``,
+#: ``shearnet analyze --rigidity``, ``[analysis] rigidity = true``)
+RIGIDITY_MEASURES = ("rigidity", "rigid_clusters", "constraint_cores")
+
+
+def _per_frame(p, name, dtype):
+    """The field ``name`` of every frame's :class:`~shearnet.analysis.rigidity.FrameRigidity`, stacked."""
+    return np.array([getattr(r, name) for r in p.rigidity], dtype)
+
+
+@measure("rigidity", needs=("rigidity",), default=False, series={
+    "n_constraints": Series("rows of the rigidity matrix: 1 per counted frictionless or sliding contact, "
+                            "3 (2D: 2) per sticking one"),
+    "rigidity_rank": Series("rank of the rigidity matrix"),
+    "floppy_modes": Series("nullity of the rigidity matrix - global translations (3 in 3D, 2 in 2D)"),
+    "redundant": Series("redundant constraints: rows - rank"),
+    "rank_margin": Series("smallest accepted pivot / largest dropped column norm of the rank decisions")})
+def _rigidity(p):
+    """docs/rigidity.md: floppy modes = d N − rank − (3 or 2), redundant = rows − rank."""
+    return {"n_constraints": _per_frame(p, "n_rows", np.int64), "rigidity_rank": _per_frame(p, "rank", np.int64),
+            "floppy_modes": _per_frame(p, "floppy_modes", np.int64), "redundant": _per_frame(p, "redundant", np.int64),
+            "rank_margin": _per_frame(p, "rank_margin", float)}
+
+
+@measure("rigid_clusters", needs=("rigid_clusters",), default=False, series={
+    "rigid_cluster": Series("T x N: rigid cluster label (canonical, by smallest particle), -1 outside", compact=True),
+    "n_rigid_clusters": Series("rigid clusters of >= 2 particles"),
+    "largest_rigid_size": Series("particles in the largest rigid cluster"),
+    "largest_rigid_fraction": Series("largest_rigid_size / N"),
+    "rigid_extent": Series("T x 3: extent of the largest rigid cluster (fraction of the box side)"),
+    "rigid_percolating": Series("T x 3: the largest rigid cluster connects to its own image along x, y, z"),
+    "cluster_margin": Series("smallest non-rigid deviation / largest rigid deviation of the cluster test"),
+    "rigid_cluster_frame": Series("C: frame of each rigid cluster", axis="record", frame_index=True),
+    "rigid_cluster_size": Series("C: particles in each rigid cluster (per frame, by smallest particle)",
+                                 axis="record"),
+    "contact_cluster_frame": Series("K: frame of each connected component (>= 2 particles) of the contacts "
+                                    "counted by the rigidity matrix", axis="record", frame_index=True),
+    "contact_cluster_size": Series("K: its size", axis="record")})
+def _rigid_clusters(p):
+    """docs/rigidity.md: maximal sets of ≥ 2 particles moving as one rigid body in every
+    null motion; the largest one's extent and percolation by the LCC rules (docs/analysis.md)."""
+    sizes = [r.cluster_sizes for r in p.rigidity]
+    csz = []
+    for r in p.rigidity:
+        c = np.bincount(r.contact_clusters)
+        csz.append(c[c >= 2])
+    return {"rigid_cluster": _per_frame(p, "rigid_cluster", np.int64),
+            "n_rigid_clusters": _per_frame(p, "n_rigid_clusters", np.int64),
+            "largest_rigid_size": _per_frame(p, "largest_rigid_size", np.int64),
+            "largest_rigid_fraction": _per_frame(p, "largest_rigid_fraction", float),
+            "rigid_extent": _per_frame(p, "rigid_extent", float),
+            "rigid_percolating": _per_frame(p, "rigid_percolating", np.bool_),
+            "cluster_margin": _per_frame(p, "cluster_margin", float),
+            **_records("rigid_cluster", sizes), **_records("contact_cluster", csz)}
+
+
+def _records(prefix, sizes):
+    return {f"{prefix}_frame": np.repeat(np.arange(len(sizes)), [len(s) for s in sizes]).astype(np.int64),
+            f"{prefix}_size": np.concatenate(sizes).astype(np.int64) if sizes else np.zeros(0, np.int64)}
+
+
+@measure("constraint_cores", default=False, series={
+    "constraint_coreness": Series("T x N: constraint-counting coreness (degree = constraints of the contacts "
+                                  "the rigidity matrix counts: sticking 3 in 3D / 2 in 2D, else 1)", compact=True),
+    "max_constraint_coreness": Series("largest constraint coreness of the frame"),
+    "constraint_core_size": Series("T x (cmax+1): particles in the constraint k-core (constraint coreness >= k)",
+                                   axis="k")})
+def _constraint_cores(p):
+    """docs/rigidity.md: the core decomposition with c_i = Σ_e w_e, exact peeling (no rank needed)."""
+    fr = p.frames
+    cc = np.zeros((p.T, p.N), np.int64)
+    for t in range(p.T):
+        cc[t] = frame_constraint_coreness(fr[t], p.rigidity_options, fr.attrs)
+    cmax = cc.max(axis=1, initial=0)
+    width = int(cmax.max(initial=0)) + 1
+    shell = np.stack([np.bincount(c, minlength=width) for c in cc]) if p.T else np.zeros((0, width), np.int64)
+    return {"constraint_coreness": cc, "max_constraint_coreness": cmax.astype(np.int64),
+            "constraint_core_size": np.cumsum(shell[:, ::-1], axis=1)[:, ::-1].astype(np.int64)}

@@ -3,7 +3,8 @@ and dropped; ``/analysis`` (and ``/analysis/stats``) is written once at the end.
 
 :class:`NetworkAnalysisWriter` takes :class:`Frame` objects (independent of the engine);
 :class:`OnlineNetworkAnalysis` is the engine-side operation that builds them from samples
-(what ``[analysis] network = true`` attaches, docs/analysis.md).
+(what ``[analysis] network = true`` attaches, docs/analysis.md; ``[analysis] rigidity = true``
+adds the rigidity measures, docs/rigidity.md).
 """
 from __future__ import annotations
 
@@ -15,6 +16,8 @@ from ..io.output import frame_record
 from .analyzers import NetworkAnalysis
 from .frames import FRICTIONAL_STATES, Frame, Frames
 from .results import NetworkResult
+from .rigidity.frame import RigidityOptions
+from .rigidity.run import run_lifetimes, write_lifetimes
 from .run import RunStatistics
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -26,12 +29,14 @@ class NetworkAnalysisWriter:
 
     Frames are analysed in chunks of ``chunk`` (one compiled call each) and only their
     *results* kept, so a long sweep need not keep the networks. ``finalize(h5file)`` writes
-    the ``/analysis`` group (docs/analysis.md).
+    the ``/analysis`` group (docs/analysis.md); with ``rigidity`` (options of the rigidity
+    measures, docs/rigidity.md) also their series and ``/analysis/lifetimes``.
     """
 
     def __init__(self, backend: str = "numba", coreness_scope: str = "lcc",
-                 frictional_states: tuple[int, ...] = FRICTIONAL_STATES, chunk: int = 64) -> None:
-        self.analysis = NetworkAnalysis(backend, coreness_scope, frictional_states)
+                 frictional_states: tuple[int, ...] = FRICTIONAL_STATES, chunk: int = 64,
+                 rigidity: RigidityOptions | None = None) -> None:
+        self.analysis = NetworkAnalysis(backend, coreness_scope, frictional_states, rigidity)
         self.chunk = int(chunk)
         self._pending: list[Frame] = []
         self._parts: list[NetworkResult] = []
@@ -66,6 +71,8 @@ class NetworkAnalysisWriter:
         res = self.result
         res.write(h5file, overwrite=overwrite, extra_attrs=extra_attrs)
         RunStatistics().compute(res).write(h5file["analysis"])
+        if self.analysis.rigidity is not None and (lt := run_lifetimes(res)):
+            write_lifetimes(h5file, lt)
         return res
 
 
@@ -73,8 +80,8 @@ class OnlineNetworkAnalysis:
     """The engine operation: each frame's network is analysed and dropped; the results go to
     ``/analysis`` of the run file at the end."""
 
-    def __init__(self, backend: str = "numba") -> None:
-        self.acc = NetworkAnalysisWriter(backend=backend)
+    def __init__(self, backend: str = "numba", rigidity: RigidityOptions | None = None) -> None:
+        self.acc = NetworkAnalysisWriter(backend=backend, rigidity=rigidity)
 
     def on_frame(self, sim: "Simulation", smp: "Sample") -> None:
         rec = frame_record(sim, smp, particle_stress=True)

@@ -28,7 +28,9 @@ from .results import NetworkResult
 
 #: scalar per-frame series averaged over time
 SCALARS = ("n", "Z", "Z2", "Z_net", "molloy_reed", "molloy_reed_standard", "lcc_fraction",
-           "lcc_fraction_net", "max_coreness", "sigma_xz")
+           "lcc_fraction_net", "max_coreness", "sigma_xz",
+           # the opt-in rigidity measures (averaged when computed)
+           "floppy_modes", "redundant", "n_rigid_clusters", "largest_rigid_fraction", "max_constraint_coreness")
 #: the start-up transient left out of every time average (strain units), see averaging_start
 DISCARD_STRAIN = 1.0
 #: tolerance on strain comparisons (strains are sums of steps)
@@ -120,7 +122,8 @@ class RunStatistics:
     def mean(self) -> dict[str, Any]:
         """Time averages: scalars, and per-k vectors ``f_k``, ``core_fraction``, ``core_stress*``
         (NaN-ignoring: a core stress averages the frames where that shell exists),
-        ``lcc_extent`` (3) and ``percolating`` (3, the fraction of time)."""
+        ``lcc_extent`` (3) and ``percolating`` (3, the fraction of time); with the rigidity
+        measures also their scalars and ``rigid_percolating`` (3, the fraction of time)."""
         res, sel = self._need()
         out: dict[str, Any] = {k: float(np.mean(self.series(k))) for k in SCALARS if k in res.data}
         out["f_k"] = res.f_k[sel].mean(axis=0)
@@ -131,6 +134,8 @@ class RunStatistics:
                 out[name] = np.nanmean(res.series(name)[sel], axis=0)
             out["lcc_extent"] = np.nanmean(res.lcc_extent[sel], axis=0)
         out["percolating"] = res.percolating[sel].mean(axis=0)
+        if "rigid_percolating" in res.data:
+            out["rigid_percolating"] = res.rigid_percolating[sel].mean(axis=0)
         out["presence"] = (res.shell_size[sel] > 0).mean(axis=0)
         return out
 
@@ -210,4 +215,7 @@ def run_summary(path: str | Path, discard: float | None = None) -> dict[str, Any
         out["network"] = {"averaged_from": st.start, "frames": st.n_frames, "n": m["n"], "Z": m["Z"],
                           "lcc_fraction": m["lcc_fraction"], "max_coreness": int(st.series("max_coreness").max()),
                           "f3": float(m["f_k"][3]) if len(m["f_k"]) > 3 else 0.0}
+        if "largest_rigid_fraction" in m:  # the opt-in rigidity measures
+            out["network"].update(largest_rigid_fraction=m["largest_rigid_fraction"],
+                                  floppy_per_particle=m["floppy_modes"] / net.N)
     return out

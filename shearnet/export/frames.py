@@ -42,8 +42,8 @@ CONTACT_TYPES = {CONTACT_FRICTIONLESS: "frictionless", CONTACT_STICKING: "sticki
 VOIGT_FROM_LFDEM = (0, 4, 5, 1, 2, 3)
 VOIGT_NAMES = ("xx", "yy", "zz", "xy", "xz", "yz")
 
-#: the group whose (frames × N) datasets, subgroups included (e.g. ``/analysis/rigidity/
-#: rigid_cluster``), are exported as per-particle properties named by the dataset
+#: the group whose (frames × N) datasets, subgroups included (e.g. ``/analysis/rigid_cluster``
+#: of the rigidity measures), are exported as per-particle properties named by the dataset
 PARTICLE_GROUP = "analysis"
 
 

@@ -13,7 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis.run import DISCARD_STRAIN, RunStatistics
+from ..analysis.rigidity.run import core_overlap
+from ..analysis.run import DISCARD_STRAIN, RunStatistics, block_sem
 from ..analysis.sweep_measures import RunSummary, first_core_rate, stress_susceptibility, z_conditioned
 from ..errors import ConfigError
 from ..sweep.averages import PointData, averages_of, load_point
@@ -393,6 +394,42 @@ def snapshot(sd: SweepData, k: int = 3) -> dict[str, Any]:
 
 
 # ------------------------------------------------------------------ what every figure states
+# ------------------------------------------------------------------ rigidity (docs/rigidity.md)
+def rigidity_by_phi(sd: SweepData, k: int = 3) -> dict[float, dict[str, np.ndarray]]:
+    """Per φ and rate, over the averaging window of the points whose ``/analysis`` holds the
+    rigidity measures: ⟨largest rigid cluster⟩ / N (``rigid``, block s.e. ``rigid_err``), the
+    k-core and LCC fractions, the mean overlaps |C ∩ R|/|C| and |C ∩ R|/|R| over the frames
+    where the structure exists (NaN if never), floppy modes and redundant constraints per
+    particle, ⟨Z⟩ (frictional). Raises ConfigError when no point has rigidity data."""
+    out: dict[float, dict[str, list]] = {}
+    for p in sd.points:
+        net = getattr(p, "net", None)
+        if net is None or "largest_rigid_fraction" not in net.data:
+            continue
+        f = p.fsel
+        ov = core_overlap(net, k)
+        cf = net.core_fraction
+        row = {"rate": p.rate, "complete": p.complete,
+               "rigid": float(net.largest_rigid_fraction[f].mean()), "rigid_err": block_sem(net.largest_rigid_fraction[f]),
+               "core": float(cf[f, k].mean()) if cf.shape[1] > k else 0.0, "lcc": float(net.lcc_fraction[f].mean()),
+               "floppy": float(net.floppy_modes[f].mean()) / net.N, "redundant": float(net.redundant[f].mean()) / net.N,
+               "Z": float(net.Z[f].mean())}
+        for name in ("core_in_rigid", "rigid_in_core"):
+            x = ov[name][f]
+            row[name] = float(np.nanmean(x)) if np.isfinite(x).any() else math.nan
+        d = out.setdefault(key(p.phi), {})
+        for name, v in row.items():
+            d.setdefault(name, []).append(v)
+    if not out:
+        raise ConfigError("no point has rigidity data: run `shearnet analyze RUN.h5 --rigidity` "
+                          "(or set [analysis] rigidity = true)")
+    res = {}
+    for phi, d in sorted(out.items()):
+        order = np.argsort(d["rate"])
+        res[phi] = {name: np.asarray(v)[order] for name, v in d.items()}
+    return res
+
+
 def describe(sd: SweepData) -> str:
     """N, φ, seeds and the averaging window of the loaded points, for every figure's footer
     and caption: e.g. ``N = 500; φ = 0.54, 0.56; 1 seed per point (seed 1); averages over

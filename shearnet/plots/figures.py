@@ -408,6 +408,38 @@ def fig11_snapshot(sd):
     return _snapshot(sd, 3)
 
 
+def fig20_rigidity(sd):
+    """The largest rigid cluster beside the 3-core and the LCC against γ̇, their overlap, and
+    floppy modes per particle against Z (docs/rigidity.md; points with rigidity data only)."""
+    rb = D.rigidity_by_phi(sd)
+    fig, axes = plt.subplots(1, 3, figsize=(11.0, 3.3))
+    for phi, d in rb.items():
+        c = phi_color(phi)
+        ax = axes[0]
+        _rate_plot(ax, d["rate"], d["rigid"], phi, d["complete"], err=d["rigid_err"])
+        ax.plot(d["rate"], d["core"], "s--", color=c, mfc="white", label=f"3-core, φ = {phi:g}")
+        ax.plot(d["rate"], d["lcc"], "^:", color=c, mfc="white", label=f"LCC, φ = {phi:g}")
+        ax = axes[1]
+        ax.plot(d["rate"], d["core_in_rigid"], "o-", color=c, label=f"3-core inside rigid, φ = {phi:g}")
+        ax.plot(d["rate"], d["rigid_in_core"], "s--", color=c, mfc="white", label=f"rigid inside 3-core, φ = {phi:g}")
+        ax.set_xscale("log")
+        axes[2].plot(d["Z"], d["floppy"], "o", color=c, label=f"φ = {phi:g}")
+    axes[0].set_ylabel(r"$\langle$largest rigid cluster$\rangle$ / N (filled), 3-core, LCC")
+    axes[0].set_ylim(-0.02, 1.02)
+    axes[1].set_ylabel("overlap (frames where both exist)")
+    axes[1].set_ylim(-0.02, 1.05)
+    for ax in axes[:2]:
+        ax.set_xlabel(RATE)
+        ax.legend(fontsize=6.5)
+    ax = axes[2]
+    ax.axvline(4, color="0.5", ls=":", lw=1)
+    ax.set_xlabel(r"$\langle Z\rangle$ (frictional contacts / particle)")
+    ax.set_ylabel("floppy modes / N")
+    ax.legend(fontsize=6.5)
+    _label(fig, sd)
+    return fig
+
+
 FIGURES: dict[str, Callable] = {
     "fig01_degree_distribution": fig01_degree_distribution,
     "fig02_n_Z_viscosity": fig02_growth,
@@ -428,6 +460,7 @@ FIGURES: dict[str, Callable] = {
     "fig17_core_stress_onset": fig17_core_stress_onset,
     "fig18_core_stress_below_3core": fig18_core_stress_below_3core,
     "fig19_core_stress_first_3core": fig19_core_stress_first_3core,
+    "fig20_rigidity": fig20_rigidity,
 }
 
 
@@ -453,6 +486,9 @@ CAPTIONS = {
     "fig17_core_stress_onset": "Fig. 17: core-averaged stress σ̄^k(γ) and P(σ̄^k) at the onset of thickening (lowest rate with a 2-shell in ≥ 1 % of the frames).",
     "fig18_core_stress_below_3core": "Fig. 18: as Fig. 17, one rate below the first 3-core.",
     "fig19_core_stress_first_3core": "Fig. 19: as Fig. 17, at the first 3-core.",
+    "fig20_rigidity": "Fig. 20 (not in the paper; docs/rigidity.md): ⟨largest rigid cluster⟩ / N beside the 3-core "
+                      "and LCC fractions against γ̇, their overlap, floppy modes per particle against ⟨Z⟩ "
+                      "(points analysed with --rigidity).",
 }
 
 

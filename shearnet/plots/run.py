@@ -1,7 +1,10 @@
 """One figure sheet for one run: ``shearnet plot RUN.h5`` / :func:`plot_run`.
 
 Panels against strain: η_r, the flow history (imposed γ̇ or σ and the response), ⟨Z⟩, n and
-f_k; P(Z_i) over the averaging window; for oscillatory runs (a ``/oscillatory`` group) the
+f_k; P(Z_i) over the averaging window; when the run file holds the rigidity measures
+(``shearnet analyze --rigidity``, ``[analysis] rigidity = true``) a row with the largest rigid
+cluster beside the 3-core and the LCC, their overlap, and the floppy modes and redundant
+constraints per particle (docs/rigidity.md); for oscillatory runs (a ``/oscillatory`` group) the
 elastic and viscous Lissajous curves of the last cycles and G′, G″ per cycle. The run file is
 read with :func:`shearnet.sweep.averages.load_point` (its ``/analysis``, or the network
 analysis computed on the spot), so finished, interrupted and live runs alike.
@@ -19,6 +22,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
+from ..analysis.rigidity.run import core_overlap  # noqa: E402
 from ..analysis.run import RunStatistics, averaging_start  # noqa: E402
 from ..errors import InputFileError  # noqa: E402
 from ..io.hdf5 import open_run  # noqa: E402
@@ -80,7 +84,7 @@ def run_sheet_data(path: str | Path, discard: float | None = None) -> dict[str, 
         "control": flow.get("control", "rate"), "unit": flow.get("unit", ""),
         "protocol": flow.get("protocol", "steady"),
         "shear_rate": np.asarray(rh["shear_rate"], float), "time": np.asarray(rh["time"], float),
-        "oscillatory": osc, "net_strain": None,
+        "oscillatory": osc, "net_strain": None, "rigidity": None,
     }
     if n_frames:
         pd = load_point(path) if discard is None else load_point(path, discard)
@@ -88,6 +92,7 @@ def run_sheet_data(path: str | Path, discard: float | None = None) -> dict[str, 
         d.update(complete=pd.complete, discard=pd.discard, strain=pd.strain, viscosity=pd.viscosity, stress=pd.stress,
                  frames_averaged=int(pd.fsel.sum()), net_strain=pd.net.strain, Z=pd.net.Z, n=pd.net.n, f_k=pd.net.f_k,
                  degree_distribution=st.degree_distribution, mean={"Z": st.mean["Z"], "n": st.mean["n"]})
+        d["rigidity"] = rigidity_sheet_data(pd.net)
     else:
         strain = np.asarray(rh["strain"], float)
         d.update(complete=clean, discard=averaging_start(float(strain.max()), discard), strain=strain, viscosity=np.asarray(rh["viscosity"], float),
@@ -97,6 +102,22 @@ def run_sheet_data(path: str | Path, discard: float | None = None) -> dict[str, 
     if osc is not None:
         d["lissajous"] = lissajous(d["time"], d["shear_rate"], d["stress"])
     return d
+
+
+def rigidity_sheet_data(net, k: int = 3) -> dict[str, Any] | None:
+    """The rigidity row's numbers from the run's network result, ``None`` without the
+    rigidity measures (the largest rigid cluster is what the row is about)."""
+    if "largest_rigid_fraction" not in net.data:
+        return None
+    cf = net.core_fraction
+    out: dict[str, Any] = {"rigid": net.largest_rigid_fraction, "lcc": net.lcc_fraction, "k": k,
+                           "core": cf[:, k] if cf.shape[1] > k else np.zeros(net.T)}
+    if "rigid_cluster" in net.data and "coreness" in net.data:
+        out.update(core_overlap(net, k))
+    for key in ("floppy_modes", "redundant"):
+        if key in net.data:
+            out[key] = net.series(key) / net.N
+    return out
 
 
 def _no_frames(ax, what: str) -> None:
@@ -115,7 +136,8 @@ def _window(ax, d) -> None:
 def draw_run_sheet(d: dict[str, Any]):
     """The figure of :func:`run_sheet_data`'s numbers."""
     osc = d["oscillatory"] is not None
-    rows = 3 if osc else 2
+    rig = d["rigidity"]
+    rows = 2 + osc + (rig is not None)
     fig, axes = plt.subplots(rows, 3, figsize=(11.0, 3.1 * rows))
     unit = d["unit"]
     rate_lbl = rf"$\dot\gamma$ [$F_{{{unit.upper()}}}/(6\pi\eta_0 a^2)$]"
@@ -211,6 +233,9 @@ def draw_run_sheet(d: dict[str, Any]):
         ax.set_ylabel(r"moduli [$F_{%s}/(6\pi a^2)$]" % unit.upper())
         ax.legend(loc="best")
 
+    if rig is not None:
+        _draw_rigidity(axes[2 + osc], d, rig, strain_lbl)
+
     if not frames:
         for a, what in ((axes[0, 2], "P(Z_i)"), (axes[1, 0], "Z"), (axes[1, 1], "n"), (axes[1, 2], "f_k")):
             _no_frames(a, what)
@@ -220,6 +245,45 @@ def draw_run_sheet(d: dict[str, Any]):
                  f"{win}{state}", fontsize=9, color="black" if d["complete"] else "tab:red")
     tidy_log_axes(fig)
     return fig
+
+
+def _draw_rigidity(axes, d, rig, strain_lbl) -> None:
+    """The rigidity row: largest rigid cluster, k-core and LCC fractions; overlap; floppy modes."""
+    g, k = d["net_strain"], rig["k"]
+    ax = axes[0]
+    _window(ax, d)
+    ax.plot(g, rig["rigid"], "-", color="black", lw=1.1, label="largest rigid cluster")
+    ax.plot(g, rig["core"], "--", color=K_COLORS[3], lw=1.0, label=f"{k}-core (of the LCC)")
+    ax.plot(g, rig["lcc"], ":", color=K_COLORS[1], lw=1.0, label="LCC")
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_xlabel(strain_lbl)
+    ax.set_ylabel("fraction of the N particles")
+    ax.set_title("rigidity (docs/rigidity.md)")
+    ax.legend(loc="best")
+    ax = axes[1]
+    if "core_in_rigid" in rig:
+        _window(ax, d)
+        ax.plot(g, rig["core_in_rigid"], "o-", color=K_COLORS[3], ms=2.5, lw=0.9,
+                label=f"{k}-core inside the rigid cluster")
+        ax.plot(g, rig["rigid_in_core"], "s--", color="black", ms=2.5, lw=0.9,
+                label=f"rigid cluster inside the {k}-core")
+        ax.set_ylim(-0.02, 1.05)
+        ax.set_xlim(axes[0].get_xlim())  # the same strain axis when the first frames have no structure
+        ax.set_xlabel(strain_lbl)
+        ax.set_ylabel("overlap fraction (gaps: structure absent)")
+        ax.legend(loc="best")
+    else:
+        ax.set_axis_off()
+    ax = axes[2]
+    if "floppy_modes" in rig:
+        _window(ax, d)
+        ax.plot(g, rig["floppy_modes"], "-", color="tab:blue", lw=0.9, label="floppy modes / N")
+        ax.plot(g, rig["redundant"], "-", color="tab:orange", lw=0.9, label="redundant constraints / N")
+        ax.set_xlabel(strain_lbl)
+        ax.set_ylabel("per particle")
+        ax.legend(loc="best")
+    else:
+        ax.set_axis_off()
 
 
 def plot_run(path: str | Path, out: str | Path | None = None, formats=("png", "pdf"), dpi: int = 100,

@@ -134,7 +134,10 @@ def run_task(task_path: str | Path) -> dict[str, Any]:
                 rec["error"] = f"interrupted at strain {res['strain']:.4f} (checkpoint written; rerun to resume)"
                 return rec
         if action != "done":
-            analyse_file(p["h5"], discard, backend=cfg.get("analysis", {}).get("backend", "numba"))
+            from ..analysis.rigidity.frame import rigidity_options
+
+            analyse_file(p["h5"], discard, backend=cfg.get("analysis", {}).get("backend", "numba"),
+                         rigidity=rigidity_options(cfg.get("analysis", {})))
         from .averages import point_averages
 
         rec["averages"] = point_averages(p["h5"], discard)
@@ -154,17 +157,22 @@ def run_task(task_path: str | Path) -> dict[str, Any]:
     return rec
 
 
-def analyse_file(h5: Path, discard: float, backend: str = "numba") -> None:
-    """Network analysis of a finished run file into its ``/analysis`` group (replacing any)."""
+def analyse_file(h5: Path, discard: float, backend: str = "numba", rigidity=None) -> None:
+    """Network analysis of a finished run file into its ``/analysis`` group (replacing any);
+    with ``rigidity`` (:class:`~shearnet.analysis.rigidity.frame.RigidityOptions`) the
+    rigidity measures too, and their lifetimes."""
     import h5py
 
-    from ..analysis import Frames, RunStatistics, analyze
+    from ..analysis import Frames, NetworkAnalysis, RunStatistics
+    from ..analysis.rigidity.run import run_lifetimes, write_lifetimes
 
-    res = analyze(Frames.from_h5(h5), backend)
+    res = NetworkAnalysis(backend, rigidity=rigidity).compute(Frames.from_h5(h5)).result
     stats = RunStatistics(discard_strain=discard).compute(res)
     with h5py.File(h5, "a") as f:
         res.write(f, overwrite=True)
         stats.write(f["analysis"])
+        if rigidity is not None and (lt := run_lifetimes(res)):
+            write_lifetimes(f, lt)
 
 
 def main(argv: list[str] | None = None) -> int:

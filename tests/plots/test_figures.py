@@ -152,3 +152,27 @@ def test_compact_copy_keeps_both_snapshot_frames(one_point, sim, tmp_path):
     np.testing.assert_allclose(a["positions"], b["positions"], rtol=1e-6, atol=1e-5)
     with open_run(tmp_path / "c.h5") as rd:
         assert rd.compact and sorted(rd.file["snapshot"]) == ["k2"]  # this run has no 3-core
+
+
+def test_rigidity_figure_from_a_small_run_and_skipped_without_data(one_point, sim, tmp_path):
+    """fig20 from the shared run (analysed with rigidity): the per-point numbers are the
+    window averages of /analysis; a sweep without rigidity data skips it, saying why."""
+    import dataclasses
+
+    rb = D.rigidity_by_phi(one_point)[0.6]
+    with open_run(sim) as rd:
+        a = rd.file["analysis"]
+        win = a["strain"][()] >= 0.02 - 1e-12
+        assert rb["floppy"][0] == pytest.approx(a["floppy_modes"][()][win].mean() / 40)
+        assert rb["lcc"][0] == pytest.approx(a["lcc_fraction"][()][win].mean())
+        assert rb["Z"][0] == pytest.approx(a["Z"][()][win].mean())
+        assert rb["rigid"][0] == pytest.approx(a["largest_rigid_fraction"][()][win].mean())
+    done = make_figures(one_point, tmp_path, formats=("png",), only=["fig20"], dpi=40)
+    assert isinstance(done["fig20_rigidity"], list) and done["fig20_rigidity"][0].stat().st_size > 5000
+    pd = one_point.points[0]
+    net = pd.net
+    bare = type(net)(net.N, net.volume, {k: v for k, v in net.data.items() if k not in
+                                         ("largest_rigid_fraction", "rigid_cluster", "floppy_modes")}, net.meta)
+    sd = dataclasses.replace(one_point, points=[dataclasses.replace(pd, net=bare)])
+    done = make_figures(sd, tmp_path / "b", formats=("png",), only=["fig20"], dpi=40)
+    assert "no point has rigidity data" in done["fig20_rigidity"]

@@ -43,7 +43,8 @@ def test_sheet_numbers_are_the_run_file(sim):
 def test_plot_run_writes_png_and_pdf(sim, tmp_path, capsys):
     fig, files = plot_run(sim, tmp_path / "a")
     assert [f.name for f in files] == ["sim.png", "sim.pdf"] and all(f.stat().st_size > 5000 for f in files)
-    assert len([ax for ax in fig.axes if ax.get_label() != "<colorbar>"]) == 7  # 6 panels + the twin axis
+    # 6 panels + the twin axis + the rigidity row (the shared run is analysed with rigidity)
+    assert len([ax for ax in fig.axes if ax.get_label() != "<colorbar>"]) == 10
     title = fig._suptitle.get_text()
     assert "N = 40" in title and "φ = 0.6" in title and "seed 3" in title and "γ ≥" in title
     assert cli(["plot", str(sim), "--out", str(tmp_path / "b"), "--formats", "png"]) == 0
@@ -119,3 +120,35 @@ def test_run_without_frames_has_its_rheology_panels(tmp_path, capsys):
     assert sum("no frames in this run" in t for t in texts) == 4
     assert cli(["plot", str(p), "--out", str(tmp_path / "c")]) == 0
     capsys.readouterr()
+
+
+def test_rigidity_row_only_with_rigidity_data(sim, tmp_path):
+    """The online rigidity measures ([analysis] rigidity = true) equal the offline ones on the
+    stored frames; the sheet's rigidity row draws them and is left out without them."""
+    import shutil
+
+    from shearnet.analysis import Frames, analyze
+    from shearnet.analysis.measures import RIGIDITY_MEASURES
+
+    d = run_sheet_data(sim, discard=0.02)
+    rig = d["rigidity"]
+    off = analyze(Frames.from_h5(sim), measures=["kcore", "largest_cluster"] + list(RIGIDITY_MEASURES))
+    with h5py.File(sim, "r") as f:
+        a = f["analysis"]
+        for key in ("floppy_modes", "redundant", "largest_rigid_fraction", "rigid_cluster", "constraint_coreness"):
+            assert np.array_equal(a[key][()], off.series(key)), key
+        assert set(a["lifetimes"]) == {"rigid", "lcc", "core3"}
+        N = f.attrs["N"]
+        assert np.array_equal(rig["rigid"], a["largest_rigid_fraction"][()])
+        assert np.array_equal(rig["lcc"], a["lcc_fraction"][()])
+        assert np.allclose(rig["floppy_modes"], a["floppy_modes"][()] / N)
+    assert np.array_equal(rig["core"], off.core_fraction[:, 3] if off.kmax >= 3 else np.zeros(off.T))
+    # no rigid cluster and no 3-core in this short run: both overlaps undefined, and said so (NaN)
+    assert np.isnan(rig["core_in_rigid"]).all() and np.isnan(rig["rigid_in_core"]).all()
+    assert rig["floppy_modes"][0] == pytest.approx(6 - 3 / 40)  # no contacts: 6 N − 3 floppy modes
+    plain = tmp_path / "plain.h5"
+    shutil.copyfile(sim, plain)
+    assert cli(["analyze", str(plain), "--overwrite"]) == 0
+    assert run_sheet_data(plain)["rigidity"] is None
+    fig, _ = plot_run(plain)
+    assert len([ax for ax in fig.axes if ax.get_label() != "<colorbar>"]) == 7

@@ -19,8 +19,9 @@ def test_analyze_lfdem_rigidity(tmp_path, capsys):
     with h5py.File(out, "r") as h:
         g = h["analysis"]
         assert "Z" in g and "coreness" in g  # the network analysis is written as before
-        np.testing.assert_array_equal(g["rigidity/floppy_modes"][()], [2997, 1040, 256, 313, 256])
-        assert list(g["rigidity"].attrs["states"]) == [2, 3]
+        np.testing.assert_array_equal(g["floppy_modes"][()], [2997, 1040, 256, 313, 256])
+        assert list(g.attrs["rigidity_states"]) == [2, 3]
+        assert g["rigid_cluster"].shape == (5, 500) and "mean_largest_rigid_fraction" in g["stats"].attrs
         assert g["constraint_coreness"].shape == (5, 500)
         assert set(g["lifetimes"]) == {"rigid", "lcc", "core3"}
     # without --overwrite an existing /analysis is kept (the network analysis' own rule)

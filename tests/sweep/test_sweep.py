@@ -237,9 +237,11 @@ def test_figures_are_written(sweep, sd, tmp_path):
     assert set(done) == set(FIGURES)
     written = [n for n, v in done.items() if isinstance(v, list)]
     skipped = {n: v for n, v in done.items() if not isinstance(v, list)}
-    # a tiny sweep may lack a frame with a 2- or 3-core (snapshots) or a point for 17-19: said, not silent
+    # a tiny sweep may lack a frame with a 2- or 3-core (snapshots) or a point for 17-19: said, not silent;
+    # it is not analysed with rigidity (fig20)
     assert set(skipped) <= {"fig10_snapshot_2core", "fig11_snapshot_3core", "fig17_core_stress_onset",
-                            "fig18_core_stress_below_3core", "fig19_core_stress_first_3core"}, skipped
+                            "fig18_core_stress_below_3core", "fig19_core_stress_first_3core", "fig20_rigidity"}, skipped
+    assert "no point has rigidity data" in skipped["fig20_rigidity"]
     assert all(v.startswith("skipped: ") for v in skipped.values())
     assert len(written) >= 14, done
     for n in written:

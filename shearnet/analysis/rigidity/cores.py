@@ -15,7 +15,9 @@ import numpy as np
 from numba import njit
 
 from ...errors import InputFileError
+from ..frames import Frame
 from ..kernels import ERR_OK, build_csr
+from .frame import RigidityOptions
 
 STICK = 2
 
@@ -78,6 +80,15 @@ def _constraint_cores(n, indptr, nbr, wadj):
             if deg[u] < level:
                 level = deg[u]
     return core
+
+
+def frame_constraint_coreness(frame: Frame, options: RigidityOptions, attrs=None) -> np.ndarray:
+    """Constraint coreness of every particle of ``frame``, over the contacts whose state
+    ``options.states`` counts (the contacts of the rigidity matrix), weighted for its dimension."""
+    st = frame.state
+    sel = np.isin(st, options.states)
+    w = constraint_weights(st[sel], options.dimension(frame, attrs))
+    return constraint_core_numbers(frame.n, frame.pairs[sel, 0], frame.pairs[sel, 1], w)
 
 
 def constraint_core_numbers(n: int, ei: np.ndarray, ej: np.ndarray, w: np.ndarray) -> np.ndarray:

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .run import RigidityAnalysis
+from ..results import NetworkResult
+from .run import RigidityAnalysis, core_overlap
 
 
 def run_figure(ra: RigidityAnalysis, coreness: np.ndarray, Z: np.ndarray, path=None, k: int = 3):
@@ -13,25 +14,23 @@ def run_figure(ra: RigidityAnalysis, coreness: np.ndarray, Z: np.ndarray, path=N
     import matplotlib.pyplot as plt
 
     res, N = ra.result, ra.N
-    g = res["strain"]
-    big = ra.largest_member()
+    g = res.strain
     core = coreness >= k
     fig, ax = plt.subplots(2, 2, figsize=(9, 7))
     a = ax[0, 0]
-    a.plot(g, res["largest_rigid_fraction"], "o-", label="largest rigid cluster / N")
+    a.plot(g, res.largest_rigid_fraction, "o-", label="largest rigid cluster / N")
     a.plot(g, core.mean(1), "s--", label=f"{k}-core / N")
     a.set_xlabel("strain γ")
     a.legend()
     a = ax[0, 1]
-    inter = (big & core).sum(1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        a.plot(g, inter / core.sum(1), "o-", label=f"{k}-core inside the rigid cluster")
-        a.plot(g, inter / big.sum(1), "s--", label=f"rigid cluster inside the {k}-core")
+    ov = core_overlap(NetworkResult(N, res.volume, {**res.data, "coreness": coreness}, res.meta), k)
+    a.plot(g, ov["core_in_rigid"], "o-", label=f"{k}-core inside the rigid cluster")
+    a.plot(g, ov["rigid_in_core"], "s--", label=f"rigid cluster inside the {k}-core")
     a.set_ylim(0, 1.05)
     a.set_xlabel("strain γ")
     a.legend()
     a = ax[1, 0]
-    a.plot(Z, res["floppy_modes"] / N, "o")
+    a.plot(Z, res.floppy_modes / N, "o")
     a.axvline(4, color="grey", lw=0.8)
     a.set_xlabel("Z (frictional contacts per particle)")
     a.set_ylabel("floppy modes / N")

@@ -74,7 +74,9 @@ def test_gamma0_without_stokes_drag():
 
 
 def test_rate_controlled_repulsive_regression_line_by_line(tmp_path):
-    """LF_DEM -r 0.2r <.bin> repulsive.txt: viscosity within 1e-3 at every output.
+    """LF_DEM -r 0.2r <.bin> repulsive.txt: η_r and its hydrodynamic part within 1e-5 at every
+    output. Measured 1.18e-6 and 9.6e-7: the file's 6-digit print precision (half a unit of
+    the last digit of η_r ≈ 4.63 is 1.1e-6), so 1e-5 leaves ~10× for platform round-off.
 
     The v2.0 LF_DEM that wrote the file emits its first line after one step (strain 5e-5),
     so the sample clock is phased by one step.
@@ -91,8 +93,8 @@ def test_rate_controlled_repulsive_regression_line_by_line(tmp_path):
     assert len(rec.rows) == len(ref) == 11
     for smp, row in zip(rec.rows, ref):
         assert smp.strain == pytest.approx(row[1], abs=1e-9)
-        assert smp.derived["viscosity"] == pytest.approx(row[3], rel=1e-3)
-        assert smp.derived["viscosity_hydro"] == pytest.approx(row[4], rel=1e-3)
+        assert smp.derived["viscosity"] == pytest.approx(row[3], rel=1e-5)
+        assert smp.derived["viscosity_hydro"] == pytest.approx(row[4], rel=1e-5)
         assert smp.rate * sim.units.force_factor == pytest.approx(row[2], rel=1e-12)
     # the interaction count follows LF_DEM's too (new pairs appear at the same outputs)
     assert len(sim.pairs) == int(ref[-1, 21])
@@ -182,16 +184,32 @@ def test_clm_n500_statistics_match_lfdem(tmp_path):
 
 
 def test_output_units_follow_lfdem(tmp_path):
-    """Rate, time and stress in the force units of the run (spec §1.4), against data_ columns."""
+    """The run file's /rheology in the force units of the run (spec §1.4) against LF_DEM's own
+    output in repulsion units (``data_``/``st_`` of the -r 0.2r regression): time, strain, rate,
+    stress tensors by group, η_r, N1, N2 and the particle pressure on the first three lines.
+    Measured: stresses ≤ 6.3e-7 of the largest component, η_r and the scalars ≤ 1.2e-6 (the
+    6-digit print precision); the tolerances leave ~10× for platform round-off."""
     out = tmp_path / "rep.h5"
     cfg = lfdem_to_config(CHECK / "repulsive.txt", CHECK / "D3N200VF0.45Bidi1.4_0.5Cubic_1.bin", rate="0.2r")
-    cfg["run"]["strain"] = 2e-3
+    cfg["run"]["sample_phase"] = cfg["integrator"]["dt"]  # the v2.0 sample clock, as in the regression above
+    cfg["run"]["sample_step"] = "none"
+    cfg["run"]["strain"] = 2.1e-3
     run_config(cfg, out)
+    data = _data(next(CHECK.glob("data_*_repulsive_rate0.2r.dat")))[:3]
+    st = _data(next(CHECK.glob("st_*_repulsive_rate0.2r.dat")))[:3]
     with h5py.File(out, "r") as f:
-        np.testing.assert_allclose(f["rheology/shear_rate"][:], 0.2)
-        np.testing.assert_allclose(f["rheology/time"][:], f["rheology/strain"][:] / 0.2, rtol=1e-12)
-        # stress = η_r γ̇_tilde in these units
-        np.testing.assert_allclose(f["rheology/stress"][:, 2], f["rheology/viscosity"][:] * 0.2, rtol=1e-12)
+        assert f.attrs["force_unit"] == "r"
+        rh = {k: f["rheology"][k][:] for k in f["rheology"]}
+    assert len(rh["strain"]) == 3
+    np.testing.assert_allclose(rh["strain"], data[:, 1], rtol=1e-9)
+    np.testing.assert_allclose(rh["time"], data[:, 0], rtol=1e-9)  # time in 6πη0a²/F_R: strain / 0.2
+    np.testing.assert_allclose(rh["shear_rate"], data[:, 2], rtol=1e-12)
+    scale = np.abs(st[:, 3:9]).max()
+    for name, col in (("stress", 3), ("stress_hydro", 9), ("stress_repulsion", 21)):  # xx, xy, xz, yz, yy, zz
+        np.testing.assert_allclose(rh[name], st[:, col:col + 6], rtol=0, atol=1e-5 * scale, err_msg=name)
+    np.testing.assert_allclose(rh["stress"][:, 2], data[:, 9], rtol=1e-5)  # shear stress column
+    for name, col in (("viscosity", 3), ("N1", 10), ("N2", 11), ("pressure", 12)):
+        np.testing.assert_allclose(rh[name], data[:, col], rtol=1e-5, err_msg=name)
 
 
 def test_stress_controlled_repulsive_regression():

@@ -1,9 +1,11 @@
 """Two-sphere resistances against the asymptotic forms (spec §4.3–§4.6, §11.1)."""
+import math
+
 import numpy as np
 import pytest
 
 from shearnet.hydro import resistance as HR
-from shearnet.hydro.lubrication import NAMES, prefactors, singular_factors
+from shearnet.hydro.lubrication import NAMES, prefactors
 from shearnet.stress import ROT_YM, stresslet_gu, stresslet_me
 
 # spec §4.3 table: (ii, ij, ji, jj) for a_i = 1, a_j = 1.4
@@ -123,18 +125,52 @@ def test_fixed_pair_in_linear_flow_feels_no_singular_force(ratio):
         assert np.abs(S).max() < 1e-10 * np.abs(Sref).max()
 
 
-def test_equal_pair_torque_in_shear():
-    """Both members of an equal pair get T^E = (1/3) L_Y n × (E∞·n) (spec §11.1 item 6)."""
-    n = np.array([0.6, 0.0, 0.8])
-    xi = 0.03
-    R, radius, r, nvec, pi, pj, kind = _pair(1.0, 1.0, xi, n)
+def _jo_yh_leading(beta):
+    """Leading coefficients of Y^H_11 and Y^H_12 (Jeffrey & Onishi 1984; Townsend 2018):
+    g2 = β(2 − β)/(10(1 + β)²), g5 = β²(1 + 7β)/(20(1 + β)²), the factors of ln(1/ξ)."""
+    return beta * (2 - beta) / (10 * (1 + beta) ** 2), beta**2 * (1 + 7 * beta) / (20 * (1 + beta) ** 2)
+
+
+@pytest.mark.parametrize("xi", [0.003, 0.03, 0.3])
+def test_equal_pair_torque_in_shear(xi):
+    """Both members of an equal pair moving with the flow get T^E = (1/3) L_Y n × (E∞·n)
+    (spec §11.1 item 6), L_Y = ln(1/(ξ + δ)).
+
+    Independent of the code: J&O's H tensor contracted with a symmetric E gives
+    2 Y^H n × (E·n); with H normalised by 8πη0 a³ (= (4/3) in units of 6πη0 a³) and, for
+    equal spheres, Y^H_11 + Y^H_12 = (g2 + g5) L_Y = L_Y/8, the torque is 2 (4/3) L_Y/8 = L_Y/3.
+    Sign: n = e_z, γ̇ = 1: the upper sphere's surface slides past the lower one's at +a e_x, so
+    the gap fluid drags the lower sphere's top along +x and the upper sphere's bottom along −x,
+    a torque +e_y on both, the direction of n × (E∞·n) = e_y/2.
+    """
+    g2, g5 = _jo_yh_leading(1.0)
+    assert 2 * (4 / 3) * (g2 + g5) == pytest.approx(1 / 3, rel=1e-15)
+    delta = 1e-3
+    ly = math.log(1 / (xi + delta))
+    for n in (np.array([0.6, 0.0, 0.8]), np.array([0.0, 0.0, 1.0]), np.array([0.48, 0.6, 0.64])):
+        R, radius, r, nvec, pi, pj, kind = _pair(1.0, 1.0, xi, n, delta=delta)
+        F = np.zeros((2, 6))
+        HR.rhs_strain(pi, pj, nvec, np.array([xi]), kind, radius, HR.LUB_TANGENTIAL, delta, 1.0, F)
+        En = 0.5 * np.array([n[2], 0, n[0]])  # E∞·n of simple shear u = z e_x at unit rate
+        expected = 2 * (4 / 3) * (g2 + g5) * ly * np.cross(n, En)
+        np.testing.assert_allclose(F[0, 3:], expected, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(F[1, 3:], expected, rtol=1e-12, atol=1e-15)
+    assert F[0, 3:] @ np.cross(n, En) > 0
+
+
+def test_bidisperse_pair_torque_in_shear():
+    """T_i^E = 2 (YH_ii + YH_ji) L_Y n × (E∞·n), T_j^E = 2 (YH_ij + YH_jj) L_Y n × (E∞·n)
+    (spec §4.5) with the spec's table values for a_i = 1, a_j = 1.4 (``TABLE_14``)."""
+    xi, delta = 0.02, 1e-3
+    n = np.array([0.48, 0.6, 0.64])
+    R, radius, r, nvec, pi, pj, kind = _pair(1.0, 1.4, xi, n, delta=delta)
     F = np.zeros((2, 6))
-    HR.rhs_strain(pi, pj, nvec, np.array([xi]), kind, radius, HR.LUB_TANGENTIAL, 1e-3, 1.0, F)
-    _, ly = singular_factors(xi, 1e-3)
-    En = 0.5 * np.array([n[2], 0, n[0]])
-    expected = (1 / 3) * ly * np.cross(n, En)
-    np.testing.assert_allclose(F[0, 3:], expected, rtol=1e-12)
-    np.testing.assert_allclose(F[1, 3:], expected, rtol=1e-12)
+    HR.rhs_strain(pi, pj, nvec, np.array([xi]), kind, radius, HR.LUB_TANGENTIAL, delta, 1.0, F)
+    ii, ij, ji, jj = TABLE_14["YH"]
+    ly = math.log(1 / (xi + delta))
+    t = ly * np.cross(n, 0.5 * np.array([n[2], 0, n[0]]))
+    np.testing.assert_allclose(F[0, 3:], 2 * (ii + ji) * t, rtol=2e-5)  # the table has 5 digits (measured 9.3e-6)
+    np.testing.assert_allclose(F[1, 3:], 2 * (ij + jj) * t, rtol=2e-5)
 
 
 def test_normal_model_has_no_tangential_terms():

@@ -13,7 +13,7 @@ initial overlaps, near-coincident particles). Running it must end in one of two 
 Anything else — a NaN, an overlap beyond the bound without the stop, a bare numpy/numba
 exception, a stop without a usable message or without ``last_good`` — is a failure.
 
-``python -m tests.stress.stability_cases [--all]`` runs the cases and prints the markdown
+``python -m tests.stability.stability_cases [--all]`` runs the cases and prints the markdown
 table of docs/benchmarks.md (``--json PATH`` also saves it).
 """
 from __future__ import annotations
@@ -162,7 +162,9 @@ def run_case(c: Case) -> Outcome:
     out.max_overlap, out.max_residual = max(chk.max_overlap, ov_end), chk.max_residual
     if out.outcome == "stable" and not math.isfinite(sim.max_overlap_fraction()):
         out.problems.append("non-finite final overlap")
-    out.problems[:0] = chk.problems if out.outcome == "stable" else []
+    # the checks after every step and sample before a stop count too: the engine stops in
+    # health.check_step before the progress callback of that step, so none is spurious
+    out.problems[:0] = chk.problems
     if c.expect != "either" and out.outcome != c.expect and not out.problems:
         out.problems.append(f"expected {c.expect}, got {out.outcome}")
     if out.problems:

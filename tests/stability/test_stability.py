@@ -60,3 +60,14 @@ def test_stop_without_writers_keeps_last_good():
     with pytest.raises(ShearnetError, match="overlap"):
         sim.run(0.5)
     assert sim.last_good is not None
+
+
+def test_failed_checks_before_a_stop_fail_the_case(monkeypatch):
+    """A check that failed on a step before the engine's stop makes the case fail (a stop
+    does not hide what went wrong on the way to it)."""
+    from . import stability_cases
+
+    monkeypatch.setattr(stability_cases, "residual_bound", lambda solver: -1.0)  # every solve "out of tolerance"
+    o = run_case(BY_ID["fixed_dt_0.05"])  # stops with an overlap on its second step
+    assert o.message and "overlap" in o.message  # the stop itself is still recorded
+    assert o.outcome.startswith("FAIL") and "solver residual" in o.outcome, o.outcome

@@ -6,6 +6,7 @@ import json
 import math
 import re
 import string
+from dataclasses import fields
 
 import networkx as nx
 import numpy as np
@@ -15,6 +16,7 @@ from hypothesis import strategies as st
 
 from shearnet.config import DEFAULTS, build_simulation, default_config, load_toml, merge
 from shearnet.errors import ConfigError, InputFileError, ShearnetError
+from shearnet.schema import BY_NAME, OPEN_SECTIONS
 from shearnet.units import parse_quantity
 
 from . import cases as C
@@ -135,19 +137,77 @@ garbage = st.recursive(
     max_leaves=8)
 
 
+#: every key of every section (a garbage table often names a real key, of the wrong section too)
+ALL_KEYS = sorted({k for sec in DEFAULTS.values() for k in sec})
+_DECLARED = {"int": (int,), "float": (int, float), "str": (str,), "bool": (bool,), "None": (type(None),)}
+
+
+def wrong_type(sec: str, key: str, value) -> bool:
+    """``value`` can never be valid for the closed-section key ``[sec] key``: not of a type its
+    schema annotation declares (``bool`` is not a number) or a non-finite number. Read from the
+    declarations (shearnet.schema's annotations), not from the validation code."""
+    words = [w.strip() for w in next(f.type for f in fields(BY_NAME[sec]) if f.name == key).split("|")]
+    types = tuple(t for w in words for t in _DECLARED[w])
+    if isinstance(value, bool):
+        return "bool" not in words
+    if not isinstance(value, types):
+        return True
+    return isinstance(value, float) and not math.isfinite(value)
+
+
+def _named_in(msg: str, raw: dict) -> bool:
+    """The error message names a section of ``raw`` and, if it names a closed-section key
+    (``[sec] key``), one that ``raw`` gives."""
+    if not any(f"[{s}]" in msg for s in raw):
+        return False
+    m = re.search(r"\[(\w+)\] (\w+)", msg)
+    if m and m[1] in VALID and m[2] in DEFAULTS[m[1]]:
+        return isinstance(raw.get(m[1]), dict) and m[2] in raw[m[1]]
+    return True
+
+
+@st.composite
+def garbage_config(draw):
+    """Up to four tables: a section (or any name) holding garbage, or a table of garbage values
+    under its own keys (half the time: so a known key gets a bad value) or under any name."""
+    raw = {}
+    for _ in range(draw(st.integers(1, 4))):
+        sec = draw(st.one_of(st.sampled_from(sorted(DEFAULTS) + ["forces"]), st.text(max_size=8)))
+        own = sorted(DEFAULTS.get(sec, {}))
+        keys = st.sampled_from(own) if own and draw(st.booleans()) else st.one_of(st.sampled_from(ALL_KEYS),
+                                                                                    st.text(max_size=12))
+        tables = st.dictionaries(keys, garbage, max_size=4)
+        if sec == "forces":
+            tables = st.lists(st.fixed_dictionaries({"model": garbage}), max_size=2)
+        raw[sec] = draw(st.one_of(garbage, tables))
+    return raw
+
+
 @settings(max_examples=150, deadline=None)
-@given(st.dictionaries(st.one_of(st.sampled_from(sorted(DEFAULTS) + ["forces"]), st.text(max_size=8)),
-                       st.one_of(garbage, st.dictionaries(st.text(max_size=12), garbage, max_size=4)), max_size=4))
-def test_garbage_configs_raise_config_error_only(raw):
+@given(garbage_config())
+def test_garbage_configs_raise_config_error_naming_the_problem(raw):
+    """Any table: a ConfigError naming what is wrong, or a config in which every value is of
+    its declared type (a model name where a model is selected)."""
     try:
-        merge(default_config(), raw)
-    except ConfigError:
-        pass
+        cfg = merge(default_config(), raw)
+    except ConfigError as exc:
+        assert _named_in(str(exc), raw), (str(exc), raw)
+        return
+    for sec, val in raw.items():
+        if sec == "forces":
+            assert all(isinstance(f["model"], str) and f["model"] for f in val), val
+            continue
+        assert sec in DEFAULTS and isinstance(val, dict), sec
+        for k, v in val.items():
+            if sec in VALID:
+                assert not wrong_type(sec, k, v), f"accepted [{sec}] {k} = {v!r}"
+    for sec, sel in OPEN_SECTIONS.items():
+        assert isinstance(cfg[sec][sel], str) and cfg[sec][sel], f"accepted [{sec}] {sel} = {cfg[sec][sel]!r}"
 
 
 @settings(max_examples=150, deadline=None)
 @given(st.data())
-def test_garbage_value_for_a_known_key_raises_config_error_only(data):
+def test_garbage_value_for_a_known_key_raises_config_error_naming_it(data):
     sec = data.draw(st.sampled_from(sorted(VALID)))
     key = data.draw(st.sampled_from(sorted(DEFAULTS[sec])))
     value = data.draw(garbage)
@@ -156,8 +216,9 @@ def test_garbage_value_for_a_known_key_raises_config_error_only(data):
     except ConfigError as exc:
         assert f"[{sec}] {key}" in str(exc)
         return
+    assert not wrong_type(sec, key, value), f"accepted [{sec}] {key} = {value!r}"
     # ([flow] rate and stress are stored as numbers: "5", "5cl" → 5.0)
-    assert cfg[sec][key] == value or (value != value) or (sec == "flow" and cfg[sec][key] == parse_quantity(value)[0])
+    assert cfg[sec][key] == value or (sec == "flow" and cfg[sec][key] == parse_quantity(value)[0])
 
 
 SMALL = {"system": {"N": 20, "phi": 0.3, "seed": 1}}

@@ -26,3 +26,19 @@ def test_analyze_lfdem_rigidity(tmp_path, capsys):
         assert set(g["lifetimes"]) == {"rigid", "lcc", "core3"}
     # without --overwrite an existing /analysis is kept (the network analysis' own rule)
     assert main(["analyze", "--lfdem", par, int_, "--out", str(out), "--rigidity"]) == 2
+
+
+def test_scene_rigidity_needs_the_network_analysis(tmp_path):
+    import pytest
+
+    from shearnet.config import default_config, merge
+    from shearnet.errors import ConfigError
+    from shearnet.runner import run_config
+
+    cfg = merge(default_config(), {"system": {"N": 20, "phi": 0.3, "seed": 1}, "run": {"strain": 0.01},
+                                   "analysis": {"network": False, "rigidity": True}})
+    with pytest.raises(ConfigError, match="rigidity = true needs network = true"):
+        run_config(cfg, tmp_path / "r.h5")
+    assert not (tmp_path / "r.h5").exists()
+    with pytest.raises(ConfigError, match=r"\[analysis\] rigidity_contacts must be one of 'all', 'frictional'"):
+        merge(default_config(), {"analysis": {"network": True, "rigidity": True, "rigidity_contacts": "some"}})

@@ -1,0 +1,113 @@
+"""The calibration pilot's markers per part, beside the paper's values (docs/calibration.md).
+
+    .venv/bin/python study/calibration.py [runs/calibration | study/data/calibration]
+
+Reads a sweep folder of ``study/calibration.toml`` (the run files or their compact copies,
+``python -m shearnet.sweep.compact``) and prints markdown tables: per point the averages after
+the transient (averaging rule of shearnet.analysis.run), with the largest overlap seen; per part
+and φ the paper's markers (docs/paper.md): the DST jump (the pair of neighbouring rates with the
+largest viscosity ratio), ⟨Z⟩ above it, ⟨n⟩ and ⟨Z_net⟩ at the paper's reference rates
+(interpolated linearly in the rate between the two measured rates that bracket it), the largest
+frictional degree, and σ̄³/σ̄² (paper Eq. 2) over the frames of the first point with a 3-core.
+"""
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: the paper's values (docs/paper.md: Figs. 1, 4, 6, 17-19)
+PAPER = {"max_degree": "8", "n(0.54, 0.03)": "≈ 0.1", "Z_net = 1 at": "γ̇ ≈ 0.02", "DST window (0.56)": "0.02–0.033",
+         "Z after jump (0.56)": "≈ 3", "σ̄³/σ̄² (DST)": "≈ 10"}
+
+
+def _interp(rate: np.ndarray, y: np.ndarray, at: float) -> float:
+    """y at ``at``, linear between the measured rates that bracket it (NaN outside)."""
+    if len(rate) < 2 or not rate.min() <= at <= rate.max():
+        return math.nan
+    return float(np.interp(at, rate, y))
+
+
+def _crossing(rate: np.ndarray, y: np.ndarray, level: float) -> float:
+    """The rate where y first reaches ``level`` (linear between neighbouring rates; NaN if never)."""
+    for k in range(1, len(rate)):
+        if y[k - 1] < level <= y[k]:
+            return float(rate[k - 1] + (level - y[k - 1]) * (rate[k] - rate[k - 1]) / (y[k] - y[k - 1]))
+    return math.nan
+
+
+def max_overlap(p) -> float:
+    """The largest overlap over the averaged samples, −min ξ (ξ = 2r/(a_i + a_j) − 2, /rheology/min_gap)."""
+    from shearnet.io.hdf5 import open_run
+
+    with open_run(p.path, live=True) as rd:
+        g = np.asarray(rd.rheology("min_gap"), float)
+        s = np.asarray(rd.rheology("strain"), float)
+    sel = s >= p.discard - 1e-12
+    return float(-np.nanmin(g[sel])) if sel.any() else math.nan
+
+
+def core_stress_ratio(p) -> float:
+    """⟨σ̄³⟩/⟨σ̄²⟩ over the averaged frames where the 3-core exists (paper Eq. 2, Figs. 17-19)."""
+    net, f = p.net, p.fsel
+    if net.kmax < 3:
+        return math.nan
+    cs = net.core_stress[f]
+    has = np.isfinite(cs[:, 3]) & (cs[:, 3] > 0) & np.isfinite(cs[:, 2]) & (cs[:, 2] > 0)
+    return float(cs[has, 3].mean() / cs[has, 2].mean()) if has.any() else math.nan
+
+
+def main() -> int:
+    from shearnet.errors import ConfigError
+    from shearnet.plots import data as D
+    from shearnet.sweep.driver import read_index
+
+    out = Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "runs" / "calibration"
+    labels = sorted({r.get("label", "") for r in read_index(out)["points"]})
+    print("| part | φ | γ̇ | strain | η_r | ⟨Z⟩ | ⟨n⟩ | ⟨Z_net⟩ | ⟨f_3⟩ | max Z_i | max overlap |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    markers = []
+    for label in labels:
+        try:
+            sd = D.load_sweep_dir(out, min_frames=20, part=label)
+        except ConfigError:
+            continue
+        for phi, items in sd.by_phi().items():
+            seeds = sorted({int(r.get("seed", 1)) for _, r, _ in items})
+            for p, r, a in items:
+                print(f"| {label} | {phi:g} | {p.rate:g} | {p.strain.max():.2f}{'' if r.get('status') == 'done' else ' (running)'} | "
+                      f"{a['viscosity']:.3g} ± {a['viscosity_err']:.2g} | {a['Z']:.3g} | {a['n']:.3g} | "
+                      f"{a['Z_net']:.3g} | {a['core3']:.3g} | {a['max_degree']} | {max_overlap(p):.3f} |")
+            rate = np.array([p.rate for p, _, _ in items])
+            eta = np.array([a["viscosity"] for _, _, a in items])
+            Z = np.array([a["Z"] for _, _, a in items])
+            n = np.array([a["n"] for _, _, a in items])
+            znet = np.array([a["Z_net"] for _, _, a in items])
+            jump, z_after = "—", math.nan
+            if len(rate) > 1:
+                k = int(np.argmax(eta[1:] / eta[:-1])) + 1
+                jump = f"{rate[k - 1]:g}–{rate[k]:g} (×{eta[k] / eta[k - 1]:.2g})"
+                z_after = float(np.mean(Z[k:]))
+            first3 = next((p for p, _, a in items if a["presence3"] > 0), None)
+            markers.append((label, phi, seeds, jump, z_after, _interp(rate, n, 0.03), _crossing(rate, znet, 1.0),
+                            max(a["max_degree"] for _, _, a in items),
+                            core_stress_ratio(first3) if first3 is not None else math.nan,
+                            first3.rate if first3 is not None else math.nan))
+    print()
+    print("| part | φ | seeds | largest η_r jump between rates | ⟨Z⟩ above it | ⟨n⟩ at γ̇ = 0.03 | γ̇ at ⟨Z_net⟩ = 1 | "
+          "max Z_i | σ̄³/σ̄² at the first 3-core (γ̇) |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for label, phi, seeds, jump, z_after, n03, zc, dmax, ratio, r3 in markers:
+        print(f"| {label} | {phi:g} | {','.join(map(str, seeds))} | {jump} | {z_after:.3g} | {n03:.3g} | {zc:.3g} | {dmax} | "
+              f"{ratio:.3g} ({r3:g}) |")
+    print("| paper | | | " + " | ".join(PAPER[k] for k in ("DST window (0.56)", "Z after jump (0.56)", "n(0.54, 0.03)",
+                                                        "Z_net = 1 at", "max_degree", "σ̄³/σ̄² (DST)")) + " |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

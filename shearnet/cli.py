@@ -47,7 +47,7 @@ def _add_run(sub) -> None:
     p.add_argument("--resume", metavar="RUN.h5", help="continue the run stored in RUN.h5")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--threads", type=int, help="threads of the numba kernels (default: [run] threads, else every core "
-                   "the process may use); results do not depend on it")
+                   "the process may use from N = 2000 on and one below); results do not depend on it")
 
 
 def _add_lfdem(sub) -> None:
@@ -60,7 +60,8 @@ def _add_lfdem(sub) -> None:
     p.add_argument("--out", required=True, help="output HDF5 file")
     p.add_argument("--overwrite", action="store_true")
     p.add_argument("--quiet", action="store_true")
-    p.add_argument("--threads", type=int, help="threads of the numba kernels (default: every core the process may use)")
+    p.add_argument("--threads", type=int, help="threads of the numba kernels (default: every core the process may use "
+                   "from N = 2000 on, one below)")
 
 
 def _add_config(sub) -> None:

@@ -29,7 +29,7 @@ from .packing import random_packing
 from .plugins import Registry, get_registry
 from .schema import (BY_NAME, OPEN_SECTIONS, SECTIONS, UNIT_WORDS, FlowParams, HydroParams, RunParams, defaults,
                      flow_quantity)
-from .threads import set_threads
+from .threads import auto_threads, set_threads
 from .units import FORCE_SCALES, UNIT_SUFFIXES, parse_quantity
 
 #: ``{section: {key: default}}``, from the schema
@@ -197,7 +197,7 @@ def build_simulation(cfg: dict[str, Any], registry=None, initial=None):
     else:
         pk = random_packing(sysc["N"], sysc["phi"], sysc["seed"], size_ratio=sysc["size_ratio"])
         pos, rad, box = pk.positions, pk.radii, pk.box
-    set_threads(run.threads)
+    set_threads(run.threads if run.threads is not None else auto_threads(len(rad)))
     return Simulation(pos, rad, box, contact=contact, forces=forces, integrator=integrator, solver=solver,
                       boundary=boundary, hydro=hydro, units=units, run=run, le_offset=le_offset)
 

@@ -200,7 +200,8 @@ class RunParams(Section):
     checkpoint_wall: float | str = key("10min", "wall time between checkpoints besides the strain clock (taken "
                                                 "between steps; 0 = off); suffixes ms, s, min, h, d",
                                        unit="seconds")
-    threads: int | None = key(None, "threads of the numba kernels (unset: every core the process may use); "
+    threads: int | None = key(None, "threads of the numba kernels (unset: every core the process may use "
+                                    "from N = 2000 on, one below, where a second thread costs more than it saves); "
                                     "results do not depend on it", lo=1, lo_open=False)
 
     def __post_init__(self) -> None:

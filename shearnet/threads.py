@@ -36,6 +36,19 @@ def available_threads() -> int:
     return max(1, min(cores, numba.config.NUMBA_NUM_THREADS))
 
 
+#: Below this many particles one thread is faster: a predictor–corrector step at N = 500 runs
+#: ≈ 220 parallel loops of ≈ 40 µs work each, and waking the second thread costs about as much
+#: as it saves (docs/benchmarks.md §1b: 2 threads 0.87× at N = 500, 1.69× at N = 4000, quiet
+#: machine). An explicit ``[run] threads`` / ``--threads`` is honoured at every N.
+PARALLEL_MIN_N = 2000
+
+
+def auto_threads(n_particles: int) -> int:
+    """Threads for a run of ``n_particles`` when none are asked for: every core the process may
+    use from :data:`PARALLEL_MIN_N` particles on, else one."""
+    return available_threads() if n_particles >= PARALLEL_MIN_N else 1
+
+
 def set_threads(n: int | None = None) -> int:
     """Use ``n`` threads in the parallel kernels (None: :func:`available_threads`); returns it."""
     from .errors import ConfigError

@@ -108,3 +108,20 @@ def test_thread_setting_is_checked():
     for bad in (0, "2", 1.5):
         with pytest.raises(ConfigError, match=r"\[run\] threads"):
             _sim(bad)
+
+
+def test_unset_threads_follow_the_system_size():
+    """[run] threads unset: one thread below PARALLEL_MIN_N particles (a second costs more than it
+    saves there, docs/benchmarks.md §1b), every available core from it on; set: as asked."""
+    from shearnet.threads import PARALLEL_MIN_N, auto_threads
+
+    assert auto_threads(PARALLEL_MIN_N - 1) == 1
+    assert auto_threads(PARALLEL_MIN_N) == available_threads()
+    cfg = merge(default_config(), {"system": {"N": 60, "phi": 0.4, "seed": 1}}, source="test")
+    set_threads(available_threads())
+    build_simulation(cfg)
+    assert get_threads() == 1
+    if available_threads() > 1:
+        cfg["run"]["threads"] = 2
+        build_simulation(cfg)
+        assert get_threads() == 2

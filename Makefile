@@ -16,7 +16,7 @@ PLUGINS := $(patsubst %/pyproject.toml,%,$(wildcard plugins/*/pyproject.toml))
 $(STAMP): pyproject.toml $(wildcard plugins/*/pyproject.toml)
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
-	$(BIN)/pip install -q -e ".[test,sweep,plots,export]"
+	$(BIN)/pip install -q -e ".[test,sweep,plots,export,stats]"
 	set -e; for p in $(PLUGINS); do $(BIN)/pip install -q -e "$$p"; done
 	touch $(STAMP)
 

@@ -18,6 +18,7 @@ import h5py
 from ..errors import ConfigError, InputFileError
 from .results import NetworkResult
 from .run import averaging_mask, block_sem
+from .statistics import block_bootstrap
 
 XZ = 2
 
@@ -136,6 +137,49 @@ def stress_susceptibility(rate: np.ndarray, stress: np.ndarray, smoothing: int =
     out = np.empty_like(chi)
     out[order] = chi
     return out
+
+
+def stress_susceptibility_err(rate: np.ndarray, stress_err: np.ndarray, smoothing: int = 1,
+                              log: bool = False) -> np.ndarray:
+    """Standard error of :func:`stress_susceptibility` from the per-rate errors of σ.
+
+    χ_σ is linear in σ, χ = J σ, so with independent runs (independent errors per rate)
+    δχ_i = √(Σ_j J_ij² δσ_j²); J's columns are χ_σ of the unit vectors, i.e. exactly the finite
+    differences and the smoothing used for χ_σ."""
+    rate = np.asarray(rate, float)
+    err = np.asarray(stress_err, float)
+    if err.shape != rate.shape:
+        raise ConfigError("rate and stress_err must be 1-D arrays of equal length")
+    J = np.column_stack([stress_susceptibility(rate, np.eye(len(rate))[j], smoothing, log)
+                         for j in range(len(rate))])
+    return np.sqrt((J ** 2) @ (err ** 2))
+
+
+def core_onset(rate: Sequence[float], presence: Sequence[np.ndarray], min_presence: float = 0.05,
+               **bootstrap) -> tuple[float, float, float]:
+    """The 3-core (or any k-core) onset that does not grow with run length: the lowest rate at
+    which the core is present (f_k > 0) in at least ``min_presence`` of the frames.
+
+    ``presence[i]``: the per-frame 0/1 presence series of rate ``rate[i]`` (after the transient).
+    Returns (onset, lo, hi): ``lo`` the lowest rate whose upper bootstrap bound reaches
+    ``min_presence`` (the onset could be there), ``hi`` the lowest rate whose lower bound does
+    (it is there for sure); NaN where no rate qualifies. The presence fraction converges with
+    run length, unlike "any frame with a core" whose rate falls as runs get longer."""
+    order = np.argsort(np.asarray(rate, float))
+    onset = lo = hi = float("nan")
+    for i in order:
+        x = np.asarray(presence[i], float)
+        if len(x) < 4:
+            continue
+        iv = block_bootstrap(x, **bootstrap)
+        r = float(rate[i])
+        if np.isnan(lo) and iv.hi >= min_presence:
+            lo = r
+        if np.isnan(onset) and iv.value >= min_presence:
+            onset = r
+        if np.isnan(hi) and iv.lo >= min_presence:
+            hi = r
+    return onset, lo, hi
 
 
 def rate_of_max(rate: np.ndarray, values: np.ndarray) -> float:

@@ -219,6 +219,10 @@ class ContactModel(ForceModel):
     def stiffness_changed(self) -> None:  # noqa: B027 - optional hook
         """Called after ``kn_i``/``kt_i`` changed (by :meth:`set_stiffness` or a restore)."""
 
+    def after_step(self, sim: "Simulation") -> None:  # noqa: B027 - optional hook
+        """Called by the run loop once after every time step (after the health check); a model
+        that adapts its parameters during a run (``kn = "auto"``) does it here."""
+
     def checkpoint_scalars(self) -> dict[str, float]:
         return {"kn": self.kn_i, "kt": self.kt_i}
 

@@ -380,6 +380,7 @@ class Simulation:
                 # snap the strain to the output instant (LF_DEM hits it within 1e-8)
                 st.strain = nxt
             health.check_step(self)
+            self.contact.after_step(self)
             if due:
                 self._fired_upto = nxt
                 self._fire(st.strain)

@@ -28,6 +28,7 @@ def rheology_record(sim: "Simulation", smp: "Sample") -> RheologySample:
         contacts_per_particle=diag["contacts_per_particle"],
         frictional_contacts_per_particle=diag["frictional_contacts_per_particle"],
         n_interactions=int(diag["n_interactions"]), dt_mean=diag["dt_mean"],
+        kn=sim.contact.kn_i * sim.units.force_factor, kt=sim.contact.kt_i * sim.units.force_factor,
     )
 
 

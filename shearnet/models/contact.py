@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 
 from ..contact import kernels as K
+from ..contact.stiffness import AutoStiffness, Channel, overlap_target as _overlap_target, stretch_target as _stretch_target
 from ..errors import ConfigError
 from ..interfaces import ContactModel, FrictionBound, PairForces
 from ..units import parse_quantity
@@ -34,19 +35,28 @@ class SpringContact(ContactModel):
     Parameters are in the run's force units unless a suffix says otherwise
     (``kn = "10000h"``); ``kt`` may be relative to kn (``"0.5kn"``, the default).
     Relaxation times ≤ 0 mean "use the lubrication value at contact" (c_n = 1/δ).
+
+    ``kn = "auto"`` / ``kt = "auto"``: the stiffness adapts during the run so that the largest
+    overlap (tangential stretch) stays at ``overlap_target`` (``stretch_target``), fractions of
+    the smaller radius, within [``kn_min``, ``kn_max``]; it starts at ``kn_min`` (kt at kn_min/2)
+    (:mod:`shearnet.contact.stiffness`). A ``kt`` relative to kn follows an adapted kn.
     """
 
     param_names: ClassVar[tuple[str, ...]] = (
         "kn", "kt", "contact_relaxation_time", "contact_relaxation_time_tan", "stretch_transport",
+        "overlap_target", "stretch_target", "kn_min", "kn_max",
     )
     #: units of the dimensional parameters (shearnet.schema.UNIT_WORDS), for docs/config.md
     param_units: ClassVar[dict[str, str]] = {"kn": "force", "kt": "force", "contact_relaxation_time": "time",
-                                             "contact_relaxation_time_tan": "time"}
+                                             "contact_relaxation_time_tan": "time", "kn_min": "force",
+                                             "kn_max": "force"}
 
     def __init__(self, kn: float | str = 2000.0, kt: float | str = "0.5kn",
                  contact_relaxation_time: float | str = 1e-3,
                  contact_relaxation_time_tan: float | str = -1.0,
-                 stretch_transport: str = "project") -> None:
+                 stretch_transport: str = "project", overlap_target: float = 0.05,
+                 stretch_target: float = 0.05, kn_min: float | str = 1000.0,
+                 kn_max: float | str = 1e7) -> None:
         if stretch_transport not in ("project", "rotate"):
             raise ConfigError(f"stretch_transport must be 'project' (LF_DEM) or 'rotate', got {stretch_transport!r}")
         self.stretch_transport = stretch_transport
@@ -54,8 +64,18 @@ class SpringContact(ContactModel):
         self.kt = kt
         self.contact_relaxation_time = contact_relaxation_time
         self.contact_relaxation_time_tan = contact_relaxation_time_tan
-        parse_quantity(kn, "kn")
-        parse_quantity(kt, "kt")
+        self.auto_kn, self.auto_kt = kn == "auto", kt == "auto"
+        if not self.auto_kn:
+            parse_quantity(kn, "kn")
+        if not self.auto_kt:
+            parse_quantity(kt, "kt")
+        self.overlap_target = _overlap_target(overlap_target)
+        self.stretch_target = _stretch_target(stretch_target)
+        self.kn_min, self.kn_max = kn_min, kn_max
+        parse_quantity(kn_min, "kn_min")
+        parse_quantity(kn_max, "kn_max")
+        #: the stiffness controller of kn/kt = "auto" (None: both fixed), set by bind()
+        self.auto: AutoStiffness | None = None
         parse_quantity(contact_relaxation_time, "contact_relaxation_time")
         parse_quantity(contact_relaxation_time_tan, "contact_relaxation_time_tan")
         # internal values, set by bind()
@@ -66,10 +86,25 @@ class SpringContact(ContactModel):
 
     def bind(self, sim: "Simulation") -> None:
         u = sim.units
-        v, s = parse_quantity(self.kn, "kn")
-        self.kn_i = _positive("kn", u.force(v, s))
-        v, s = parse_quantity(self.kt, "kt")
-        self.kt_i = _positive("kt", v * self.kn_i if s == "kn" else u.force(v, s))
+        k_lo = _positive("kn_min", u.force(*parse_quantity(self.kn_min, "kn_min")))
+        k_hi = _positive("kn_max", u.force(*parse_quantity(self.kn_max, "kn_max")))
+        if self.auto_kn:
+            self.kn_i = k_lo
+        else:
+            v, s = parse_quantity(self.kn, "kn")
+            self.kn_i = _positive("kn", u.force(v, s))
+        #: kt/kn when kt is given relative to kn (it then follows an adapted kn)
+        self.kt_ratio: float | None = None
+        if self.auto_kt:
+            self.kt_i = 0.5 * self.kn_i
+        else:
+            v, s = parse_quantity(self.kt, "kt")
+            self.kt_ratio = v if s == "kn" else None
+            self.kt_i = _positive("kt", v * self.kn_i if s == "kn" else u.force(v, s))
+        self.auto = None
+        if self.auto_kn or self.auto_kt:
+            self.auto = AutoStiffness(Channel(self.overlap_target, k_lo, k_hi) if self.auto_kn else None,
+                                      Channel(self.stretch_target, k_lo, k_hi) if self.auto_kt else None)
         tn_v, tn_s = parse_quantity(self.contact_relaxation_time, "contact_relaxation_time")
         tt_v, tt_s = parse_quantity(self.contact_relaxation_time_tan, "contact_relaxation_time_tan")
         hp = sim.hydro
@@ -99,6 +134,33 @@ class SpringContact(ContactModel):
         fn = np.empty(len(pairs))
         K.linear_normal_force(pairs.i, pairs.j, pairs.xi, state.radius, self.kn_i, fn)
         return fn
+
+    def after_step(self, sim: "Simulation") -> None:
+        """kn/kt = "auto": adapt the stiffness to the largest overlap and stretch of this step."""
+        if self.auto is None:
+            return
+        pl, rad = sim.pairs, sim.state.radius
+        stretch = 0.0
+        fr = pl.state >= 2
+        if self.auto.tangential is not None and fr.any():
+            amin = np.minimum(rad[pl.i[fr]], rad[pl.j[fr]])
+            stretch = float(np.max(np.sqrt((pl.xt[fr] ** 2).sum(axis=1)) / amin))
+        kn, kt = self.auto.after_step(sim.state.strain, self.kn_i, self.kt_i, sim.max_overlap_fraction(), stretch)
+        if self.kt_ratio is not None and self.auto_kn:
+            kt = self.kt_ratio * kn
+        if kn != self.kn_i or kt != self.kt_i:
+            self.set_stiffness(kn=kn, kt=kt)
+
+    def checkpoint_scalars(self) -> dict[str, float]:
+        out = super().checkpoint_scalars()
+        if self.auto is not None:
+            out.update(self.auto.scalars())
+        return out
+
+    def restore_scalars(self, scalars) -> None:
+        if self.auto is not None:
+            self.auto.restore(scalars)
+        super().restore_scalars(scalars)
 
     def stiffness_changed(self) -> None:
         """A dashpot given by a relaxation time follows the stiffness (c_n = 4 k_n τ,

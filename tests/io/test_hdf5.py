@@ -95,7 +95,7 @@ def test_round_trip_every_dataset(tmp_path):
         for i in range(12):
             exp = cc.rheology_row(i)
             for name, dt in RHEOLOGY_SCALARS:
-                assert rh[name][i] == getattr(exp, name), name
+                np.testing.assert_equal(rh[name][i], getattr(exp, name), err_msg=name)  # NaN (no kn given) equals NaN
                 assert rh[name].dtype == np.dtype(dt)
             assert np.array_equal(rh["stress"][i], exp.stress)
             for g in cc.GROUPS:
@@ -499,7 +499,7 @@ def test_sigkill_then_resume_gives_the_uninterrupted_result(tmp_path):
     with open_run(path) as a, open_run(ref) as b:
         assert a.n_rheology == b.n_rheology == 60 and not a.interrupted
         for k, v in b.rheology().items():
-            assert np.array_equal(a.rheology(k), v), k
+            assert np.array_equal(a.rheology(k), v, equal_nan=True), k
         for name in ("strain", "positions", "particle_stress", "particle_stress_contact"):
             assert np.array_equal(a.frames(name), b.frames(name))
         assert np.array_equal(a.offsets, b.offsets)

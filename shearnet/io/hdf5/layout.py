@@ -28,6 +28,8 @@ RHEOLOGY_SCALARS: tuple[tuple[str, str], ...] = (
     ("frictional_contacts_per_particle", "f8"),
     ("n_interactions", "i8"),
     ("dt_mean", "f8"),
+    ("kn", "f8"),
+    ("kt", "f8"),
 )
 FRAME_SCALARS: tuple[str, ...] = ("strain", "time", "shear_rate", "le_offset")
 CONTACT_FIELDS: tuple[tuple[str, str, tuple[int, ...]], ...] = (

@@ -490,6 +490,8 @@ class RunWriter:
         if self._rheo_buf:
             rows, ds = self._rheo_buf, self._ds
             for name, dt in RHEOLOGY_SCALARS:
+                if f"rheology/{name}" not in ds:  # a file written before the dataset existed (kn, kt)
+                    continue
                 grow(ds[f"rheology/{name}"], n_rheo, np.array([getattr(r, name) for r in rows], dtype=dt))
             grow(ds["rheology/stress"], n_rheo, np.stack([r.stress for r in rows]))
             zero = np.zeros(6)

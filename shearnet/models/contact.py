@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 
 from ..contact import kernels as K
-from ..contact.stiffness import AutoStiffness, Channel, overlap_target as _overlap_target, stretch_target as _stretch_target
+from ..contact.stiffness import max_stretch_fraction, stiffened, target_fraction
 from ..errors import ConfigError
 from ..interfaces import ContactModel, FrictionBound, PairForces
 from ..units import parse_quantity
@@ -36,10 +36,11 @@ class SpringContact(ContactModel):
     (``kn = "10000h"``); ``kt`` may be relative to kn (``"0.5kn"``, the default).
     Relaxation times ≤ 0 mean "use the lubrication value at contact" (c_n = 1/δ).
 
-    ``kn = "auto"`` / ``kt = "auto"``: the stiffness adapts during the run so that the largest
-    overlap (tangential stretch) stays at ``overlap_target`` (``stretch_target``), fractions of
-    the smaller radius, within [``kn_min``, ``kn_max``]; it starts at ``kn_min`` (kt at kn_min/2)
-    (:mod:`shearnet.contact.stiffness`). A ``kt`` relative to kn follows an adapted kn.
+    ``kn = "auto"`` / ``kt = "auto"``: the stiffness starts at ``kn_min`` (kt at kn_min/2) and
+    rises during the run, up to ``kn_max``, until the largest overlap (tangential stretch) no
+    longer exceeds ``overlap_target`` (``stretch_target``), fractions of the smaller radius; it
+    never softens (:mod:`shearnet.contact.stiffness`). A ``kt`` relative to kn follows an
+    adapted kn.
     """
 
     param_names: ClassVar[tuple[str, ...]] = (
@@ -69,13 +70,11 @@ class SpringContact(ContactModel):
             parse_quantity(kn, "kn")
         if not self.auto_kt:
             parse_quantity(kt, "kt")
-        self.overlap_target = _overlap_target(overlap_target)
-        self.stretch_target = _stretch_target(stretch_target)
+        self.overlap_target = target_fraction("overlap_target", overlap_target)
+        self.stretch_target = target_fraction("stretch_target", stretch_target)
         self.kn_min, self.kn_max = kn_min, kn_max
         parse_quantity(kn_min, "kn_min")
         parse_quantity(kn_max, "kn_max")
-        #: the stiffness controller of kn/kt = "auto" (None: both fixed), set by bind()
-        self.auto: AutoStiffness | None = None
         parse_quantity(contact_relaxation_time, "contact_relaxation_time")
         parse_quantity(contact_relaxation_time_tan, "contact_relaxation_time_tan")
         # internal values, set by bind()
@@ -88,6 +87,14 @@ class SpringContact(ContactModel):
         u = sim.units
         k_lo = _positive("kn_min", u.force(*parse_quantity(self.kn_min, "kn_min")))
         k_hi = _positive("kn_max", u.force(*parse_quantity(self.kn_max, "kn_max")))
+        if (self.auto_kn or self.auto_kt) and not k_lo < k_hi:
+            raise ConfigError(f"[contact] kn = \"auto\" needs kn_min < kn_max, got kn_min = {self.kn_min!r}, "
+                              f"kn_max = {self.kn_max!r}")
+        if self.auto_kt and not self.frictional:
+            raise ConfigError(f"[contact] kt = \"auto\": the {self.name!r} contact (mu = 0) has no tangential "
+                              "spring to adapt; give kt a value or drop it")
+        #: the bound of an adapted stiffness (internal force units)
+        self.k_max_i = k_hi
         if self.auto_kn:
             self.kn_i = k_lo
         else:
@@ -101,10 +108,6 @@ class SpringContact(ContactModel):
             v, s = parse_quantity(self.kt, "kt")
             self.kt_ratio = v if s == "kn" else None
             self.kt_i = _positive("kt", v * self.kn_i if s == "kn" else u.force(v, s))
-        self.auto = None
-        if self.auto_kn or self.auto_kt:
-            self.auto = AutoStiffness(Channel(self.overlap_target, k_lo, k_hi) if self.auto_kn else None,
-                                      Channel(self.stretch_target, k_lo, k_hi) if self.auto_kt else None)
         tn_v, tn_s = parse_quantity(self.contact_relaxation_time, "contact_relaxation_time")
         tt_v, tt_s = parse_quantity(self.contact_relaxation_time_tan, "contact_relaxation_time_tan")
         hp = sim.hydro
@@ -136,36 +139,27 @@ class SpringContact(ContactModel):
         return fn
 
     def after_step(self, sim: "Simulation") -> None:
-        """kn/kt = "auto": adapt the stiffness to the largest overlap and stretch of this step."""
-        if self.auto is None:
+        """kn/kt = "auto": stiffen after a step whose largest overlap (stretch) exceeded the
+        target, over the strain |γ̇| Δt of that step (:func:`shearnet.contact.stiffness.stiffened`)."""
+        if not (self.auto_kn or self.auto_kt):
             return
-        pl, rad = sim.pairs, sim.state.radius
-        stretch = 0.0
-        fr = pl.state >= 2
-        if self.auto.tangential is not None and fr.any():
-            amin = np.minimum(rad[pl.i[fr]], rad[pl.j[fr]])
-            stretch = float(np.max(np.sqrt((pl.xt[fr] ** 2).sum(axis=1)) / amin))
-        kn, kt = self.auto.after_step(sim.state.strain, self.kn_i, self.kt_i, sim.max_overlap_fraction(), stretch)
-        if self.kt_ratio is not None and self.auto_kn:
-            kt = self.kt_ratio * kn
+        dgamma = abs(sim.step_rate) * sim.state.dt
+        kn, kt = self.kn_i, self.kt_i
+        if self.auto_kn:
+            kn = stiffened(kn, sim.max_overlap_fraction(), self.overlap_target, dgamma, self.k_max_i)
+            if self.kt_ratio is not None:
+                kt = self.kt_ratio * kn
+        if self.auto_kt:
+            kt = stiffened(kt, max_stretch_fraction(sim.pairs, sim.state.radius), self.stretch_target, dgamma,
+                           self.k_max_i)
         if kn != self.kn_i or kt != self.kt_i:
             self.set_stiffness(kn=kn, kt=kt)
-
-    def checkpoint_scalars(self) -> dict[str, float]:
-        out = super().checkpoint_scalars()
-        if self.auto is not None:
-            out.update(self.auto.scalars())
-        return out
-
-    def restore_scalars(self, scalars) -> None:
-        if self.auto is not None:
-            self.auto.restore(scalars)
-        super().restore_scalars(scalars)
 
     def stiffness_changed(self) -> None:
         """A dashpot given by a relaxation time follows the stiffness (c_n = 4 k_n τ,
         c_t = 6 k_t τ_t); one taken from the lubrication (1/δ, ln 1/δ) does not. A ``kt``
-        given relative to kn (``"0.5kn"``) does not follow a later ``set_stiffness(kn=…)``."""
+        given relative to kn (``"0.5kn"``) does not follow a later ``set_stiffness(kn=…)``
+        (under ``kn = "auto"`` it does: :meth:`after_step` sets both)."""
         if self.tau_n is not None:
             self.cn = 4.0 * self.kn_i * self.tau_n
         if self.tau_t is not None:
@@ -215,9 +209,17 @@ class CoulombContact(SpringContact):
         super().bind(sim)
         self._bound = (FrictionBound.none() if self.mu == 0 else
                        FrictionBound.coulomb(self.mu, self.mu if self.mu_dynamic < 0 else self.mu_dynamic))
+        #: kr/kn when kr is given relative to kn (it then follows kn = "auto", as kt does)
+        self.kr_ratio: float | None = None
         if self.mu_rolling > 0:
             v, s = parse_quantity(self.kr, "kr")
+            self.kr_ratio = v if s == "kn" else None
             self.kr_i = _positive("kr", v * self.kn_i if s == "kn" else sim.units.force(v, s))
+
+    def stiffness_changed(self) -> None:
+        super().stiffness_changed()
+        if self.auto_kn and self.mu_rolling > 0 and self.kr_ratio is not None:
+            self.kr_i = self.kr_ratio * self.kn_i
 
     def friction_bound(self, state, pairs, fn) -> FrictionBound:
         return self._bound

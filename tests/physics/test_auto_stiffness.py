@@ -1,128 +1,173 @@
-"""``[contact] kn = "auto"`` / ``kt = "auto"``: overlap-controlled stiffness (issue 13,
-shearnet/contact/stiffness.py, docs/physics.md)."""
+"""``[contact] kn = "auto"`` / ``kt = "auto"``: overlap-controlled stiffness that only stiffens
+(issue 13; shearnet/contact/stiffness.py, docs/physics.md "Overlap-controlled stiffness")."""
 import math
 
+import h5py
 import numpy as np
 import pytest
 
 from shearnet.config import build_simulation, default_config, merge
-from shearnet.contact.stiffness import GAMMA_DOWN, GAMMA_UP, AutoStiffness, Channel
+from shearnet.contact.stiffness import GAMMA_UP, MAX_EXCESS, stiffened
 from shearnet.errors import ConfigError
+from shearnet.runner import run_config
 
 AUTO = {"model": "critical_load", "kn": "auto", "kt": "auto"}
+#: kn_min = 50 cl = 500 h: soft enough that the start-up below overlaps beyond the target at once
+SOFT = {**AUTO, "kn_min": 50.0}
 
 
-def _sim(contact, N=50, seed=3, rate=0.1):
-    cfg = merge(default_config(), {"system": {"N": N, "phi": 0.56, "seed": seed},
-                                   "flow": {"rate": rate, "unit": "cl"}, "contact": contact,
-                                   "run": {"max_overlap": 0.5}})
-    return build_simulation(cfg)
+def _cfg(contact, N=50, seed=1, rate=0.1, **run):
+    return merge(default_config(), {"system": {"N": N, "phi": 0.56, "seed": seed},
+                                    "flow": {"rate": rate, "unit": "cl"}, "contact": contact,
+                                    "run": {"max_overlap": 0.5, **run}})
 
 
 @pytest.mark.parametrize("bad, words", [
-    ({"overlap_target": 0.0}, "overlap_target must be a fraction"),
-    ({"overlap_target": 1.5}, "overlap_target must be a fraction"),
-    ({"stretch_target": -0.1}, "stretch_target must be a fraction"),
+    ({"overlap_target": 0.0}, r"overlap_target must be a fraction of the smaller radius in \(0, 1\), got 0.0"),
+    ({"overlap_target": 1.0}, "overlap_target must be a fraction"),
+    ({"overlap_target": -0.05}, "overlap_target must be a fraction"),
+    ({"stretch_target": 1.5}, "stretch_target must be a fraction"),
     ({"overlap_target": "5%"}, r"overlap_target = .5%.: expected a number"),
-    ({"kn_min": 1e7, "kn_max": 1e3}, "stiffness bounds"),
+    ({"kn_min": 1e7, "kn_max": 1e3}, r"kn = \"auto\" needs kn_min < kn_max"),
     ({"kn_min": -5.0}, "kn_min must be a positive"),
     ({"kn": "outo"}, "kn"),
+    ({"model": "frictionless"}, r"kt = \"auto\": the 'frictionless' contact \(mu = 0\) has no tangential spring"),
+    ({"model": "coulomb", "mu": 0.0}, r"kt = \"auto\": the 'coulomb' contact \(mu = 0\) has no tangential spring"),
+    ({"model": "repulsion", "kt": None, "amplitude": "1cl"}, "unknown parameter 'kn' for ForceModel 'repulsion'"),
 ])
 def test_bad_values_are_named(bad, words):
-    with pytest.raises(ConfigError, match=words):
-        _sim({**AUTO, **bad})
+    contact = {k: v for k, v in {**AUTO, **bad}.items() if v is not None}
+    with pytest.raises(ConfigError, match=words) as exc:
+        build_simulation(_cfg(contact, N=20))
+    assert "\n" not in str(exc.value)
 
 
-def test_channel_rule():
-    """Stiffen at the rate ln(m/m*)/γ_up, hold while the held peak is at the target, soften at
-    ln(m_hold/m*)/γ_down, stay within the bounds."""
-    ch = Channel(0.05, 10.0, 1e6)
-    k = ch.advance(1000.0, 0.1, 1e-3)  # overlap 2× the target
-    assert k == pytest.approx(1000.0 * math.exp(math.log(2.0) * 1e-3 / GAMMA_UP), rel=1e-12)
-    assert ch.advance(k, 0.04, 1e-3) == k  # below target but the held peak is not: keep
-    ch.hold = 0.025
-    k2 = ch.advance(k, 0.02, 1e-3)
-    hold = 0.025 * math.exp(-1e-3 / 0.05)
-    assert k2 == pytest.approx(k * math.exp(math.log(hold / 0.05) * 1e-3 / GAMMA_DOWN), rel=1e-12)
-    assert Channel(0.05, 10.0, 20.0).advance(19.0, 1.0, 1.0) == 20.0
+def test_the_rule():
+    """ln k rises by ln(m/m*) Δγ/γ_up while m > m*, the excess counted up to a factor 4, never
+    past k_max; at or below the target k stays (it never softens)."""
+    k = stiffened(1000.0, 0.1, 0.05, 1e-3, 1e9)  # overlap 2× the target
+    assert k == pytest.approx(1000.0 * 2.0 ** (1e-3 / GAMMA_UP), rel=1e-14)
+    assert stiffened(1000.0, 0.5, 0.05, 1e-3, 1e9) == pytest.approx(1000.0 * 4.0 ** (1e-3 / GAMMA_UP), rel=1e-14)
+    assert stiffened(1000.0, 0.05, 0.05, 1e-3, 1e9) == 1000.0
+    assert stiffened(1000.0, 0.0, 0.05, 1e-3, 1e9) == 1000.0
+    assert stiffened(1000.0, 1.0, 0.05, 1.0, 2000.0) == 2000.0
+    assert stiffened(3000.0, 1.0, 0.05, 1.0, 2000.0) == 3000.0  # above the bound (set by hand): kept
 
 
-def test_stiffness_follows_and_resume_is_bit_identical():
-    """A run with kn, kt = "auto" continued from its checkpoint equals the uninterrupted run to
-    the last bit (positions, stiffnesses, controller state), and kt = "0.5kn" follows kn."""
-    soft = {**AUTO, "kn_min": 20.0}  # start soft: overlaps beyond the target, kn must stiffen
-    a = _sim(soft)
-    a.run(0.04)
-    saved = a.checkpoint_state()
-    a.run(0.08)
-    b = _sim(soft)
-    b.restore_state(*saved)
-    b.run(0.08)
-    assert a.steps == b.steps
-    np.testing.assert_array_equal(a.state.pos, b.state.pos)
-    assert (a.contact.kn_i, a.contact.kt_i) == (b.contact.kn_i, b.contact.kt_i)
-    assert a.contact.kn_i > 20.0 * a.units.force(1.0, "cl")  # it did adapt
-    c = _sim({**soft, "kt": "0.5kn"})
-    c.run(0.02)
-    assert c.contact.kt_i == pytest.approx(0.5 * c.contact.kn_i, rel=1e-14)
-
-
-def test_controller_state_survives_a_checkpoint():
-    ctl = AutoStiffness(Channel(0.05, 1.0, 1e9), Channel(0.05, 1.0, 1e9))
-    ctl.after_step(0.0, 100.0, 50.0, 0.1, 0.2)
-    ctl.after_step(0.01, 100.0, 50.0, 0.1, 0.2)
-    other = AutoStiffness(Channel(0.05, 1.0, 1e9), Channel(0.05, 1.0, 1e9))
-    other.restore(ctl.scalars())
-    assert other.after_step(0.02, 100.0, 50.0, 0.07, 0.01) == ctl.after_step(0.02, 100.0, 50.0, 0.07, 0.01)
-
-
-def _thickening(N: int, end: float):
-    """Shear start-up at φ = 0.56, 0.1 cl, critical load, kn = kt = "auto": the suspension
-    thickens (η_r ≈ 19 → ≳ 500); per step the largest overlap, per sample η_r."""
-    cfg = merge(default_config(), {"system": {"N": N, "phi": 0.56, "seed": 1},
-                                   "flow": {"rate": 0.1, "unit": "cl"}, "contact": AUTO, "run": {"max_overlap": 0.5}})
-    sim = build_simulation(cfg)
+def _startup(contact, end, N=50):
+    """Start-up of shear at φ = 0.56, 0.1 cl, critical load: per step (strain, largest overlap,
+    kn, kt), per 0.01 of strain η_r."""
+    sim = build_simulation(_cfg(contact, N=N))
     eta, steps = [], []
 
     class _Eta:
         def write(self, s, smp):
-            eta.append((smp.strain, smp.derived["viscosity"]))
+            eta.append(smp.derived["viscosity"])
 
     sim.add_writer(_Eta(), 0.01)
-    sim.run(end, progress=lambda s: steps.append((s.state.strain, s.max_overlap_fraction())))
+    sim.run(end, progress=lambda s: steps.append((s.state.strain, s.max_overlap_fraction(),
+                                                   s.contact.kn_i, s.contact.kt_i)))
     return np.array(eta), np.array(steps), sim
 
 
 def _window_max(steps, start, end, width=0.05):
-    edges = np.arange(start, end + 1e-9, width)
-    return np.array([steps[(steps[:, 0] > a) & (steps[:, 0] <= a + width), 1].max() for a in edges[:-1]])
+    edges = np.arange(start, end - 1e-9, width)
+    return np.array([steps[(steps[:, 0] > a) & (steps[:, 0] <= a + width), 1].max() for a in edges])
+
+
+def test_overlap_follows_the_target_while_the_stress_rises():
+    """N = 50 from kn_min = 50 cl to strain 0.45: η_r rises ≈ 13× (15 → 200); once the first
+    contacts reach the target (γ ≈ 0.1) the largest overlap of every 0.05-strain window is within
+    −5 %/+20 % of it (measured 0.99–1.17: a jump within a few steps overshoots before kn
+    catches up); kn and kt never decrease and rise no faster than the rule allows."""
+    eta, steps, sim = _startup(SOFT, 0.45)
+    assert eta[-3:].mean() > 10 * eta[0]
+    wmax = _window_max(steps, 0.1, 0.45) / 0.05
+    assert wmax.min() > 0.95 and wmax.max() < 1.2, wmax
+    kn, kt = steps[:, 2], steps[:, 3]
+    assert np.all(np.diff(kn) >= 0) and np.all(np.diff(kt) >= 0)
+    assert kn[-1] > 8 * kn[0] and kt[-1] > 4 * kt[0]  # it adapted (measured ×10.5, ×7.3)
+    # the fastest rise: ln k by at most ln 4 per γ_up of strain (the displacement-limited dt follows)
+    dg = np.diff(steps[:, 0])
+    assert np.max(np.diff(np.log(kn)) / dg) <= MAX_EXCESS / GAMMA_UP * (1 + 1e-6)
 
 
 @pytest.mark.slow
 def test_overlap_stays_at_the_target_through_thickening():
-    """N = 200 to strain 0.6: η_r rises ≈ 100× (19 → ~2000, a DST-like jump at γ ≈ 0.3 where the
-    largest overlap overshoots to 1.45× the target while kn stiffens 1e4 → 1.9e5 h); after the
-    adaptation settles (γ ≥ 0.45) the largest overlap of every 0.05-strain window is within 20 %
-    of the 5 % target (measured 0.99, 1.05, 1.02; ~1 min on an idle core)."""
-    eta, steps, sim = _thickening(200, 0.6)
-    assert eta[-10:, 1].mean() > 10 * eta[0, 1]
+    """N = 200 to strain 0.6 from kn_min = 1000 cl: η_r rises ≈ 100× (a DST-like jump at
+    γ ≈ 0.3); after it (γ ≥ 0.45) the largest overlap of every 0.05-strain window is within
+    20 % of the 5 % target (docs/physics.md)."""
+    eta, steps, sim = _startup(AUTO, 0.6, N=200)
+    assert eta[-10:].mean() > 10 * eta[0]
     wmax = _window_max(steps, 0.45, 0.6) / 0.05
     assert wmax.min() > 0.8 and wmax.max() < 1.2, wmax
 
 
-def test_stiffness_history_in_the_run_file(tmp_path):
-    """/rheology/kn and /rheology/kt hold the stiffness of every sample (run force units)."""
-    import h5py
+def _rows(path):
+    with h5py.File(path, "r") as f:
+        rh = {k: f["rheology"][k][()] for k in f["rheology"]}
+        fr = {k: f["frames"][k][()] for k in ("strain", "positions")}
+        attrs = {k: (f["rheology"][k].attrs["units"], f["rheology"][k].attrs["description"]) for k in ("kn", "kt")}
+    return rh, fr, attrs
 
-    from shearnet.runner import run_config
 
-    cfg = merge(default_config(), {"system": {"N": 50, "phi": 0.56, "seed": 3}, "flow": {"rate": 0.1, "unit": "cl"},
-                                   "contact": {**AUTO, "kn_min": 20.0}, "output": {"frames": False},
-                                   "run": {"strain": 0.08, "max_overlap": 0.5}})
-    out = tmp_path / "auto.h5"
-    run_config(cfg, out)
-    with h5py.File(out, "r") as f:
-        kn, kt = f["rheology/kn"][:], f["rheology/kt"][:]
-    assert len(kn) == len(kt) == 9
-    assert kn[0] == kt[0] * 2 == 20.0  # the start: kn_min (cl units), kt = kn_min/2
-    assert np.all(np.diff(kn) >= 0) and kn[-1] > kn[0]  # stiffened as contacts formed
+class _Kill(Exception):
+    pass
+
+
+def test_history_in_the_file_and_resume_is_bit_identical(tmp_path):
+    """/rheology/kn, kt hold the stiffness of every sample (run force units, with units and
+    description); a run killed after its checkpoint at γ = 0.1 and resumed writes the same
+    samples and frames, to the last bit, as the uninterrupted run."""
+    cfg = _cfg(SOFT, strain=0.2, checkpoint_interval=0.1)
+    ref = tmp_path / "ref.h5"
+    run_config(cfg, ref)
+    rh, fr, attrs = _rows(ref)
+    assert attrs["kn"][0] == attrs["kt"][0] == "F_cl / a"
+    assert "kn = \"auto\"" in attrs["kn"][1]
+    kn, kt = rh["kn"], rh["kt"]
+    assert len(kn) == len(kt) == 21
+    assert kn[0] == 2 * kt[0] == 50.0  # the start: kn_min (cl units), kt = kn_min/2
+    assert np.all(np.diff(kn) >= 0) and kn[-1] > 1.5 * kn[0]  # stiffened as contacts formed
+
+    def kill(s):
+        if s.state.strain > 0.15:
+            raise _Kill
+
+    cut = tmp_path / "cut.h5"
+    with pytest.raises(_Kill):
+        run_config(cfg, cut, progress=kill)
+    with h5py.File(cut, "r") as f:
+        assert 0.15 <= f["rheology/strain"][-1] and f["rheology/kn"][10] < kn[-1]
+    run_config(cfg, cut, resume=True)
+    rh2, fr2, _ = _rows(cut)
+    assert rh2.keys() == rh.keys()
+    for k, v in rh.items():
+        np.testing.assert_array_equal(rh2[k], v, err_msg=k)
+    for k, v in fr.items():
+        np.testing.assert_array_equal(fr2[k], v, err_msg=k)
+
+
+def test_a_file_from_before_gains_the_columns_on_resume(tmp_path):
+    """A run file written before /rheology/kn, kt existed, resumed with kn = "auto": the columns
+    appear, NaN (not recorded) before the checkpoint, the stiffness after, with their units."""
+    path = tmp_path / "old.h5"
+    fixed = {"model": "critical_load", "kn": 50.0, "kt": "0.5kn", "kn_min": 50.0}
+    run_config(_cfg(fixed, strain=0.1, checkpoint_interval=0.1), path)
+    with h5py.File(path, "r+") as f:
+        del f["rheology/kn"], f["rheology/kt"]
+    run_config(_cfg({**fixed, "kn": "auto", "kt": "0.5kn"}, strain=0.2), path, resume=True)
+    rh, _, attrs = _rows(path)
+    assert len(rh["kn"]) == len(rh["strain"]) == 21 and attrs["kt"][0] == "F_cl / a"
+    assert np.isnan(rh["kn"][:11]).all() and np.isnan(rh["kt"][:11]).all()
+    assert rh["kn"][11] >= 50.0 and np.all(np.diff(rh["kn"][11:]) >= 0)
+    np.testing.assert_allclose(rh["kt"][11:], 0.5 * rh["kn"][11:], rtol=1e-14)  # kt = 0.5kn follows
+
+
+def test_fixed_stiffness_does_not_move():
+    """Without "auto" the stiffness is the configured one at every step (the hook is inert)."""
+    sim = build_simulation(_cfg({"model": "critical_load", "kn": 50.0}))
+    k0 = (sim.contact.kn_i, sim.contact.kt_i)
+    seen = set()
+    sim.run(0.05, progress=lambda s: seen.add((s.contact.kn_i, s.contact.kt_i)))
+    assert seen == {k0} and math.isclose(k0[1], 0.5 * k0[0])

@@ -76,6 +76,10 @@ DATASET_DOCS: dict[str, tuple[str, str]] = {
     "rheology/frictional_contacts_per_particle": ("1", "frictional (sticking or sliding) contacts per particle"),
     "rheology/n_interactions": ("1", "number of interacting pairs (contacts and lubrication)"),
     "rheology/dt_mean": ("internal time (= strain at unit rate)", "mean time step since the previous sample"),
+    "rheology/kn": ("{F} / a", "normal spring stiffness k_n at the sample (f_n = k_n x overlap); it rises "
+                              "during the run with [contact] kn = \"auto\""),
+    "rheology/kt": ("{F} / a", "tangential spring stiffness k_t at the sample; it rises during the run with "
+                              "[contact] kt = \"auto\" (or follows kn = \"auto\" when given relative to kn)"),
     "frames/strain": ("1", "accumulated shear strain gamma at the frame"),
     "frames/time": (TIME_UNIT, "time since the start of the run"),
     "frames/shear_rate": (RATE_UNIT, "shear rate gamma-dot"),

@@ -316,6 +316,7 @@ class RunWriter:
         committed = committed_lengths(f)
         if any(c < n for c, n in zip(committed, (cp.n_rheology, cp.n_frames, cp.n_contacts))):
             raise OutputError(f"cannot resume {self.path}: samples before the checkpoint are missing")
+        self._add_missing_rheology(f, cp.n_rheology, str(force_unit))
         self._cache_datasets()
         self._truncate(cp.n_rheology, cp.n_frames, cp.n_contacts)
         set_attr(f, "closed_cleanly", 0)
@@ -325,6 +326,17 @@ class RunWriter:
         self._h5flush(True)
         self.checkpoint = cp
         self._strain = self._cp_strain = cp.strain
+
+    def _add_missing_rheology(self, f: h5py.File, n_rows: int, force_unit: str) -> None:
+        """A file written before a ``/rheology`` column existed (``kn``, ``kt``) gains it on
+        resume, NaN (not recorded) over the rows before the checkpoint, with its attributes."""
+        rh = f["rheology"]
+        for name, dt in RHEOLOGY_SCALARS:
+            if name in rh:
+                continue
+            ds = rh.create_dataset(name, (0,), dtype=dt, maxshape=(None,), chunks=(RHEOLOGY_CHUNK,), dcpl=early())
+            grow(ds, 0, np.full(n_rows, np.nan if np.dtype(dt).kind == "f" else 0, dtype=dt))
+            ds.attrs["units"], ds.attrs["description"] = dataset_doc(f"rheology/{name}", force_unit)
 
     def _record_changes(self, f: h5py.File, strain: float, count: int) -> None:
         """The settings this resume changed, appended to ``resume_changes`` (JSON list of
@@ -490,8 +502,6 @@ class RunWriter:
         if self._rheo_buf:
             rows, ds = self._rheo_buf, self._ds
             for name, dt in RHEOLOGY_SCALARS:
-                if f"rheology/{name}" not in ds:  # a file written before the dataset existed (kn, kt)
-                    continue
                 grow(ds[f"rheology/{name}"], n_rheo, np.array([getattr(r, name) for r in rows], dtype=dt))
             grow(ds["rheology/stress"], n_rheo, np.stack([r.stress for r in rows]))
             zero = np.zeros(6)

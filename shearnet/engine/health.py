@@ -62,6 +62,10 @@ def stiffer_kn(sim: "Simulation", overlap: float) -> str:
     estimate only: stiffer contacts change the dynamics."""
     kn = getattr(sim.contact, "kn", None)
     factor = 1.5 * overlap / sim.max_overlap
+    if kn == "auto":  # the stiffening lagged: start it stiffer
+        reached = sim.contact.kn_i * sim.units.force_factor
+        return (f"[contact] kn_min ≈ {reached * factor:.3g} (kn = \"auto\" starts at kn_min and had reached "
+                f"{reached:.3g} here, run force units)")
     try:
         value, suffix = parse_quantity(kn, "kn")
     except ConfigError:  # a contact model without a plain kn parameter

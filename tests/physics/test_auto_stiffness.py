@@ -176,3 +176,13 @@ def test_fixed_stiffness_does_not_move():
     seen = set()
     sim.run(0.05, progress=lambda s: seen.add((s.contact.kn_i, s.contact.kt_i)))
     assert seen == {k0} and math.isclose(k0[1], 0.5 * k0[0])
+
+
+def test_an_overlap_beyond_the_limit_names_kn_min():
+    """The stiffening lags a load that rises faster than it: the stop says to start stiffer."""
+    from shearnet.errors import InstabilityError
+
+    sim = build_simulation(_cfg(SOFT, max_overlap=0.05))  # at the target: the first excess stops
+    with pytest.raises(InstabilityError, match=r"\[contact\] kn_min ≈ \d.*kn = \"auto\" starts at kn_min and had "
+                                               r"reached 50 here"):
+        sim.run(0.2)

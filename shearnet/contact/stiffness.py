@@ -7,13 +7,15 @@ longer exceeds its target m*. After every time step of strain Δγ = |γ̇| Δt:
 
     ln k += min(ln(m/m*), ln 4) · Δγ/γ_up   if m > m*,   k unchanged otherwise;   k ≤ k_max
 
-(γ_up = 0.01: a stiffening rate proportional to the measured excess, at most a factor 4 per
+(γ_up = 0.004: a stiffening rate proportional to the measured excess, at most a factor 4 per
 γ_up). The rule only stiffens — a ratchet. Within a run k therefore converges to the stiffness
 the largest load met so far needs, after which the run is a fixed-k run with stationary
 statistics; near DST, where the stress drops back by 10× between bursts, a rule that also
 softened would follow the stress down, overshoot at every burst and make k a function of the
-state (LF_DEM's ``adjustContactModelParameters`` does that, docs/physics.md). The price is a
-stiffer k than the calm needs (the overlap is then below the target, the steps shorter).
+state (LF_DEM's later ``adjustContactModelParameters`` does that; its early one was a ratchet
+on the largest force, docs/physics.md). The price is a
+stiffer k than the calm needs (the overlap is then below the target, the steps shorter), and
+a rare huge load keeps its stiffness for the rest of the run (bound it with ``kn_max``).
 
 The controller has no state of its own: Δγ is the step just taken and k is the model's
 current stiffness, which the checkpoint carries already, so a resume stays bit-identical.

@@ -611,7 +611,16 @@ class Factorization:
         return X
 
 
-def factorize(n, d, ci, cj, rptr, rows, tol=None, dense_min=48, dense_frac=0.5) -> Factorization:
+#: the sparse elimination hands the rest to LAPACK once the smallest front holds this fraction of
+#: the remaining particles (and ≥ DENSE_MIN): measured CPU time per frame (docs/rigidity.md,
+#: "Speed") 0.5 → 0.7: N = 10⁴ 101.7 → 71.3 s (tail 806 → 638 particles), N = 500 thickened
+#: 3–5 % less; 0.9 gains 6 % more at N = 10⁴ but costs 4 % at N = 500; never (all sparse) is
+#: 1.8× slower at N = 2000: the hand-written fronts are slower per flop than LAPACK
+DENSE_FRAC = 0.7
+DENSE_MIN = 48
+
+
+def factorize(n, d, ci, cj, rptr, rows, tol=None, dense_min=DENSE_MIN, dense_frac=DENSE_FRAC) -> Factorization:
     """Factorise the rigidity matrix given by :func:`contact_rows` (multifrontal sparse QR, the
     dense remainder by LAPACK's column-pivoted QR with the same dependence rule)."""
     if tol is None:

@@ -22,13 +22,14 @@ from pathlib import Path
 from typing import Any
 
 from .engine import Simulation
+from .engine.protocols import make_protocol
 from .errors import ConfigError, InputFileError, PluginError, ShearnetError, suggest
 from .io.lfdem.config import read_configuration
 from .models.contact import ContactModel
 from .packing import random_packing
 from .plugins import Registry, get_registry
 from .schema import (BY_NAME, OPEN_SECTIONS, SECTIONS, UNIT_WORDS, FlowParams, HydroParams, RunParams, defaults,
-                     flow_quantity)
+                     field_default, flow_quantity)
 from .threads import set_threads
 from .units import FORCE_SCALES, UNIT_SUFFIXES, parse_quantity
 
@@ -126,6 +127,13 @@ def validate(cfg: dict[str, Any], source: str = "config") -> None:
             except ConfigError as exc:
                 raise ConfigError(f"{source}: {exc}") from None
     cfg["flow"] = asdict(checked["flow"])
+    flow, run = checked["flow"], checked["run"]
+    if flow.protocol != "oscillatory" and run.cycles is not None:
+        raise ConfigError(f"{source}: [run] cycles is the length of an oscillatory run; with protocol = "
+                          f"{flow.protocol!r} give [run] strain")
+    if flow.protocol == "oscillatory" and flow.control == "stress" and run.cycles is None:
+        raise ConfigError(f"{source}: stress-controlled oscillatory shear needs [run] cycles (the strain "
+                          "amplitude is not known before the run)")
     units = checked["flow"].units()
     tables = [(f"[{sec}]", cfg[sec], CONTACT_SCALES if sec == "contact" else {}) for sec in OPEN_SECTIONS]
     tables += [(f"[[forces]] entry {k + 1}:", f, {}) for k, f in enumerate(cfg["forces"])]
@@ -160,7 +168,8 @@ def build_simulation(cfg: dict[str, Any], registry=None, initial=None):
     """
     reg = registry or get_registry()
     sysc = cfg["system"]
-    units = FlowParams(**cfg["flow"]).units()
+    flow = FlowParams(**cfg["flow"])
+    units = flow.units()
     hydro = HydroParams(**cfg["hydro"])
     run = RunParams(**cfg["run"])
 
@@ -199,7 +208,8 @@ def build_simulation(cfg: dict[str, Any], registry=None, initial=None):
         pos, rad, box = pk.positions, pk.radii, pk.box
     set_threads(run.threads)
     return Simulation(pos, rad, box, contact=contact, forces=forces, integrator=integrator, solver=solver,
-                      boundary=boundary, hydro=hydro, units=units, run=run, le_offset=le_offset)
+                      boundary=boundary, hydro=hydro, units=units, run=run, le_offset=le_offset,
+                      protocol=make_protocol(flow))
 
 
 _ANNOTATION_TYPES = {"float": (int, float), "int": (int,), "bool": (bool,), "str": (str,)}
@@ -305,14 +315,17 @@ def _cell(v: Any) -> str:
 
 
 _TYPE_CELLS = {"int": "integer", "float": "number", "str": "string", "bool": "boolean", "float | None": "number",
-               "float | str": "number or string with a unit suffix"}
+               "float | str": "number or string with a unit suffix",
+               "float | str | None": "number or string with a unit suffix", "list": "array"}
 
 
 def _type_cell(ann: str | None) -> str:
     return _TYPE_CELLS.get(ann or "", (ann or "–").replace("|", "or"))
 
 
-def _suffixes(unit: str, section: str) -> str:
+def _suffixes(unit: str, section: str, name: str = "") -> str:
+    if name == "frequency":
+        return "X"
     if unit in ("rate", "stress"):
         return ", ".join(f"`{u}`" for u in FORCE_SCALES) + " (sets `unit`)"
     if unit in ("force", "time"):
@@ -338,8 +351,8 @@ def reference(registry=None) -> str:
         for f in fields(cls):
             m = f.metadata
             doc = m["doc"] + (f"; one of {', '.join(_cell(c) for c in m['choices'])}" if m["choices"] else "")
-            out.append(f"| `{f.name}` | {_cell(f.default)} | {_type_cell(f.type)} | {UNIT_WORDS[m['unit']]} | "
-                       f"{_suffixes(m['unit'], sec)} | {doc} |")
+            out.append(f"| `{f.name}` | {_cell(field_default(f))} | {_type_cell(f.type)} | {UNIT_WORDS[m['unit']]} | "
+                       f"{_suffixes(m['unit'], sec, f.name)} | {doc} |")
         out.append("")
         if sec in kinds:
             out += _model_tables(reg, kinds[sec], sec, f"[{sec}] {OPEN_SECTIONS[sec]}")

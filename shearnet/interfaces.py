@@ -305,7 +305,8 @@ class Boundary(Configurable, ABC):
 
     @abstractmethod
     def shear_rate(self, time: float) -> float:
-        """Imposed shear rate (internal units) at ``time``."""
+        """Imposed shear rate (internal units) at ``time``, a factor on the rate of the shear
+        protocol (``[flow] protocol``, engine/protocols.py; 1 for simple shear)."""
 
     @abstractmethod
     def advance(self, state: "State", dt: float, rate: float) -> None:
@@ -329,12 +330,14 @@ class Integrator(Configurable, ABC):
         The primitives to use: ``sim.velocities()``, ``sim.advance_cell(dt)``,
         ``sim.displace(x0, vel, dt, predictor_vel=None)``,
         ``sim.update_interactions(vel, dt, save_old)``, ``sim.search_pairs()``; the step size
-        :func:`time_step_cap` turns the strain cap into a time."""
+        ``sim.time_step_cap(strain_cap)`` turns the cap into a time (on the protocol's clock:
+        the accumulated strain of a reversal, the cycles of an oscillation, docs/protocols.md)."""
 
 
 def time_step_cap(strain_cap: float, rate: float) -> float:
     """The longest time step that advances the strain by at most ``strain_cap`` at shear rate
-    ``rate`` (∞ when the rate is ≤ 0)."""
+    ``rate`` (∞ when the rate is ≤ 0): the cap of steady shear; under other protocols the
+    clock is not the strain, use ``sim.time_step_cap(strain_cap)``."""
     return strain_cap / rate if rate > 0 else math.inf
 
 

@@ -30,12 +30,15 @@ from .config import build_simulation
 from .errors import ConfigError, InstabilityError, OutputError
 from .io.hdf5 import RunLock, open_run
 from .io.hdf5.stored_config import resume_difference
-from .schema import duration_seconds
+from .analysis.cycles import cycle_moduli
+from .engine.protocols import run_length, sample_interval
+from .schema import FlowParams, RunParams, duration_seconds
 
 #: config keys a resumed run must share with the stored one (the end strain may change).
 RESUME_MUST_MATCH = ["system", "flow", "hydro", "contact", "forces", "integrator", "solver", "boundary",
                      "run.sample_interval", "run.frame_interval", "run.sample_phase", "run.frame_phase",
-                     "run.checkpoint_interval", "run.max_overlap", "output.frames", "output.particle_stress"]
+                     "run.checkpoint_interval", "run.samples_per_cycle", "run.max_overlap", "output.frames",
+                     "output.particle_stress"]
 #: keys of RESUME_MUST_MATCH that a resume may change: the stiffnesses and step controls that
 #: cure an instability, and the output clocks. The change is recorded in the file
 #: (``resume_changes``); the run stays valid but is no longer bit-identical to one run
@@ -106,7 +109,8 @@ def _check_not_locked(out: Path) -> None:
 
 
 def _target_strain(cfg: dict[str, Any], end_strain: float | None) -> float:
-    t = cfg["run"]["strain"] if end_strain is None else end_strain
+    """The end of the run on the protocol's clock (cycles under oscillatory shear)."""
+    t = run_length(FlowParams(**cfg["flow"]), RunParams(**cfg["run"])) if end_strain is None else end_strain
     if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t) or t <= 0:
         raise ConfigError(f"the end strain must be a positive finite number, got {t!r}")
     return float(t)
@@ -223,7 +227,8 @@ def _execute(prep: PreparedRun, stop: dict[str, Any], progress: Callable | None)
     steps0 = sim.steps
     t0 = time.perf_counter()
     try:
-        output.attach(runc["sample_interval"], runc["frame_interval"], runc["sample_phase"], runc["frame_phase"])
+        sampling = sample_interval(FlowParams(**cfg["flow"]), RunParams(**runc))
+        output.attach(sampling, runc["frame_interval"], runc["sample_phase"], runc["frame_phase"])
         sim.add_checkpoint(checkpoint, runc["checkpoint_interval"])
         analysis = _attach_analysis(sim, cfg, output.writer._h5 if prep.resume else None, prep.analysis_frames)
         try:
@@ -245,10 +250,20 @@ def _execute(prep: PreparedRun, stop: dict[str, Any], progress: Callable | None)
         reached = sim.state.strain >= prep.target - 1e-10
         if reached and analysis is not None:
             analysis.finalize(output.writer)
+        if reached and sim.protocol.cyclic:
+            _write_oscillatory(output.writer, cfg)
     finally:
         output.close()
     return {"path": str(prep.out), "strain": sim.state.strain, "steps": sim.steps - steps0, "wall": wall,
             "interrupted": not reached, "complete": False, "timers": dict(sim.timers)}
+
+
+def _write_oscillatory(writer, cfg) -> None:
+    """``/oscillatory`` (G′, G″ and harmonics per cycle) from every ``/rheology`` sample of the
+    run, a resumed one's included (docs/protocols.md)."""
+    writer.flush()
+    rh = {k: writer.file["rheology"][k][: writer.n_rheology] for k in ("strain", "stress", "shear_strain")}
+    writer.write_results("oscillatory", cycle_moduli(rh, cfg["flow"], cfg["run"]["samples_per_cycle"]))
 
 
 def _attach_analysis(sim, cfg, h5=None, n_frames: int = 0):

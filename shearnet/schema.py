@@ -29,12 +29,15 @@ UNIT_WORDS = {
     "rate": "F_X/(6πη0a²) (X = [flow] unit)", "stress": "F_X/(6πa²) (X = [flow] unit)",
     "force": "F_X (X = [flow] unit)", "time": "6πη0a²/F_X (X = [flow] unit)",
 }
+#: the shear protocols of ``[flow] protocol`` (shearnet/engine/protocols.py, docs/protocols.md)
+PROTOCOLS = ("steady", "oscillatory", "reversal", "schedule")
 #: units that accept a force-scale suffix
 DIMENSIONAL = ("rate", "stress", "force", "time")
 #: annotation → accepted Python types (``bool`` is never a number)
 TYPES: dict[str, tuple[type, ...]] = {
     "int": (int,), "float": (int, float), "str": (str,), "bool": (bool,),
     "float | None": (int, float, type(None)), "float | str": (int, float, str), "int | None": (int, type(None)),
+    "float | str | None": (int, float, str, type(None)), "list": (list, tuple),
 }
 
 
@@ -43,8 +46,10 @@ def key(default: Any, doc: str, *, unit: str = "", lo: float | None = None, lo_o
     """A schema field: default, one-line doc, unit, range ``lo < x`` (``lo <= x`` if not
     ``lo_open``) ``< hi`` or ``choices``."""
     assert unit in UNIT_WORDS, unit
-    return field(default=default, metadata={"doc": doc, "unit": unit, "lo": lo, "lo_open": lo_open, "hi": hi,
-                                            "choices": choices})
+    meta = {"doc": doc, "unit": unit, "lo": lo, "lo_open": lo_open, "hi": hi, "choices": choices}
+    if isinstance(default, list):  # a fresh list per instance, as TOML and JSON give lists
+        return field(default_factory=lambda: list(default), metadata=meta)
+    return field(default=default, metadata=meta)
 
 
 def check_fields(obj: Any) -> None:
@@ -54,7 +59,7 @@ def check_fields(obj: Any) -> None:
         v, m = getattr(obj, f.name), f.metadata
         types = TYPES[f.type]
         if not isinstance(v, types) or (bool not in types and isinstance(v, bool)):
-            if f.type == "float | str":
+            if f.type in ("float | str", "float | str | None"):
                 raise ConfigError(f"[{sec}] {f.name} must be a number or a number with a unit suffix "
                                   f"(e.g. 0.1 or '0.1cl'), got {v!r}")
             raise ConfigError(f"[{sec}] {f.name} must be {' or '.join(t.__name__ for t in types)}, got {v!r}")
@@ -62,7 +67,7 @@ def check_fields(obj: Any) -> None:
             shown = ", ".join(repr(c) for c in m["choices"])
             hint = suggest(v, [c for c in m["choices"] if c]) if isinstance(v, str) else ""
             raise ConfigError(f"[{sec}] {f.name} must be one of {shown}, got {v!r}{hint}")
-        if v is None or isinstance(v, (str, bool)):
+        if v is None or isinstance(v, (str, bool, list, tuple)):
             continue
         lo, hi = m["lo"], m["hi"]
         if not math.isfinite(v):
@@ -113,22 +118,94 @@ class FlowParams(Section):
                               unit="stress", lo=0.0)
     unit: str = key("cl", "the run's force unit X: every bare force, time, rate and stress is in it",
                     choices=FORCE_SCALES)
+    protocol: str = key("steady", "shear protocol (docs/protocols.md): constant rate or stress, oscillation, "
+                                  "reversals, or a schedule of steps", choices=PROTOCOLS)
+    amplitude: float | None = key(None, "oscillatory, rate control: strain amplitude γ₀ of γ(t) = γ₀ sin ωt; "
+                                        "`rate` is then the rate amplitude γ̇₀ = γ₀ω", unit="strain", lo=0.0)
+    frequency: float | str | None = key(None, "oscillatory, stress control: angular frequency ω of σ(t) = σ₀ sin ωt, "
+                                        "σ₀ = `stress`", unit="rate", lo=0.0)
+    reverse_at: list = key([], "reversal: accumulated strains at which the rate (or stress) changes sign, "
+                               "increasing", unit="strain")
+    schedule: list = key([], "schedule: steps `{strain = …, rate = …}` (or `stress = …` under stress control), "
+                             "each `strain` long in accumulated strain, in order; the last holds to the end; "
+                             "rates and stresses in the units of `rate` and `stress`")
 
     def __post_init__(self) -> None:
-        for k in ("rate", "stress"):  # the number part is range-checked as a number
+        for k in ("rate", "stress", "frequency"):  # the number part is range-checked as a number
             v = getattr(self, k)
             if isinstance(v, str):
-                x, sfx = flow_quantity(v, k)
-                if sfx is not None and sfx != self.unit:
-                    raise ConfigError(f"[flow] {k} = {v!r} is in {sfx!r} units but [flow] unit = {self.unit!r}: "
-                                      "give one unit")
-                setattr(self, k, x)
+                setattr(self, k, self._number(v, k))
         check_fields(self)
+        self._check_protocol()
         try:
             self.units()
         except ConfigError as exc:
             raise ConfigError(f"[flow] {self.control} = {getattr(self, self.control)!r} with unit = "
                               f"{self.unit!r}: {exc}") from None
+
+    def _number(self, v: str, what: str) -> float:
+        x, sfx = flow_quantity(v, what)
+        if sfx is not None and sfx != self.unit:
+            raise ConfigError(f"[flow] {what} = {v!r} is in {sfx!r} units but [flow] unit = {self.unit!r}: "
+                              "give one unit")
+        return x
+
+    def _check_protocol(self) -> None:
+        """The keys of the chosen protocol are given and make sense; the others are absent."""
+        p, stress = self.protocol, self.control == "stress"
+        osc = ("amplitude", "frequency")
+        used = {"oscillatory": ("frequency",) if stress else ("amplitude",), "reversal": ("reverse_at",),
+                "schedule": ("schedule",), "steady": ()}[p]
+        for k in (*osc, "reverse_at", "schedule"):
+            given = getattr(self, k) not in (None, [])
+            if given and k not in used:
+                why = (f"under {self.control} control" if p == "oscillatory" else f"with protocol = {p!r}")
+                raise ConfigError(f"[flow] {k} does not apply {why} (it belongs to "
+                                  + ("protocol = 'oscillatory' under " + ("stress" if k == "frequency" else "rate")
+                                     + " control" if k in osc else f"protocol = {k.split('_')[0]!r}") + ")")
+            if not given and k in used:
+                need = {"amplitude": "the strain amplitude γ₀ (> 0)",
+                        "frequency": "the angular frequency ω (> 0, in F_X/(6πη0a²))",
+                        "reverse_at": "the accumulated strains of the reversals, e.g. [5.0]",
+                        "schedule": "a list of steps, e.g. [{strain = 2.0, rate = 0.1}, {strain = 2.0, rate = 1.0}]"}[k]
+                raise ConfigError(f"[flow] protocol = {p!r} needs {k}: {need}")
+        if p == "reversal":
+            r = self.reverse_at
+            if not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in r):
+                raise ConfigError(f"[flow] reverse_at must be a list of numbers (accumulated strains), got {list(r)!r}")
+            if r[0] <= 0 or any(b <= a for a, b in zip(r, r[1:])):
+                raise ConfigError(f"[flow] reverse_at must be positive and strictly increasing, got {list(r)!r}")
+            self.reverse_at = [float(x) for x in r]
+        if p == "schedule":
+            self.schedule = [self._step(k + 1, s, stress) for k, s in enumerate(self.schedule)]
+
+    def _step(self, k: int, step: Any, stress: bool) -> dict[str, float]:
+        where = f"[flow] schedule step {k}"
+        if not isinstance(step, dict):
+            raise ConfigError(f"{where} must be a table {{strain = …, rate = …}}, got {step!r}")
+        unknown = [n for n in step if n not in ("strain", "rate", "stress")]
+        if unknown:
+            raise ConfigError(f"{where}: unknown key {unknown[0]!r}{suggest(unknown[0], ['strain', 'rate', 'stress'])}")
+        if "rate" in step and "stress" in step:
+            raise ConfigError(f"{where} gives both rate and stress; a step imposes one of them")
+        want = "stress" if stress else "rate"
+        other = "rate" if stress else "stress"
+        if other in step:
+            raise ConfigError(f"{where} gives {other} but [flow] control = {self.control!r}: steps impose the "
+                              f"{want} (set control = {other!r} for {other} steps)")
+        if want not in step or "strain" not in step:
+            raise ConfigError(f"{where} needs strain (its length in accumulated strain) and {want}, got {step!r}")
+        s, v = step["strain"], step[want]
+        if isinstance(v, str):
+            v = self._number(v, f"schedule step {k} {want}")
+        for name, x in (("strain", s), (want, v)):
+            if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+                raise ConfigError(f"{where}: {name} must be a finite number, got {x!r}")
+        if s <= 0:
+            raise ConfigError(f"{where}: strain must be > 0 (the step's length), got {s!r}")
+        if v == 0:
+            raise ConfigError(f"{where}: {want} must not be 0 (a step at rest never ends on the strain clock)")
+        return {"strain": float(s), want: float(v)}
 
     def units(self) -> Units:
         """The run's :class:`~shearnet.units.Units`."""
@@ -185,7 +262,12 @@ class RunParams(Section):
     """Run length, output clocks (all on the strain clock, like LF_DEM) and the safety guards."""
 
     section: ClassVar[str] = "run"
-    strain: float = key(20.0, "end strain of the run", unit="strain", lo=0.0)
+    strain: float = key(20.0, "end strain of the run (the accumulated strain under reversal and schedule; "
+                              "oscillatory: 4γ₀ per cycle when `cycles` is unset)", unit="strain", lo=0.0)
+    cycles: float | None = key(None, "oscillatory: the run's length in cycles (the clock of every [run] interval "
+                                     "and phase under oscillatory shear, docs/protocols.md)", lo=0.0)
+    samples_per_cycle: int = key(100, "oscillatory: rheology samples per cycle, uniform in phase (replaces "
+                                      "sample_interval)", lo=8, lo_open=False)
     sample_interval: float = key(0.01, "strain between rheology samples (/rheology)", unit="strain", lo=0.0)
     frame_interval: float = key(0.01, "strain between frames (/frames)", unit="strain", lo=0.0)
     checkpoint_interval: float = key(0.1, "strain between checkpoints", unit="strain", lo=0.0)
@@ -262,4 +344,9 @@ OPEN_SECTIONS: dict[str, str] = {c.section: fields(c)[0].name for c in SECTIONS 
 
 def defaults(cls: type[Section]) -> dict[str, Any]:
     """``{key: default}`` of a section."""
-    return {f.name: f.default for f in fields(cls) if f.default is not MISSING}
+    return {f.name: field_default(f) for f in fields(cls) if field_default(f) is not MISSING}
+
+
+def field_default(f: Any) -> Any:
+    """The default of a schema field (a fresh one for a list)."""
+    return f.default_factory() if f.default_factory is not MISSING else f.default

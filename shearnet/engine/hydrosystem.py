@@ -128,7 +128,7 @@ class HydroSystem:
         sim = self.sim
         st, timers = sim.state, sim.timers
         stress_control = sim.units.stress_control
-        st.rate = 1.0 if stress_control else sim.boundary.shear_rate(st.time)
+        st.rate = 1.0 if stress_control else sim.boundary.shear_rate(st.time) * sim.protocol.rate(st.time)
         t0 = _time.perf_counter()
         kind = self.pair_kinds()
         rhs = self.rhs(kind)

@@ -41,6 +41,7 @@ from ..units import Units
 from . import health
 from .hydrosystem import HydroSystem
 from .operations import Operation, Operations
+from .protocols import Protocol
 from .sampling import GROUPS, Sample, measure
 from .state import PAIR_ARRAYS, PairList, State
 from .triggers import Trigger, as_trigger
@@ -65,6 +66,7 @@ class Simulation:
         run: RunParams | None = None,
         strain: float = 0.0,
         le_offset: float = 0.0,
+        protocol: Protocol | None = None,
     ) -> None:
         pos = np.array(positions, dtype=float, copy=True)
         rad = np.array(radius, dtype=float, copy=True)
@@ -82,7 +84,11 @@ class Simulation:
         self.hydro = hydro or HydroParams()
         run = run or RunParams()
         #: the one owner of positions, box, strain, Lees–Edwards offset, time, rate and dt
-        self.state = State(pos=pos, radius=rad, box=boxa, strain=float(strain), offset=float(le_offset))
+        self.state = State(pos=pos, radius=rad, box=boxa, strain=float(strain), offset=float(le_offset),
+                           shear_strain=float(strain))
+        #: the imposed flow in time and the run clock (engine/protocols.py; steady by default)
+        self.protocol = protocol or Protocol()
+        self.protocol.update(self.state.strain)
         self.boundary = boundary or LeesEdwards()
         self.boundary.setup(self.state)
         self.boundary.wrap(self.state, self.state.pos)
@@ -169,7 +175,7 @@ class Simulation:
         if self._last_move is not None:
             self.neighbours.moved(self._last_move)
             self._last_move = None
-        ni, nj = self.neighbours.pairs(st.pos, st.radius, st.box, st.offset, st.strain, self.hydro.lub_max_gap,
+        ni, nj = self.neighbours.pairs(st.pos, st.radius, st.box, st.offset, st.shear_strain, self.hydro.lub_max_gap,
                                        self.hydro.interaction_range)
         new = self.pairs.merge(ni, nj, st.n)
         self.timers["search"] += _time.perf_counter() - t0
@@ -213,14 +219,24 @@ class Simulation:
         self.hydrosystem.extrapolate_guess(vel, dt)
 
     def advance_cell(self, dt: float) -> None:
-        """Advance time, strain and the Lees–Edwards offset over a step ``dt`` (spec §2.3)."""
+        """Advance time, the clock, the strain and the Lees–Edwards offset over a step ``dt``
+        (spec §2.3) at the step's affine rate (:meth:`Protocol.step_rate
+        <shearnet.engine.protocols.Protocol.step_rate>`)."""
         st = self.state
-        self.step_rate = st.rate
-        self.boundary.advance(st, dt, st.rate)
+        self.step_rate = rate = self.protocol.step_rate(st, dt)
+        clock = st.strain
+        self.boundary.advance(st, dt, rate)
         st.time += dt
+        self.protocol.advance(st, clock, rate, dt)
         st.dt = dt
         self._dt_sum += dt
         self._dt_count += 1
+
+    def time_step_cap(self, strain_cap: float) -> float:
+        """The longest time step that advances the run clock (``state.strain``) by at most
+        ``strain_cap`` (∞ when the clock does not advance, e.g. γ̇ ≤ 0 under steady stress
+        control); integrators land on output instants with it."""
+        return self.protocol.time_cap(self.state, strain_cap)
 
     def displace(self, x0: np.ndarray, vel: np.ndarray, dt: float, predictor_vel: np.ndarray | None = None) -> None:
         """x = x0 + (u + U∞) dt, wrapped (spec §2.3). With ``predictor_vel`` the affine part is
@@ -283,6 +299,7 @@ class Simulation:
             arrays[f"components_{k}"] = v.copy()
         scalars = {
             "strain": st.strain, "time": st.time, "offset": st.offset, "rate": st.rate, "dt": st.dt,
+            "shear_strain": st.shear_strain, "step_rate": self.step_rate,
             "steps": self.steps, "max_slip": self.max_slip,
             "extrapolation_dt": hs.extrapolation[1] if hs.extrapolation is not None else 0.0,
             "dt_sum": self._dt_sum, "dt_count": self._dt_count, "initialized": self._initialized,
@@ -304,6 +321,9 @@ class Simulation:
         st.pos = np.array(arrays["positions"], dtype=float)
         st.strain, st.time, st.offset = scalars["strain"], scalars["time"], scalars["offset"]
         st.rate, st.dt = scalars["rate"], scalars["dt"]
+        st.shear_strain = scalars.get("shear_strain", st.strain)  # files of steady runs before protocols
+        self.step_rate = scalars.get("step_rate", st.rate)
+        self.protocol.update(st.strain)
         self.steps, self.max_slip = int(scalars["steps"]), scalars["max_slip"]
         self._dt_sum, self._dt_count = scalars["dt_sum"], int(scalars["dt_count"])
         stored = {k[6:]: np.array(v) for k, v in arrays.items() if k.startswith("pairs_")}
@@ -369,16 +389,18 @@ class Simulation:
         if not self.steps:
             self._fire(st.strain)
             self._fired_upto = st.strain
-        ops = self.operations
+        ops, protocol = self.operations, self.protocol
         while st.strain < end - 1e-10:
-            nxt = ops.next_instant(st.strain, end)
+            # the next output instant, or a jump of the imposed flow (reversal, schedule step)
+            nxt = min(ops.next_instant(st.strain, end), protocol.next_change(st.strain))
             self.integrator.step(self, nxt - st.strain)
             self.steps += 1
-            # outputs fire once per instant, even if the strain (stress control) runs back and forth
+            # outputs fire once per instant, even if the strain (steady stress control) runs back and forth
             due = abs(st.strain - nxt) < 1e-8 and nxt > self._fired_upto + 1e-10
             if due:
-                # snap the strain to the output instant (LF_DEM hits it within 1e-8)
-                st.strain = nxt
+                # snap the clock to the output instant (LF_DEM hits it within 1e-8)
+                protocol.land(st, nxt)
+                protocol.update(nxt)
             health.check_step(self)
             if due:
                 self._fired_upto = nxt

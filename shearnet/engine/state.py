@@ -18,11 +18,15 @@ class State:
     pos: np.ndarray  # (N, 3)
     radius: np.ndarray  # (N,)
     box: np.ndarray  # (3,)
+    #: the run clock: the strain (steady), the accumulated strain (reversal, schedule) or the
+    #: cycles (oscillatory) that triggers and the run length are measured on (engine/protocols.py)
     strain: float = 0.0
     time: float = 0.0
     offset: float = 0.0  # Lees–Edwards offset δ_LE in [0, Lx)
     rate: float = 1.0  # internal shear rate
     dt: float = 1e-4
+    #: the signed Lees–Edwards strain γ = ∫γ̇ dt (equal to ``strain`` under steady shear)
+    shear_strain: float = 0.0
 
     @property
     def n(self) -> int:

@@ -35,7 +35,7 @@ def controlled_rate(sim: "Simulation", comp: dict[str, np.ndarray]) -> float:
     sig0 = sum(v[:, 2].sum() for v in s0.values()) / V
     sig1 = sum(v[:, 2].sum() for v in s1.values()) / V + solvent(1.0)[2]
     sim.timers["stress"] += _time.perf_counter() - t0
-    target = sim.units.stress / (6.0 * math.pi)
+    target = sim.units.stress / (6.0 * math.pi) * sim.protocol.stress(sim.state.time)
     rate = (target - sig0) / sig1
     # the rate may turn negative for a while (the contact network carries more than the
     # imposed stress and unloads); only a non-finite value is an error

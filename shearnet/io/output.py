@@ -21,7 +21,7 @@ def rheology_record(sim: "Simulation", smp: "Sample") -> RheologySample:
     o = smp.output
     diag = sim.diagnostics()
     return RheologySample(
-        strain=o.strain, time=o.time, shear_rate=o.shear_rate, viscosity=o.viscosity,
+        strain=o.strain, time=o.time, shear_rate=o.shear_rate, viscosity=o.viscosity, shear_strain=sim.state.shear_strain,
         stress=o.stress["total"], group_stress={g: o.stress[g] for g in sim.stress_groups},
         N1=o.N1, N2=o.N2, pressure=o.pressure, pressure_contact=o.pressure_contact,
         min_gap=diag["min_gap"], max_tangential_stretch=diag["max_tangential_stretch"],

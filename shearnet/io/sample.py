@@ -41,6 +41,13 @@ class RheologySample:
     frictional_contacts_per_particle: float = 0.0
     n_interactions: int = 0
     dt_mean: float = float("nan")
+    #: the signed Lees–Edwards strain (``strain`` is the run clock); not given: ``strain``
+    #: (steady shear, where the two are one)
+    shear_strain: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.shear_strain is None:
+            self.shear_strain = self.strain
 
 
 @dataclass

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 
 from ..errors import ConfigError
-from ..interfaces import Integrator, time_step_cap
+from ..interfaces import Integrator
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..engine.simulation import Simulation
@@ -39,10 +39,10 @@ class _Stepper(Integrator):
         self.dt_max = float(dt_max)
 
     def choose_dt(self, sim: "Simulation", vel: np.ndarray, strain_cap: float) -> float:
-        rate = sim.state.rate
-        # under stress control the rate can be ≤ 0 for a while: then no output instant is ahead
-        dt_cap = time_step_cap(strain_cap, rate)
-        rate = abs(rate)
+        # the time to the next instant on the run clock (the protocol's: strain, accumulated
+        # strain or cycles); under steady stress control with γ̇ ≤ 0 no instant is ahead (∞)
+        dt_cap = sim.time_step_cap(strain_cap)
+        rate = abs(sim.state.rate)
         if self.fixed_dt:
             dt = self.dt
         else:

@@ -56,7 +56,8 @@ def test_rate_with_a_suffix_sets_the_unit_and_bare_numbers_follow_it():
     # rate = 0.2r: F_H = 1, F_R = 5; a bare kn is in F_R, "h" is hydro, "0.5kn" half of kn
     cfg = merge(default_config(), {**SMALL, "flow": {"rate": "0.2r"},
                                    "contact": {"model": "frictionless", "kn": 300, "kt": "0.5kn"}})
-    assert cfg["flow"] == {"control": "rate", "rate": 0.2, "stress": 1.0, "unit": "r"}
+    assert cfg["flow"] == {"control": "rate", "rate": 0.2, "stress": 1.0, "unit": "r", "protocol": "steady",
+                           "amplitude": None, "frequency": None, "reverse_at": [], "schedule": []}
     sim = build_simulation(cfg)
     assert sim.units.scale_value("r") == pytest.approx(5.0)
     assert sim.contact.kn_i == pytest.approx(1500.0) and sim.contact.kt_i == pytest.approx(750.0)

@@ -102,7 +102,7 @@ def test_run_file_describes_itself(scene):
         assert "xz" in f["rheology/stress"].attrs["description"]
         assert f["rheology/stress"].attrs["units"] == "F_cl / (6 pi a^2)"
     # radius; rheology scalars, stress and 4 groups; frame scalars, positions, 5 stresslets, 4 contact arrays
-    assert len(seen) == 1 + (14 + 1 + 4) + (4 + 1 + 5 + 4)
+    assert len(seen) == 1 + (15 + 1 + 4) + (4 + 1 + 5 + 4)
     s, rate = r["stress"], r["shear_rate"]
     assert r["viscosity"] == pytest.approx(s[:, 2] / rate, rel=1e-12)
     assert r["N1"] == pytest.approx((s[:, 0] - s[:, 5]) / rate, rel=1e-9, abs=1e-9)

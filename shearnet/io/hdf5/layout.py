@@ -17,6 +17,7 @@ RHEOLOGY_SCALARS: tuple[tuple[str, str], ...] = (
     ("strain", "f8"),
     ("time", "f8"),
     ("shear_rate", "f8"),
+    ("shear_strain", "f8"),
     ("viscosity", "f8"),
     ("N1", "f8"),
     ("N2", "f8"),
@@ -57,7 +58,12 @@ STRESS_UNIT = "{F} / (6 pi a^2)"
 STRESSLET_UNIT = "{F} a / (6 pi)"
 DATASET_DOCS: dict[str, tuple[str, str]] = {
     "particles/radius": ("a", "particle radius, in units of the small radius a"),
-    "rheology/strain": ("1", "accumulated shear strain gamma at the sample"),
+    "rheology/strain": ("1", "the run clock at the sample: the shear strain gamma (steady shear), the accumulated "
+                             "strain, integral of |gamma-dot| dt (reversal, schedule), the cycles omega t / 2 pi "
+                             "(oscillatory); docs/protocols.md"),
+    "rheology/shear_strain": ("1", "signed Lees-Edwards shear strain gamma, integral of gamma-dot dt (strain under "
+                                   "steady shear; goes back after a reversal; gamma0 sin(omega t) under rate-controlled "
+                                   "oscillation)"),
     "rheology/time": (TIME_UNIT, "time since the start of the run"),
     "rheology/shear_rate": (RATE_UNIT, "shear rate gamma-dot (the imposed one under rate control)"),
     "rheology/viscosity": ("eta0", "relative viscosity eta_r = sigma_xz / (eta0 gamma-dot), solvent included"),
@@ -74,7 +80,7 @@ DATASET_DOCS: dict[str, tuple[str, str]] = {
     "rheology/frictional_contacts_per_particle": ("1", "frictional (sticking or sliding) contacts per particle"),
     "rheology/n_interactions": ("1", "number of interacting pairs (contacts and lubrication)"),
     "rheology/dt_mean": ("internal time (= strain at unit rate)", "mean time step since the previous sample"),
-    "frames/strain": ("1", "accumulated shear strain gamma at the frame"),
+    "frames/strain": ("1", "the run clock at the frame (as rheology/strain)"),
     "frames/time": (TIME_UNIT, "time since the start of the run"),
     "frames/shear_rate": (RATE_UNIT, "shear rate gamma-dot"),
     "frames/le_offset": ("a", "Lees-Edwards offset of the images above the box, along x"),
@@ -88,6 +94,13 @@ DATASET_DOCS: dict[str, tuple[str, str]] = {
     "frames/contacts/state": ("1", "contact state: 1 frictionless, 2 frictional sticking, 3 frictional sliding"),
     "frames/contacts/normal_force": ("{F}", "spring normal force of each contact"),
     "frames/contacts/offsets": ("1", "first contact row of each frame (T + 1 entries)"),
+    "oscillatory/cycle": ("1", "index j of each complete cycle (clock in [j, j + 1)), written at the end of the run"),
+    "oscillatory/storage_modulus": (STRESS_UNIT, "first-harmonic storage modulus G' of the cycle (in phase with the "
+                                                 "strain)"),
+    "oscillatory/loss_modulus": (STRESS_UNIT, "first-harmonic loss modulus G'' of the cycle (in phase with the rate); "
+                                              "G''/omega is the dynamic viscosity"),
+    "oscillatory/harmonics": ("1", "intensities I_n / I_1 of the odd harmonics n = 1, 3, 5, ... of the shear stress "
+                                   "(rate control) or of the strain (stress control), one row per cycle"),
 }
 
 

@@ -490,7 +490,8 @@ class RunWriter:
         if self._rheo_buf:
             rows, ds = self._rheo_buf, self._ds
             for name, dt in RHEOLOGY_SCALARS:
-                grow(ds[f"rheology/{name}"], n_rheo, np.array([getattr(r, name) for r in rows], dtype=dt))
+                if f"rheology/{name}" in ds:  # a file of an older version may lack a column (shear_strain)
+                    grow(ds[f"rheology/{name}"], n_rheo, np.array([getattr(r, name) for r in rows], dtype=dt))
             grow(ds["rheology/stress"], n_rheo, np.stack([r.stress for r in rows]))
             zero = np.zeros(6)
             for g in self.groups:
@@ -556,6 +557,25 @@ class RunWriter:
                               (self._n_rheo, self._n_frames, self._n_contacts))
         self._seq += 1
         self._cp_strain = float(strain)
+
+    def write_results(self, group: str, arrays: Mapping[str, np.ndarray]) -> None:
+        """Replace the group ``/group`` by ``arrays``, each dataset with the ``units`` and
+        ``description`` of the layout table; results derived at the end of a run (``/oscillatory``),
+        like ``/analysis``: a resumed run writes them anew."""
+        self.flush()
+        self._check_in_place()
+        with self._guard(f"writing /{group} to"):
+            f = self._h5
+            if group in f:
+                del f[group]
+            g = f.create_group(group)
+            unit = str(f.attrs["force_unit"])
+            for name, v in arrays.items():
+                ds = g.create_dataset(name, data=np.asarray(v))
+                doc = dataset_doc(f"{group}/{name}", unit)
+                if doc is not None:
+                    ds.attrs["units"], ds.attrs["description"] = doc
+            self._h5flush(True)
 
     def close(self) -> None:
         """Flush, mark the file closed cleanly, close it and release the lock. A no-op on a

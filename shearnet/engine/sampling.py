@@ -122,9 +122,11 @@ def measure(sim: "Simulation", per_particle: bool = True) -> Sample:
     sol = solvent(st.rate)
     bulk_s["hydro"] = bulk_s["hydro"] + sol
     bulk_s["total"] = bulk_s["total"] + sol
-    d = derived(bulk_s["total"], st.rate)
-    d["pressure_contact"] = -(bulk_s["contact"][0] + bulk_s["contact"][4] + bulk_s["contact"][5]) / 3.0
-    for g in sim.stress_groups:
-        d[f"viscosity_{g}"] = 6.0 * math.pi * bulk_s[g][2] / st.rate
+    # γ̇ = 0 happens (a stress-controlled oscillation starts at σ = 0): the ratios are NaN
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d = derived(bulk_s["total"], st.rate)
+        d["pressure_contact"] = -(bulk_s["contact"][0] + bulk_s["contact"][4] + bulk_s["contact"][5]) / 3.0
+        for g in sim.stress_groups:
+            d[f"viscosity_{g}"] = 6.0 * math.pi * bulk_s[g][2] / st.rate
     sim.timers["stress"] += _time.perf_counter() - t0
     return Sample(st.strain, st.time, st.rate, bulk_s, S if per_particle else None, d, sim.units)

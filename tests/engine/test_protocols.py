@@ -159,6 +159,25 @@ def test_small_amplitude_loss_modulus_is_the_steady_viscosity(small_amplitude):
     assert np.all(r["oscillatory/harmonics"][:, 0] == 1.0)
 
 
+def test_stress_controlled_oscillation_of_a_viscous_suspension(small_amplitude, tmp_path):
+    """σ(t) = σ₀ sin ωt imposed (σ₀ = 0.62 F_cl/(6πa²), ω = 5): the stress samples are the
+    target, the strain responds out of phase (γ = σ₀/(η ω)(1 − cos ωt), a viscous liquid) and
+    G″/ω from the strain's first harmonic is the viscosity the rate-controlled oscillation
+    measured (6.159, 6.172 against 6.197: the path here is γ ∈ [0, 2γ₀], not ±γ₀); G′ small."""
+    cfg = config({"control": "stress", "protocol": "oscillatory", "stress": 0.62, "frequency": 5.0},
+                 {"cycles": 2, "frame_interval": 0.5, "checkpoint_interval": 1.0})
+    run_config(cfg, tmp_path / "s.h5")
+    r = rheology(tmp_path / "s.h5")
+    c = r["strain"]
+    assert c == pytest.approx(np.arange(201) / 100, abs=1e-12)
+    assert r["stress"][:, 2] == pytest.approx(0.62 * np.sin(2 * np.pi * c), abs=1e-12)
+    eta_rate = small_amplitude[0]["oscillatory/loss_modulus"].mean() / 5.0
+    g1, g2 = r["oscillatory/storage_modulus"], r["oscillatory/loss_modulus"]
+    assert g2 / 5.0 == pytest.approx(np.full(2, eta_rate), rel=0.01)
+    assert np.all(np.abs(g1) < 0.04 * g2)
+    assert r["shear_strain"].min() > -1e-3 and r["shear_strain"].max() == pytest.approx(2 * 0.62 / (5 * eta_rate), rel=0.03)
+
+
 def test_compressed_crystal_is_elastic_with_the_lattice_modulus():
     """A quasi-elastic solid: an FCC crystal (N = 32, cube axes along x, y, z) whose nearest
     neighbours overlap by 1 % (r = 1.98 a), frictionless springs k_n, no lubrication. Every

@@ -40,7 +40,7 @@ def _add_run(sub) -> None:
     p.add_argument("--out", help="output HDF5 file (default: runs/<config name>.h5 in the working directory)")
     p.add_argument("--phi", type=float)
     p.add_argument("--rate", help="shear rate: a number in the run's force unit, or with a suffix (0.1cl)")
-    p.add_argument("--strain", type=float, help="end strain")
+    p.add_argument("--strain", type=float, help="end strain (on the run clock: cycles under oscillatory shear)")
     p.add_argument("--n", type=int, help="number of particles")
     p.add_argument("--seed", type=int)
     p.add_argument("--overwrite", action="store_true", help="replace an existing output file")
@@ -148,13 +148,13 @@ def _progress(target: float, quiet: bool):
 
 def _execute(cfg, out: Path, args, resume: bool = False, end_strain=None) -> int:
     from .analysis.run import run_summary, window_text
-    from .runner import run_config
+    from .runner import run_config, target_strain
 
     if args.threads is not None:
         cfg["run"]["threads"] = args.threads
 
     missing = next((p for p in reversed(Path(out).parents) if not p.exists()), None)
-    target = float(end_strain if end_strain is not None else cfg["run"]["strain"])
+    target = target_strain(cfg, end_strain)  # on the run clock (cycles under oscillatory shear)
     stop, update = _progress(target, args.quiet)
     try:
         res = run_config(cfg, out, overwrite=getattr(args, "overwrite", False), resume=resume,

@@ -151,8 +151,11 @@ def check_units(params: dict[str, Any], where: str, units, extra: dict[str, str]
 
 
 def apply_overrides(cfg: dict[str, Any], *, phi=None, rate=None, strain=None, n=None, seed=None) -> dict[str, Any]:
+    """The command line's options over ``cfg``; ``strain`` is the end on the run clock, so the
+    cycles of an oscillatory run (docs/protocols.md), as ``--resume --strain``."""
     raw: dict[str, dict[str, Any]] = {}
-    for (sec, key), v in {("system", "phi"): phi, ("flow", "rate"): rate, ("run", "strain"): strain,
+    length = "cycles" if cfg["flow"].get("protocol") == "oscillatory" else "strain"
+    for (sec, key), v in {("system", "phi"): phi, ("flow", "rate"): rate, ("run", length): strain,
                           ("system", "N"): n, ("system", "seed"): seed}.items():
         if v is not None:
             raw.setdefault(sec, {})[key] = v

@@ -108,7 +108,7 @@ def _check_not_locked(out: Path) -> None:
     lock.release()
 
 
-def _target_strain(cfg: dict[str, Any], end_strain: float | None) -> float:
+def target_strain(cfg: dict[str, Any], end_strain: float | None = None) -> float:
     """The end of the run on the protocol's clock (cycles under oscillatory shear)."""
     t = run_length(FlowParams(**cfg["flow"]), RunParams(**cfg["run"])) if end_strain is None else end_strain
     if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t) or t <= 0:
@@ -133,7 +133,7 @@ def prepare_run(cfg: dict[str, Any], out: str | Path, *, overwrite: bool = False
 
     out = Path(out)
     check_output_path(out, overwrite=overwrite, resume=resume, make_dirs=make_dirs)
-    target = _target_strain(cfg, end_strain)
+    target = target_strain(cfg, end_strain)
     checkpoint = None
     initial = None
     if resume:
@@ -197,7 +197,7 @@ def run_config(cfg: dict[str, Any], out: str | Path, *, overwrite: bool = False,
                            registry=registry, before_writer=lambda: building.update(on=False),
                            make_dirs=make_dirs)
         if prep is None:
-            return {"path": str(out), "strain": _target_strain(cfg, end_strain), "steps": 0, "wall": 0.0,
+            return {"path": str(out), "strain": target_strain(cfg, end_strain), "steps": 0, "wall": 0.0,
                     "interrupted": False, "complete": True, "timers": {}}
         return _execute(prep, stop, progress)
     finally:

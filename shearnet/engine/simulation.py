@@ -300,6 +300,9 @@ class Simulation:
         scalars = {
             "strain": st.strain, "time": st.time, "offset": st.offset, "rate": st.rate, "dt": st.dt,
             "shear_strain": st.shear_strain, "step_rate": self.step_rate,
+            # the last output instant fired: under steady stress control the strain may have run
+            # back below it since, and a resume must not fire it again
+            "fired_upto": self._fired_upto,
             "steps": self.steps, "max_slip": self.max_slip,
             "extrapolation_dt": hs.extrapolation[1] if hs.extrapolation is not None else 0.0,
             "dt_sum": self._dt_sum, "dt_count": self._dt_count, "initialized": self._initialized,
@@ -344,7 +347,7 @@ class Simulation:
         hs.last_components = comps or None
         hs.components = None
         self._initialized = bool(scalars["initialized"])
-        self._fired_upto = st.strain
+        self._fired_upto = scalars.get("fired_upto", st.strain)
         for role, model in self._stateful_models():
             now = self._configured[role]
             own = {}

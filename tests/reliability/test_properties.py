@@ -139,7 +139,8 @@ garbage = st.recursive(
 
 #: every key of every section (a garbage table often names a real key, of the wrong section too)
 ALL_KEYS = sorted({k for sec in DEFAULTS.values() for k in sec})
-_DECLARED = {"int": (int,), "float": (int, float), "str": (str,), "bool": (bool,), "None": (type(None),)}
+_DECLARED = {"int": (int,), "float": (int, float), "str": (str,), "bool": (bool,), "None": (type(None),),
+             "list": (list, tuple)}
 
 
 def wrong_type(sec: str, key: str, value) -> bool:

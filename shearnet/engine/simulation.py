@@ -405,6 +405,7 @@ class Simulation:
                 protocol.land(st, nxt)
                 protocol.update(nxt)
             health.check_step(self)
+            self.contact.after_step(self)
             if due:
                 self._fired_upto = nxt
                 self._fire(st.strain)

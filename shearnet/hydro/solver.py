@@ -26,19 +26,20 @@ from ..threads import kernel
 from .resistance import KIND_NONE, block_rows
 
 
-def _row_blocks(diag, offd, pi, rstart, rother, rpair):
+def _row_blocks(diag, offd, pi, rstart, rother, rpair, proto):
     """The full matrix by block rows, blocks oriented and in row order: row k's entries are
     ``start[k]:start[k+1]`` (``start[k] = rstart[k] + k``), the first its diagonal block, then
     its pairs (:func:`~shearnet.hydro.resistance.block_rows`), ``blk[e]`` = R^{k,l} (offd[p]
     or its transpose), ``other[e]`` = l. A row product then reads the blocks in memory order
-    and sums in local registers (≈ 1.7× faster than the pair-by-pair scatter product)."""
+    and sums in local registers (≈ 1.7× faster than the pair-by-pair scatter product).
+    ``blk`` has the dtype of ``proto`` (float64, or float32 for large systems: CGSolver)."""
     n = rstart.shape[0] - 1
     nb = offd.shape[1]
     start = np.empty(n + 1, np.int64)
     for k in range(n + 1):
         start[k] = rstart[k] + k
     other = np.empty(rother.shape[0] + n, np.int64)
-    blk = np.empty((rother.shape[0] + n, nb, nb))
+    blk = np.empty((rother.shape[0] + n, nb, nb), proto.dtype)
     for k in prange(n):
         w = start[k]
         other[w] = k
@@ -326,24 +327,50 @@ class DenseSolver(DirectSolver):
         return sla.cho_solve(sla.cho_factor(a.toarray()), b)
 
 
+#: From this many particles on, ``precision = "auto"`` stores the matrix blocks of the CG in
+#: single precision: there the product streams the blocks from memory, and half the bytes make
+#: it 1.47× faster (N = 4000 and 16 000), where at N = 500 (in cache) the conversion makes it
+#: 0.72× (docs/benchmarks.md §2).
+SINGLE_MIN_N = 2000
+PRECISIONS = ("auto", "double", "single")
+
+
 class CGSolver(_Base):
-    """Block-Jacobi PCG with warm start and a direct fallback (the default)."""
+    """Block-Jacobi PCG with warm start and a direct fallback (the default).
+
+    ``precision``: the matrix blocks of the iteration in ``"double"`` or ``"single"`` precision
+    (vectors, products and sums stay double); ``"auto"``: single from :data:`SINGLE_MIN_N`
+    particles on. Single precision is a backward error of ≈ 3e-8 relative in the resistance
+    matrix (symmetric, as both orientations of a block round alike), far below the lubrication
+    model's own; the CG then solves that matrix to ``rtol``."""
 
     name = "cg"
-    param_names = ("rtol", "maxiter", "fallback")
+    param_names = ("rtol", "maxiter", "fallback", "precision")
 
-    def __init__(self, rtol: float = 1e-6, maxiter: int = 2000, fallback: str = "splu") -> None:
+    def __init__(self, rtol: float = 1e-6, maxiter: int = 2000, fallback: str = "splu",
+                 precision: str = "auto") -> None:
         super().__init__(rtol)
+        if precision not in PRECISIONS:
+            from ..errors import ConfigError
+
+            raise ConfigError(f"[solver] precision must be one of {', '.join(PRECISIONS)}, got {precision!r}")
         self.maxiter = int(maxiter)
         self.fallback = fallback
+        self.precision = precision
         self._fallback_solver: DirectSolver | None = None
+
+    def block_dtype(self, n: int):
+        """dtype of the CG's matrix blocks for a system of ``n`` particles."""
+        single = self.precision == "single" or (self.precision == "auto" and n >= SINGLE_MIN_N)
+        return np.float32 if single else np.float64
 
     def solve_blocks(self, diag, offd, pi, pj, kind, rhs, x0=None):
         try:
             dinv = spd_inverse(diag)
         except ValueError as exc:
             raise SolverError(f"linear solve failed: {exc} (check sd_coeff > 0)") from exc
-        rows = row_blocks(diag, offd, pi, *block_rows(diag.shape[0], pi, pj, kind))
+        proto = np.zeros(1, self.block_dtype(diag.shape[0]))
+        rows = row_blocks(diag, offd, pi, *block_rows(diag.shape[0], pi, pj, kind), proto)
         single = rhs.ndim == 2
         bs = rhs[None] if single else rhs
         out = np.empty_like(bs)

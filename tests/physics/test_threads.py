@@ -69,21 +69,40 @@ def test_resume_is_bit_identical_on_two_threads():
 
 
 @two
-def test_parallel_and_serial_kernels_agree_bitwise():
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_parallel_and_serial_kernels_agree_bitwise(dtype):
+    """Serial and parallel PCG agree to the last bit, with double- or single-precision blocks;
+    the solution is the dense Cholesky solution of the double-precision matrix, to 1e-6 (double
+    blocks; measured 3.6e-9) and 1e-6 too with single blocks (a backward error of ≈ 3e-8 in the
+    matrix, amplified by its condition number; measured 5.5e-8)."""
     sim = _sim(1)
     _steps(sim, 3)
     pl, st = sim.pairs, sim.state
     kind, diag, offd = sim.hydrosystem.assemble()
-    rows = row_blocks(diag, offd, pl.i, *HR.block_rows(st.n, pl.i, pl.j, kind))
+    rows = row_blocks(diag, offd, pl.i, *HR.block_rows(st.n, pl.i, pl.j, kind), np.zeros(1, dtype))
+    assert rows[2].dtype == dtype
     b = np.random.default_rng(0).normal(size=(st.n, 6))
     x0 = np.zeros_like(b)
     set_threads(2)
     xs = pcg.serial(spd_inverse(diag), *rows, b, x0, 1e-8, 500)
     xp = pcg.parallel(spd_inverse(diag), *rows, b, x0, 1e-8, 500)
     assert xs[1] == xp[1] and np.array_equal(xs[0], xp[0])
-    # and the solution is the solution (a dense Cholesky of the same matrix)
     xd = DenseSolver(1e-12).solve_blocks(diag, offd, pl.i, pl.j, kind, b)
-    assert np.max(np.abs(xs[0] - xd)) <= 1e-6 * np.max(np.abs(xd))
+    err = np.max(np.abs(xs[0] - xd)) / np.max(np.abs(xd))
+    assert err <= 1e-6
+
+
+def test_cg_precision_choice():
+    """precision = "auto": double blocks below SINGLE_MIN_N particles, single from there on."""
+    from shearnet.errors import ConfigError
+    from shearnet.hydro.solver import SINGLE_MIN_N
+
+    cg = CGSolver()
+    assert cg.block_dtype(SINGLE_MIN_N - 1) == np.float64 and cg.block_dtype(SINGLE_MIN_N) == np.float32
+    assert CGSolver(precision="double").block_dtype(10 ** 6) == np.float64
+    assert CGSolver(precision="single").block_dtype(10) == np.float32
+    with pytest.raises(ConfigError, match="precision"):
+        CGSolver(precision="half")
 
 
 def test_cholesky_block_inverse():

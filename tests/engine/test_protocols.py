@@ -120,7 +120,7 @@ def small_amplitude(tmp_path_factory):
     run_config(config({"rate": 0.1}, steady), d / "forward.h5")
     run_config(config({"protocol": "schedule", "rate": 0.1, "schedule": [{"strain": 0.02, "rate": -0.1}]}, steady),
                d / "backward.h5")
-    return rheology(d / "osc.h5"), rheology(d / "forward.h5"), rheology(d / "backward.h5")
+    return rheology(d / "osc.h5"), rheology(d / "forward.h5"), rheology(d / "backward.h5"), d / "osc.h5"
 
 
 def test_oscillatory_kinematics_are_analytic(small_amplitude):
@@ -143,7 +143,7 @@ def test_small_amplitude_loss_modulus_is_the_steady_viscosity(small_amplitude):
     G″/ω = (1/π)∫ η(γ₀ sin φ) cos²φ dφ with η(γ) of steady shear from the same packing
     (measured: 6.1968 against 6.1972; η itself varies by 4 % over |γ| ≤ γ₀, 6.16–6.26).
     G′ ≪ G″ and the odd higher harmonics are small (linear response)."""
-    r, fw, bw = small_amplitude
+    r, fw, bw, _ = small_amplitude
     w = 0.1 / 0.02
     g1, g2 = r["oscillatory/storage_modulus"], r["oscillatory/loss_modulus"]
     assert list(r["oscillatory/cycle"]) == [0, 1, 2]
@@ -157,6 +157,37 @@ def test_small_amplitude_loss_modulus_is_the_steady_viscosity(small_amplitude):
     assert np.all(np.abs(g1) < 1e-4 * g2)
     assert np.all(r["oscillatory/harmonics"][:, 1:] < 3e-3)
     assert np.all(r["oscillatory/harmonics"][:, 0] == 1.0)
+
+
+def test_run_sheet_reads_the_oscillatory_output(small_amplitude):
+    """The single-run sheet (shearnet plot) takes what an oscillatory run writes: its
+    Lissajous loops are those of a viscous liquid (elastic loop area π, viscous loop a line)
+    and its G′, G″ panel reads /oscillatory."""
+    from shearnet.plots.run import loop_area, run_sheet_data
+
+    d = run_sheet_data(small_amplitude[3], discard=0.0)
+    assert d["protocol"] == "oscillatory" and len(d["lissajous"]) == 2
+    for c in d["lissajous"]:
+        assert loop_area(c["gamma"], c["stress"]) == pytest.approx(np.pi, rel=2e-3)
+        assert loop_area(c["rate"], c["stress"]) < 0.01
+    assert np.array_equal(d["oscillatory"]["loss_modulus"], small_amplitude[0]["oscillatory/loss_modulus"])
+
+
+def test_stress_controlled_reversal(tmp_path):
+    """Stress control, σ = 1 F_cl/(6πa²) reversed at accumulated strain 0.02: the imposed stress
+    changes sign at the reversal sample, the rate follows it, the clock keeps counting and
+    the Lees–Edwards strain goes back."""
+    scene = {**SCENE, "system": {"N": 20, "phi": 0.4, "seed": 2}}
+    cfg = config({"control": "stress", "stress": 1.0, "protocol": "reversal", "reverse_at": [0.02]},
+                 {"strain": 0.04, "sample_interval": 0.005, "frame_interval": 0.02}, scene)
+    run_config(cfg, tmp_path / "r.h5")
+    r = rheology(tmp_path / "r.h5")
+    c = r["strain"]
+    assert c == pytest.approx(np.arange(9) * 0.005, abs=1e-12)
+    sign = np.where(c < 0.02 - 1e-9, 1.0, -1.0)
+    assert r["stress"][:, 2] == pytest.approx(sign, abs=1e-9)
+    assert np.all(r["shear_rate"] * sign > 0)
+    assert r["shear_strain"][-1] == pytest.approx(0.0, abs=1e-9)
 
 
 def test_stress_controlled_oscillation_of_a_viscous_suspension(small_amplitude, tmp_path):

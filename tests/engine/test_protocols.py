@@ -350,3 +350,19 @@ def test_reversal_transient_at_n100(tmp_path):
     half = np.flatnonzero((c > c[k]) & (eta >= 0.5 * (dip + steady)))
     assert len(half) and 0.5 < c[half[0]] - 2.0 < 1.6, c[half[0]]
     assert eta[c >= 3.5].mean() > 0.7 * steady
+
+
+def test_the_oscillatory_example_runs(tmp_path):
+    """examples/oscillatory.toml (docs/protocols.md) parses as documented and runs; here a
+    quarter of a cycle of it (the whole four cycles take about a minute)."""
+    from pathlib import Path
+
+    from shearnet.config import load_toml
+
+    cfg = load_toml(Path(__file__).resolve().parents[2] / "examples" / "oscillatory.toml")
+    assert (cfg["flow"]["protocol"], cfg["flow"]["amplitude"], cfg["flow"]["rate"]) == ("oscillatory", 0.05, 0.1)
+    assert (cfg["run"]["cycles"], cfg["run"]["samples_per_cycle"]) == (4, 100)
+    summary = run_config(cfg, tmp_path / "osc.h5", end_strain=0.25)
+    assert summary["strain"] == pytest.approx(0.25, abs=1e-12)
+    r = rheology(tmp_path / "osc.h5")
+    assert r["shear_strain"][-1] == pytest.approx(0.05, abs=1e-12)  # γ₀ at a quarter cycle

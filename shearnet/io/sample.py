@@ -44,6 +44,13 @@ class RheologySample:
     #: contact stiffnesses k_n, k_t at the sample (run force units; they change with kn = "auto")
     kn: float = float("nan")
     kt: float = float("nan")
+    #: the signed Lees–Edwards strain (``strain`` is the run clock); not given: ``strain``
+    #: (steady shear, where the two are one)
+    shear_strain: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.shear_strain is None:
+            self.shear_strain = self.strain
 
 
 @dataclass

@@ -3,12 +3,17 @@ docs/physics.md "Overlap-controlled stiffness").
 
 The spring stiffness rises during the run until the largest overlap m = −h/min(a_i, a_j)
 (for k_t: the largest tangential stretch |ξ_t|/min(a_i, a_j) of the frictional contacts) no
-longer exceeds its target m*. After every time step of strain Δγ = |γ̇| Δt:
+longer exceeds its target m*. After every time step of strain Δγ = |γ̇| Δt that ended with the
+largest value m (m₋ after the step before):
 
-    ln k += min(ln(m/m*), ln 4) · Δγ/γ_up   if m > m*,   k unchanged otherwise;   k ≤ k_max
+    ln k += min(ln(m/m*), ln 4) · Δγ/γ_up   if m > m* and m ≥ m₋,   k unchanged otherwise;   k ≤ k_max
 
 (γ_up = 0.004: a stiffening rate proportional to the measured excess, at most a factor 4 per
-γ_up). The rule only stiffens — a ratchet. Within a run k therefore converges to the stiffness
+γ_up). The gate m ≥ m₋ is the anti-windup: the overlap answers a stiffer spring only as the
+contact relaxes against its lubrication (≈ 0.01–0.1 strain at k = 1e4–1e5 h), and while it is
+falling the spring force exceeds the load, so the stiffness already set will do; without the
+gate the rule kept stiffening through that delay and overshot 7× (docs/physics.md). While the
+load rises the overlap rises and the rule stiffens at the full rate. The rule only stiffens — a ratchet. Within a run k therefore converges to the stiffness
 the largest load met so far needs, after which the run is a fixed-k run with stationary
 statistics; near DST, where the stress drops back by 10× between bursts, a rule that also
 softened would follow the stress down, overshoot at every burst and make k a function of the
@@ -17,8 +22,8 @@ on the largest force, docs/physics.md). The price is a
 stiffer k than the calm needs (the overlap is then below the target, the steps shorter), and
 a rare huge load keeps its stiffness for the rest of the run (bound it with ``kn_max``).
 
-The controller has no state of its own: Δγ is the step just taken and k is the model's
-current stiffness, which the checkpoint carries already, so a resume stays bit-identical.
+The controller's state is k (the model's stiffness) and m₋, both in the checkpoint; Δγ is that
+of the step just taken, so a resume stays bit-identical.
 """
 from __future__ import annotations
 
@@ -38,10 +43,11 @@ GAMMA_UP = 0.004
 MAX_EXCESS = math.log(4.0)
 
 
-def stiffened(k: float, measured: float, target: float, dgamma: float, k_max: float) -> float:
+def stiffened(k: float, measured: float, previous: float, target: float, dgamma: float, k_max: float) -> float:
     """The stiffness after a step of strain ``dgamma`` whose largest overlap (stretch) fraction
-    was ``measured`` (module docstring); never below ``k``, never above ``k_max``."""
-    if not measured > target:
+    was ``measured``, ``previous`` after the step before (module docstring); never below ``k``,
+    never above ``k_max``."""
+    if not (measured > target and measured >= previous):
         return k
     return min(k * math.exp(min(math.log(measured / target), MAX_EXCESS) * dgamma / GAMMA_UP), max(k, k_max))
 

@@ -95,6 +95,8 @@ class SpringContact(ContactModel):
                               "spring to adapt; give kt a value or drop it")
         #: the bound of an adapted stiffness (internal force units)
         self.k_max_i = k_hi
+        #: largest overlap and stretch fractions after the previous step (the stiffening gate)
+        self.last_overlap = self.last_stretch = 0.0
         if self.auto_kn:
             self.kn_i = k_lo
         else:
@@ -146,14 +148,29 @@ class SpringContact(ContactModel):
         dgamma = abs(sim.step_rate) * sim.state.dt
         kn, kt = self.kn_i, self.kt_i
         if self.auto_kn:
-            kn = stiffened(kn, sim.max_overlap_fraction(), self.overlap_target, dgamma, self.k_max_i)
+            m = sim.max_overlap_fraction()
+            kn = stiffened(kn, m, self.last_overlap, self.overlap_target, dgamma, self.k_max_i)
+            self.last_overlap = m
             if self.kt_ratio is not None:
                 kt = self.kt_ratio * kn
         if self.auto_kt:
-            kt = stiffened(kt, max_stretch_fraction(sim.pairs, sim.state.radius), self.stretch_target, dgamma,
-                           self.k_max_i)
+            m = max_stretch_fraction(sim.pairs, sim.state.radius)
+            kt = stiffened(kt, m, self.last_stretch, self.stretch_target, dgamma, self.k_max_i)
+            self.last_stretch = m
         if kn != self.kn_i or kt != self.kt_i:
             self.set_stiffness(kn=kn, kt=kt)
+
+    def checkpoint_scalars(self) -> dict[str, float]:
+        out = super().checkpoint_scalars()
+        if self.auto_kn or self.auto_kt:  # the gate of the stiffening (contact/stiffness.py)
+            out.update(last_overlap=self.last_overlap, last_stretch=self.last_stretch)
+        return out
+
+    def restore_scalars(self, scalars) -> None:
+        # a checkpoint of a fixed-kn run has none: the gate starts open, as at the start of a run
+        self.last_overlap = float(scalars.get("last_overlap", 0.0))
+        self.last_stretch = float(scalars.get("last_stretch", 0.0))
+        super().restore_scalars(scalars)
 
     def stiffness_changed(self) -> None:
         """A dashpot given by a relaxation time follows the stiffness (c_n = 4 k_n τ,

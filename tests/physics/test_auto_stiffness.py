@@ -43,15 +43,17 @@ def test_bad_values_are_named(bad, words):
 
 
 def test_the_rule():
-    """ln k rises by ln(m/m*) Δγ/γ_up while m > m*, the excess counted up to a factor 4, never
-    past k_max; at or below the target k stays (it never softens)."""
-    k = stiffened(1000.0, 0.1, 0.05, 1e-3, 1e9)  # overlap 2× the target
+    """ln k rises by ln(m/m*) Δγ/γ_up while m > m* and m has not fallen since the step before,
+    the excess counted up to a factor 4, never past k_max; otherwise k stays (it never softens)."""
+    k = stiffened(1000.0, 0.1, 0.09, 0.05, 1e-3, 1e9)  # overlap 2× the target, still rising
     assert k == pytest.approx(1000.0 * 2.0 ** (1e-3 / GAMMA_UP), rel=1e-14)
-    assert stiffened(1000.0, 0.5, 0.05, 1e-3, 1e9) == pytest.approx(1000.0 * 4.0 ** (1e-3 / GAMMA_UP), rel=1e-14)
-    assert stiffened(1000.0, 0.05, 0.05, 1e-3, 1e9) == 1000.0
-    assert stiffened(1000.0, 0.0, 0.05, 1e-3, 1e9) == 1000.0
-    assert stiffened(1000.0, 1.0, 0.05, 1.0, 2000.0) == 2000.0
-    assert stiffened(3000.0, 1.0, 0.05, 1.0, 2000.0) == 3000.0  # above the bound (set by hand): kept
+    assert stiffened(1000.0, 0.1, 0.1, 0.05, 1e-3, 1e9) == k  # flat counts as not falling
+    assert stiffened(1000.0, 0.5, 0.0, 0.05, 1e-3, 1e9) == pytest.approx(1000.0 * 4.0 ** (1e-3 / GAMMA_UP), rel=1e-14)
+    assert stiffened(1000.0, 0.1, 0.11, 0.05, 1e-3, 1e9) == 1000.0  # falling: the spring already answers
+    assert stiffened(1000.0, 0.05, 0.0, 0.05, 1e-3, 1e9) == 1000.0
+    assert stiffened(1000.0, 0.0, 0.0, 0.05, 1e-3, 1e9) == 1000.0
+    assert stiffened(1000.0, 1.0, 0.0, 0.05, 1.0, 2000.0) == 2000.0
+    assert stiffened(3000.0, 1.0, 0.0, 0.05, 1.0, 2000.0) == 3000.0  # above the bound (set by hand): kept
 
 
 def _startup(contact, end, N=50):
@@ -76,17 +78,17 @@ def _window_max(steps, start, end, width=0.05):
 
 
 def test_overlap_follows_the_target_while_the_stress_rises():
-    """N = 50 from kn_min = 50 cl to strain 0.45: η_r rises ≈ 13× (15 → 200); once the first
+    """N = 50 from kn_min = 50 cl to strain 0.45: η_r rises ≈ 14× (15 → 200); once the first
     contacts reach the target (γ ≈ 0.1) the largest overlap of every 0.05-strain window is within
-    −5 %/+20 % of it (measured 0.99–1.17: a jump within a few steps overshoots before kn
-    catches up); kn and kt never decrease and rise no faster than the rule allows."""
+    +20 % of it (measured 1.03–1.17: the load keeps rising ahead of the stiffening); kn and kt
+    never decrease and rise no faster than the rule allows."""
     eta, steps, sim = _startup(SOFT, 0.45)
     assert eta[-3:].mean() > 10 * eta[0]
     wmax = _window_max(steps, 0.1, 0.45) / 0.05
-    assert wmax.min() > 0.95 and wmax.max() < 1.2, wmax
+    assert wmax.min() > 1.0 and wmax.max() < 1.2, wmax
     kn, kt = steps[:, 2], steps[:, 3]
     assert np.all(np.diff(kn) >= 0) and np.all(np.diff(kt) >= 0)
-    assert kn[-1] > 8 * kn[0] and kt[-1] > 4 * kt[0]  # it adapted (measured ×10.5, ×7.3)
+    assert kn[-1] > 8 * kn[0] and kt[-1] > 4 * kt[0]  # it adapted (measured ×10.3, ×7.7)
     # the fastest rise: ln k by at most ln 4 per γ_up of strain (the displacement-limited dt follows)
     dg = np.diff(steps[:, 0])
     assert np.max(np.diff(np.log(kn)) / dg) <= MAX_EXCESS / GAMMA_UP * (1 + 1e-6)
@@ -94,17 +96,17 @@ def test_overlap_follows_the_target_while_the_stress_rises():
 
 @pytest.mark.slow
 def test_overlap_through_a_thickening_burst():
-    """N = 200 to strain 0.6 from kn_min = 1000 cl (1e4 h): η_r rises ≈ 25 → 3400 in a DST-like
-    burst at γ ≈ 0.3 and falls back to 400–1400. While the stress rises (γ = 0.2–0.35) the
-    largest overlap of each 0.05-strain window stays within +45 % of the target (measured 1.07,
-    1.11, 1.37: the burst outruns the stiffening); after it kn keeps what the burst needed
-    (3.2e5 h, a ratchet) and no window exceeds the target (measured ≤ 0.95)."""
+    """N = 200 to strain 0.6 from kn_min = 1000 cl (1e4 h): η_r rises ≈ 25 → 1 900 in a DST-like
+    burst at γ ≈ 0.3 and stays at 1 100–2 200. While the stress rises (γ = 0.2–0.35) the largest
+    overlap of each 0.05-strain window stays within +45 % of the target (measured 1.07, 1.14,
+    1.36: the burst outruns the stiffening); kn then keeps what the burst needed (1.6e5 h) and
+    the largest overlap stays within 0.6–1 × the target (measured 0.71–0.88)."""
     eta, steps, sim = _startup(AUTO, 0.6, N=200)
     assert eta.max() > 50 * eta[0]
     rising = _window_max(steps, 0.2, 0.35) / 0.05
     assert rising.min() > 1.0 and rising.max() < 1.45, rising
-    after = _window_max(steps, 0.35, 0.6) / 0.05
-    assert after.max() < 1.0, after
+    after = _window_max(steps, 0.4, 0.6) / 0.05
+    assert after.min() > 0.6 and after.max() < 1.0, after
     assert np.all(np.diff(steps[:, 2]) >= 0)
 
 
@@ -186,3 +188,19 @@ def test_an_overlap_beyond_the_limit_names_kn_min():
     with pytest.raises(InstabilityError, match=r"\[contact\] kn_min ≈ \d.*kn = \"auto\" starts at kn_min and had "
                                                r"reached 50 here"):
         sim.run(0.2)
+
+
+def test_the_controller_state_goes_through_a_checkpoint():
+    """kn, kt and the gate (the largest overlap and stretch of the step before) come back from
+    a checkpoint, so the continued run is the uninterrupted one to the last bit."""
+    a = build_simulation(_cfg(SOFT))
+    a.run(0.2)
+    saved = a.checkpoint_state()
+    b = build_simulation(_cfg(SOFT))
+    b.restore_state(*saved)
+    state = lambda s: (s.contact.kn_i, s.contact.kt_i, s.contact.last_overlap, s.contact.last_stretch)  # noqa: E731
+    assert state(b) == state(a) and a.contact.kn_i > 500 * a.units.force(1.0, "h") and a.contact.last_stretch > 0
+    a.run(0.03)
+    b.run(0.03)
+    assert a.steps == b.steps and state(b) == state(a)
+    np.testing.assert_array_equal(a.state.pos, b.state.pos)

@@ -134,6 +134,17 @@ def validate(cfg: dict[str, Any], source: str = "config") -> None:
     if flow.protocol == "oscillatory" and flow.control == "stress" and run.cycles is None:
         raise ConfigError(f"{source}: stress-controlled oscillatory shear needs [run] cycles (the strain "
                           "amplitude is not known before the run)")
+    if flow.protocol == "oscillatory":
+        default_interval = RunParams.__dataclass_fields__["sample_interval"].default
+        if run.sample_interval != default_interval:
+            raise ConfigError(f"{source}: [run] sample_interval = {run.sample_interval!r} does not apply under "
+                              f"oscillatory shear: samples are set per cycle by [run] samples_per_cycle "
+                              f"(now {run.samples_per_cycle})")
+        per = run.sample_phase * run.samples_per_cycle
+        if abs(per - round(per)) > 1e-9:
+            raise ConfigError(f"{source}: [run] sample_phase = {run.sample_phase!r} cycles is not a multiple of "
+                              f"1/samples_per_cycle = 1/{run.samples_per_cycle}: the per-cycle moduli need "
+                              "samples uniform in phase from the cycle start")
     units = checked["flow"].units()
     tables = [(f"[{sec}]", cfg[sec], CONTACT_SCALES if sec == "contact" else {}) for sec in OPEN_SECTIONS]
     tables += [(f"[[forces]] entry {k + 1}:", f, {}) for k, f in enumerate(cfg["forces"])]

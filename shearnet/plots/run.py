@@ -142,7 +142,8 @@ def draw_run_sheet(d: dict[str, Any]):
     unit = d["unit"]
     rate_lbl = rf"$\dot\gamma$ [$F_{{{unit.upper()}}}/(6\pi\eta_0 a^2)$]"
     stress_lbl = rf"$\sigma_{{xz}}$ [$F_{{{unit.upper()}}}/(6\pi a^2)$]"
-    strain_lbl = r"strain $\gamma$"
+    # under oscillatory shear the run clock (the x of every time series) counts cycles
+    strain_lbl = "cycles" if osc else r"strain $\gamma$"
     win = f"averaging window γ ≥ {d['discard']:.3g} (shaded)"
 
     ax = axes[0, 0]

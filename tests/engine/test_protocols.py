@@ -77,6 +77,8 @@ def assert_offset(r, gamma) -> None:
     ({"protocol": "oscilatory"}, {}, "did you mean 'oscillatory'"),
     ({}, {"cycles": 3}, "[run] cycles is the length of an oscillatory run"),
     ({"protocol": "oscillatory", "amplitude": 0.1}, {"samples_per_cycle": 4}, "samples_per_cycle must be >= 8"),
+    ({"protocol": "oscillatory", "amplitude": 0.1}, {"sample_interval": 0.05}, "does not apply under oscillatory shear"),
+    ({"protocol": "oscillatory", "amplitude": 0.1}, {"sample_phase": 0.005}, "not a multiple of"),
 ])
 def test_bad_protocol_input_is_one_line_error(flow, run, words):
     with pytest.raises(ConfigError) as exc:

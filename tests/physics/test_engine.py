@@ -101,17 +101,13 @@ def test_lattice_shift_leaves_velocities_and_stress_unchanged(dense_packing):
     np.testing.assert_allclose(v1, v0, atol=1e-9 * np.abs(v0).max())
 
 
-def _compressed_clm(mu=1.0, bound="shifted", law="critical_load"):
-    pk = random_packing(60, 0.58, seed=2)
-    contact = (CriticalLoadContact(mu=mu, kn="2000cl", kt="1000cl", clm_bound=bound) if law == "critical_load"
-               else CoulombContact(mu=mu, kn="2000cl", kt="1000cl"))
-    sim = Simulation(pk.positions, pk.radii, pk.box, contact=contact, units=Units("cl", 0.5))
-    return sim
+#: the dense scene of the contact tests: N = 60 at φ = 0.58 (seed 2), 0.5 cl
+SCENE = dict(n=60, phi=0.58, seed=2)
 
 
 @pytest.mark.parametrize("bound", ["shifted", "plain"])
-def test_coulomb_bound_and_critical_load_switching_every_step(bound):
-    sim = _compressed_clm(bound=bound)
+def test_coulomb_bound_and_critical_load_switching_every_step(simulation_factory, bound):
+    sim = simulation_factory(**SCENE, contact=CriticalLoadContact(mu=1.0, kn="2000cl", kt="1000cl", clm_bound=bound))
     c = sim.contact
     seen = {1: 0, 2: 0, 3: 0}
     sim.initialize()
@@ -140,17 +136,16 @@ def test_coulomb_bound_and_critical_load_switching_every_step(bound):
     assert seen[1] > 0 and seen[2] > 0 and seen[3] > 0, seen
 
 
-def test_frictionless_scene_skips_tangential_work():
-    pk = random_packing(60, 0.58, seed=2)
-    sim = Simulation(pk.positions, pk.radii, pk.box, contact=FrictionlessContact(kn="2000cl"), units=Units("cl", 0.5))
+def test_frictionless_scene_skips_tangential_work(simulation_factory):
+    sim = simulation_factory(**SCENE, contact=FrictionlessContact(kn="2000cl"))
     assert not sim.tangential
     sim.run(0.05)
     assert np.all(sim.pairs.xt == 0) and np.all(sim.pairs.state <= 1)
     assert sim.max_slip == 0.0 and np.all(sim.pairs.vslip == 0)
 
 
-def test_mu_infinity_never_slides():
-    sim = _compressed_clm(mu=np.inf)
+def test_mu_infinity_never_slides(simulation_factory):
+    sim = simulation_factory(**SCENE, contact=CriticalLoadContact(mu=np.inf, kn="2000cl", kt="1000cl"))
     sim.initialize()
     fr = 0
     for _ in range(150):
@@ -169,10 +164,9 @@ def test_wrap_tiny_negative_z_stays_in_cell():
     assert np.all(pos >= 0) and np.all(pos < 10.0)
 
 
-def test_mu_zero_is_frictionless_and_skips_tangential_work():
-    pk = random_packing(60, 0.58, seed=2)
+def test_mu_zero_is_frictionless_and_skips_tangential_work(simulation_factory):
     for contact in (CoulombContact(mu=0.0, kn="2000cl"), CriticalLoadContact(mu=0.0, kn="2000cl")):
-        sim = Simulation(pk.positions, pk.radii, pk.box, contact=contact, units=Units("cl", 0.5))
+        sim = simulation_factory(**SCENE, contact=contact)
         assert not sim.tangential
         seen = []
 
@@ -184,10 +178,8 @@ def test_mu_zero_is_frictionless_and_skips_tangential_work():
         assert max(seen) > 0
 
 
-def _rolling_run(mu_r):
-    pk = random_packing(60, 0.58, seed=2)
-    sim = Simulation(pk.positions, pk.radii, pk.box, units=Units("cl", 0.5),
-                     contact=CoulombContact(mu=1.0, kn="2000cl", kt="1000cl", kr="1000cl", mu_rolling=mu_r))
+def _rolling_run(make, mu_r):
+    sim = make(**SCENE, contact=CoulombContact(mu=1.0, kn="2000cl", kt="1000cl", kr="1000cl", mu_rolling=mu_r))
     sim.initialize()
     spin = []
     for _ in range(200):
@@ -205,19 +197,17 @@ def _rolling_run(mu_r):
     return np.mean(spin[50:])
 
 
-def test_rolling_friction_reduces_relative_rolling():
-    free = _rolling_run(0.0)
-    held = _rolling_run(0.5)
+def test_rolling_friction_reduces_relative_rolling(simulation_factory):
+    free = _rolling_run(simulation_factory, 0.0)
+    held = _rolling_run(simulation_factory, 0.5)
     assert held < 0.7 * free, (free, held)
 
 
-def test_step_rule_takes_slip_of_every_active_contact():
+def test_step_rule_takes_slip_of_every_active_contact(simulation_factory):
     """LF_DEM's dt = disp_max / max(v_max, v_slip,max) with v_slip,max over every active contact
     (frictionless ones of the critical-load model included), not only frictional ones."""
     # soft springs (kn = 100 F_CL/a) so that contacts below the critical load (state 1) exist
-    pk = random_packing(60, 0.58, seed=2)
-    sim = Simulation(pk.positions, pk.radii, pk.box, contact=CriticalLoadContact(mu=1.0, kn="100cl", kt="50cl"),
-                     units=Units("cl", 0.3))
+    sim = simulation_factory(**SCENE, contact=CriticalLoadContact(mu=1.0, kn="100cl", kt="50cl"), units=Units("cl", 0.3))
     sim.initialize()
     dominated = 0
     disp = sim.integrator.disp_max

@@ -8,29 +8,27 @@ from shearnet.models.contact import CoulombContact, FrictionlessContact
 from shearnet.models.repulsion import Repulsion
 from shearnet.hydro import resistance as HR
 from shearnet.hydro.solver import CGSolver, DenseSolver, DirectSolver, to_csr
-from shearnet.packing import random_packing
-from shearnet.engine import HydroParams, Simulation
+from shearnet.engine import HydroParams
 from shearnet.units import Units
 
 
 @pytest.fixture(scope="module")
-def packing():
-    pk = random_packing(80, 0.58, seed=2)
-    return pk.positions, pk.radii, pk.box
+def scene(simulation_factory):
+    """``scene(contact=None, lubrication="normal", **kw)``: an initialised N = 80, φ = 0.58
+    scene at 1 cl, frictionless (kn = 1000 cl) with normal lubrication unless told."""
+    def make(contact=None, lubrication="normal", **kw):
+        sim = simulation_factory(80, 0.58, 2, contact=contact or FrictionlessContact(kn="1000cl"),
+                                 hydro=HydroParams(lubrication=lubrication), units=Units("cl", 1.0), **kw)
+        sim.initialize()
+        return sim
 
-
-def _sim(packing, contact=None, lubrication="normal", **kw):
-    pos, rad, box = packing
-    sim = Simulation(pos, rad, box, contact=contact or FrictionlessContact(kn="1000cl"),
-                     hydro=HydroParams(lubrication=lubrication), units=Units("cl", 1.0), **kw)
-    sim.initialize()
-    return sim
+    return make
 
 
 @pytest.fixture(scope="module")
-def sheared(packing):
+def sheared(scene):
     """Sheared into contact so that dashpots, springs and lubrication all enter."""
-    sim = _sim(packing)
+    sim = scene()
     sim.run(0.1)
     assert (sim.pairs.state > 0).sum() > 30 and (sim.hydrosystem.kind == HR.KIND_LUB).sum() > 200
     return sim
@@ -68,10 +66,10 @@ def test_3x3_solvers_agree_with_dense(sheared):
     np.testing.assert_allclose(HR.matvec(d3, o3, pl.i, pl.j, kind, x_d), rhs, atol=1e-10 * np.abs(rhs).max())
 
 
-def test_reduced_run_matches_full_run(packing):
+def test_reduced_run_matches_full_run(scene):
     """Same trajectory and stress with the 3N solve as with the 6N solve (CG tolerance)."""
-    red = _sim(packing)
-    full = _sim(packing)
+    red = scene()
+    full = scene()
     full.translational = False
     assert red.translational
     red.run(0.12)
@@ -87,13 +85,13 @@ def test_reduced_run_matches_full_run(packing):
 
 
 @pytest.mark.parametrize("case", ["tangential_lubrication", "friction", "torque"])
-def test_full_system_whenever_rotations_couple(packing, case):
+def test_full_system_whenever_rotations_couple(scene, case):
     if case == "tangential_lubrication":
-        sim = _sim(packing, lubrication="tangential")
+        sim = scene(lubrication="tangential")
     elif case == "friction":
-        sim = _sim(packing, contact=CoulombContact(kn="2000cl", kt="1000cl", mu=1.0))
+        sim = scene(contact=CoulombContact(kn="2000cl", kt="1000cl", mu=1.0))
     else:
-        sim = _sim(packing)
+        sim = scene()
     if case != "torque":
         assert not sim.translational
         return
@@ -109,17 +107,17 @@ def test_full_system_whenever_rotations_couple(packing, case):
     assert abs(vel[0, 3]) > 0  # solved in the full system: the torque turns the particle
 
 
-def test_repulsion_keeps_the_reduction(packing):
-    sim = _sim(packing, forces=[Repulsion(amplitude="0.5cl", length=0.05)])
+def test_repulsion_keeps_the_reduction(scene):
+    sim = scene(forces=[Repulsion(amplitude="0.5cl", length=0.05)])
     assert sim.translational
     sim.run(0.02)
-    full = _sim(packing, forces=[Repulsion(amplitude="0.5cl", length=0.05)])
+    full = scene(forces=[Repulsion(amplitude="0.5cl", length=0.05)])
     full.translational = False
     full.run(0.02)
     np.testing.assert_allclose(sim.state.pos, full.state.pos, atol=1e-9)
 
 
-def test_solver_without_3x3_support_gets_the_full_system(packing):
+def test_solver_without_3x3_support_gets_the_full_system(scene):
     calls = []
 
     class SixOnly(CGSolver):
@@ -129,7 +127,7 @@ def test_solver_without_3x3_support_gets_the_full_system(packing):
             calls.append(diag.shape[1])
             return super().solve_blocks(diag, offd, pi, pj, kind, rhs, x0)
 
-    sim = _sim(packing, solver=SixOnly())
+    sim = scene(solver=SixOnly())
     assert not sim.translational
     sim.run(0.01)
     assert calls and set(calls) == {6}

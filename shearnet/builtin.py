@@ -20,4 +20,4 @@ def shearnet_register(registry) -> None:
     for cls in SOLVERS:
         registry.add("solver", cls)
     registry.add("boundary", LeesEdwards)
-    register_analysis(registry)  # graph backends and analysers
+    register_analysis(registry)  # graph backends

@@ -1,7 +1,7 @@
 """Plugin system: pluggy hook specifications and the model registry.
 
 Models are registered by *kind* (``force_model``, ``integrator``, ``boundary``,
-``solver``, ``graph_backend``, ``analyzer``) and *name*. The built-in models are
+``solver``, ``graph_backend``) and *name*. The built-in models are
 registered through exactly the same hook as third-party packages: a module exposing
 ``@hookimpl def shearnet_register(registry)`` listed in the ``shearnet`` entry-point group.
 
@@ -40,7 +40,7 @@ hookimpl = pluggy.HookimplMarker(PROJECT)
 
 #: the modules registering shearnet's own models (through the same hook as any plugin)
 BUILTIN_PLUGINS = ("shearnet.builtin",)
-KINDS = ("force_model", "integrator", "boundary", "solver", "graph_backend", "analyzer")
+KINDS = ("force_model", "integrator", "boundary", "solver", "graph_backend")
 
 
 class HookSpecs:

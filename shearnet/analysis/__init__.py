@@ -9,7 +9,7 @@ compute only what they report. See ``docs/analysis.md``.
 """
 from __future__ import annotations
 
-from .analyzers import (ANALYZERS, CoreStress, Degrees, KCore, LargestCluster, MolloyReed, NetworkAnalysis,
+from .analyzers import (CoreStress, Degrees, KCore, LargestCluster, MolloyReed, NetworkAnalysis,
                         degree_distribution)
 from .backends import GraphBackend, NetworkxBackend, NumbaBackend, Primitives, get_backend
 from .frames import FRICTIONAL_STATES, Frame, Frames
@@ -28,8 +28,7 @@ __all__ = [
 
 
 def register(registry) -> None:
-    """Add the built-in graph backends and the analysers to a plugin registry."""
+    """Add the built-in graph backends to a plugin registry (a new measure is registered with
+    :func:`measure`, not by name in the registry)."""
     for cls in (NumbaBackend, NetworkxBackend):
         registry.add("graph_backend", cls)
-    for cls in ANALYZERS:
-        registry.add("analyzer", cls)

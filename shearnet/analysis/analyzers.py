@@ -202,5 +202,3 @@ def degree_distribution(degree: np.ndarray) -> np.ndarray:
     degree = np.atleast_2d(degree)
     return np.bincount(degree.ravel(), minlength=1) / degree.size
 
-
-ANALYZERS = (Degrees, MolloyReed, LargestCluster, KCore, CoreStress, NetworkAnalysis)

@@ -13,11 +13,11 @@ from shearnet.errors import ConfigError, NotComputedError, PluginError
 from shearnet.plugins import Registry, get_registry
 
 
-def test_registry_has_backends_and_analyzers():
+def test_registry_has_backends_and_no_analyzer_kind():
     reg = get_registry()
     assert {"numba", "networkx"} <= set(reg.names("graph_backend"))
-    assert set(reg.names("analyzer")) >= {"degree", "molloy_reed", "largest_cluster", "kcore", "core_stress",
-                                          "network"}
+    with pytest.raises(PluginError, match="unknown plugin kind 'analyzer'"):  # analysers are built, not looked up
+        reg.names("analyzer")
     reg2 = Registry(load_entry_points=False)
     assert "igraph" not in reg2.names("graph_backend")  # igraph comes only from the plugin
     with pytest.raises(PluginError, match="available: networkx, numba"):
@@ -50,7 +50,7 @@ def test_params_round_trip_and_validation():
         KCore.from_params({"bakend": "numba"})
     with pytest.raises(ConfigError, match="coreness_scope"):
         KCore(coreness_scope="everything")
-    assert get_registry().create("analyzer", "kcore", {"backend": "numba"}) == KCore()
+    assert KCore.from_params({"backend": "numba"}) == KCore()
 
 
 def test_single_frame_and_batch_shapes():

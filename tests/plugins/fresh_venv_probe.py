@@ -61,7 +61,7 @@ def use(outdir: str, dists: list[str]) -> None:
 
     done = []
     for e in get_registry().entries():
-        if e.source not in dists or e.kind == "analyzer":
+        if e.source not in dists:
             continue
         cfg = Path(outdir) / f"{e.kind}-{e.name}.toml"
         cfg.write_text(toml_for(e.kind, e.name, e.obj))

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from shearnet.analysis import analyzers
 from shearnet.analysis.backends import GraphBackend
 from shearnet.boundary.lees_edwards import wrap_positions
 from shearnet.errors import ConfigError, SolverError
@@ -38,7 +39,7 @@ REGISTRY = Registry(load_entry_points=True)
 ENTRIES = REGISTRY.entries()
 IDS = [f"{e.kind}:{e.name}[{e.source}]" for e in ENTRIES]
 BASES = {"force_model": ForceModel, "integrator": Integrator, "boundary": Boundary, "solver": LinearSolver,
-         "graph_backend": GraphBackend, "analyzer": GraphAnalyzer}
+         "graph_backend": GraphBackend}
 NEEDS_VOCABULARY = {"contacts", "tangential", "rolling", "dashpot"}
 
 
@@ -89,6 +90,31 @@ def test_picklable(entry):
     obj = build(entry)
     back = pickle.loads(pickle.dumps(obj))
     assert type(back) is type(obj) and back == obj and back.params() == obj.params()
+
+
+#: the analysis package's analysers (built by the user or the run, never looked up by name)
+ANALYSERS = sorted((c for n, c in vars(analyzers).items() if isinstance(c, type) and issubclass(c, GraphAnalyzer)
+                    and c is not GraphAnalyzer and not n.startswith("_")), key=lambda c: c.__name__)
+
+
+def test_analysers_are_found():
+    assert {c.__name__ for c in ANALYSERS} >= {"Degrees", "MolloyReed", "LargestCluster", "KCore", "CoreStress",
+                                               "NetworkAnalysis"}
+
+
+@pytest.mark.parametrize("cls", ANALYSERS, ids=lambda c: c.__name__)
+def test_analyser_params_round_trip_and_pickle(cls):
+    assert issubclass(cls, Configurable)
+    obj = cls()
+    p = obj.params()
+    assert isinstance(p, dict) and tuple(p) == tuple(cls.param_names)
+    assert cls.from_params(p) == obj
+    other = {**p, "backend": "networkx", "coreness_scope": "network", "frictional_states": (3,)}
+    assert cls.from_params(other).params() == other and cls.from_params(other) != obj
+    with pytest.raises(ConfigError, match="unknown parameter 'no_such_parameter'"):
+        cls.from_params({"no_such_parameter": 1})
+    back = pickle.loads(pickle.dumps(cls.from_params(other)))
+    assert type(back) is cls and back.params() == other
 
 
 # ---- minimal user subclasses: only the abstract methods --------------------------------

@@ -100,7 +100,7 @@ def test_each_plugin_installs_lists_runs_and_uninstalls(fresh_venv, tmp_path):
                 row = [ln for ln in after["table"].splitlines() if f" {name} " in ln and f" {kind} " in ln]
                 assert row and dist in row[0] and project(dists[dist])["version"] in row[0], (dist, after["table"])
         used = probe(py, env, "use", tmp_path, *dists)
-        expected = {(k, n) for models in mine.values() for k, n in models if k != "analyzer"}
+        expected = {(k, n) for models in mine.values() for k, n in models}
         assert {tuple(u) for u in used} == expected
     finally:
         r = pip(py, env, "uninstall", "-y", "-q", *dists)

@@ -6,32 +6,21 @@ Every error a user can cause is printed as one message with exit status 2, no tr
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 import time
 from pathlib import Path
 
 from . import __version__
+from .analysis import cli as analysis_cli
 from .errors import ShearnetError
+from .export import cli as export_cli
+from .plots import cli as figures_cli
+from .plots import cli_plot
+from .sweep import cli as sweep_cli
 
 #: subcommands implemented by their subsystem: module with add_parser(subparsers) and main(args)
-SUBCOMMANDS = (
-    ("analyze", "shearnet.analysis.cli"),
-    ("sweep", "shearnet.sweep.cli"),
-    ("figures", "shearnet.plots.cli"),
-    ("plot", "shearnet.plots.cli_plot"),
-    ("export", "shearnet.export.cli"),
-)
-
-
-def run_subcommand(name: str, body, args) -> int:
-    """Run a subcommand's ``body(args)``; a :class:`ShearnetError` becomes one line
-    ``shearnet NAME: error: ...`` on stderr and the error's exit status."""
-    try:
-        return body(args)
-    except ShearnetError as exc:
-        print(f"shearnet {name}: error: {exc}", file=sys.stderr)
-        return exc.exit_code
+SUBCOMMANDS = (("analyze", analysis_cli), ("sweep", sweep_cli), ("figures", figures_cli), ("plot", cli_plot),
+               ("export", export_cli))
 
 
 def _add_run(sub) -> None:
@@ -81,11 +70,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("run", metavar="RUN.h5")
     p.add_argument("--json", action="store_true", help="print the summary as JSON (for scripts)")
     extra = {}
-    for name, modname in SUBCOMMANDS:
-        try:
-            mod = importlib.import_module(modname)
-        except ImportError:  # subsystem not installed / not built yet
-            continue
+    for name, mod in SUBCOMMANDS:
         mod.add_parser(sub)
         extra[name] = mod
     args = parser.parse_args(argv)

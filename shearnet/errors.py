@@ -7,7 +7,8 @@ message and exits with status 2 (74 for a failed write of the run file; see
 from __future__ import annotations
 
 import difflib
-from collections.abc import Iterable
+import sys
+from collections.abc import Callable, Iterable
 
 
 class ShearnetError(Exception):
@@ -50,6 +51,16 @@ class WriteFailedError(OutputError):
 
 class NotComputedError(ShearnetError, AttributeError):
     """A result property was read before ``compute()`` was called."""
+
+
+def run_subcommand(name: str, body: Callable, args) -> int:
+    """Run a subcommand's ``body(args)``; a :class:`ShearnetError` becomes one line
+    ``shearnet NAME: error: ...`` on stderr and the error's exit status."""
+    try:
+        return body(args)
+    except ShearnetError as exc:
+        print(f"shearnet {name}: error: {exc}", file=sys.stderr)
+        return exc.exit_code
 
 
 def suggest(word: str, choices: Iterable[str]) -> str:

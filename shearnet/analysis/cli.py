@@ -16,8 +16,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from ..cli import run_subcommand
-from ..errors import ConfigError, OutputError
+from ..errors import ConfigError, OutputError, run_subcommand
 from .backends import get_backend
 from .frames import Frames
 from .measures import analyze

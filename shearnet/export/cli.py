@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..cli import run_subcommand
+from ..errors import run_subcommand
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:

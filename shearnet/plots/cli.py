@@ -3,8 +3,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..cli import run_subcommand
-from ..errors import ConfigError
+from ..errors import ConfigError, run_subcommand
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:

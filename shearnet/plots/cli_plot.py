@@ -4,7 +4,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..cli import run_subcommand
+from ..errors import run_subcommand
 from .cli import parse_formats
 
 

@@ -5,8 +5,7 @@ import argparse
 import signal
 from pathlib import Path
 
-from ..cli import run_subcommand
-from ..errors import ConfigError
+from ..errors import ConfigError, run_subcommand
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:

@@ -2,6 +2,7 @@
 on the CLI path, and the network-analysis invariants."""
 from __future__ import annotations
 
+import inspect
 import json
 import math
 import re
@@ -15,6 +16,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from shearnet.config import DEFAULTS, build_simulation, default_config, load_toml, merge
+from shearnet.plugins import get_registry
 from shearnet.errors import ConfigError, InputFileError, ShearnetError
 from shearnet.schema import BY_NAME, OPEN_SECTIONS
 from shearnet.units import parse_quantity
@@ -224,20 +226,44 @@ def test_garbage_value_for_a_known_key_raises_config_error_naming_it(data):
 SMALL = {"system": {"N": 20, "phi": 0.3, "seed": 1}}
 
 
+def declared_parameters(cls) -> dict[str, str]:
+    """Parameter → annotation of the constructors of a registered model along its MRO (what
+    the model declares, read with inspect, not through shearnet.config)."""
+    out: dict[str, str] = {}
+    for klass in cls.__mro__:
+        init = klass.__dict__.get("__init__")
+        if callable(init) and klass is not object:
+            for name, par in inspect.signature(init).parameters.items():
+                if name != "self" and par.kind not in (par.VAR_KEYWORD, par.VAR_POSITIONAL):
+                    out.setdefault(name, par.annotation if isinstance(par.annotation, str) else "")
+    return out
+
+
 @settings(max_examples=40, deadline=None)
 @given(section=st.sampled_from(["contact", "integrator", "solver"]),
        params=st.dictionaries(st.sampled_from(["mu", "kn", "kt", "critical_load", "clm_bound", "rtol", "maxiter",
                                                "disp_max", "dt", "fixed_dt", "zz"]), garbage, min_size=1, max_size=2))
-def test_garbage_model_parameters_raise_shearnet_errors_only(section, params):
-    """Building the simulation (where plugins check their parameters) never raises anything
-    but a ShearnetError (the CLI turns those into exit status 2)."""
-    sel = {"contact": ("model", "critical_load"), "integrator": ("method", "predictor_corrector"),
-           "solver": ("name", "cg")}[section]
+def test_garbage_model_parameters_raise_shearnet_errors_naming_them(section, params):
+    """Building the simulation (where plugins check their parameters) raises nothing but a
+    ShearnetError (the CLI turns those into exit status 2) naming the section and a parameter
+    given; what it accepts is a parameter the model declares, of a type it declares."""
+    kind, sel = {"contact": ("force_model", ("model", "critical_load")),
+                 "integrator": ("integrator", ("method", "predictor_corrector")),
+                 "solver": ("solver", ("name", "cg"))}[section]
     raw = {**SMALL, section: {sel[0]: sel[1], **params}}
     try:
         build_simulation(merge(default_config(), raw))
-    except ShearnetError:
-        pass
+    except ShearnetError as exc:
+        msg = str(exc)
+        assert f"[{section}]" in msg and any(re.search(rf"\b{k}\b", msg) for k in params), msg
+        return
+    declared = declared_parameters(get_registry().get(kind, sel[1]))
+    for k, v in params.items():
+        assert k in declared, f"accepted the undeclared parameter {k} = {v!r}"
+        words = [w.strip() for w in declared[k].split("|")]
+        if all(w in _DECLARED for w in words):
+            types = tuple(t for w in words for t in _DECLARED[w])
+            assert isinstance(v, types) and (not isinstance(v, bool) or "bool" in words), f"accepted {k} = {v!r}"
 
 
 # ------------------------------------------------------------------------------ LF_DEM readers

@@ -38,8 +38,9 @@ def available_threads() -> int:
 
 #: Below this many particles one thread is faster: a predictor–corrector step at N = 500 runs
 #: ≈ 220 parallel loops of ≈ 40 µs work each, and waking the second thread costs about as much
-#: as it saves (docs/benchmarks.md §1b: 2 threads 0.87× at N = 500, 1.69× at N = 4000, quiet
-#: machine). An explicit ``[run] threads`` / ``--threads`` is honoured at every N.
+#: as it saves (docs/benchmarks.md §1b, quiet machine: 2 threads 0.81–0.93× at N = 500, 0.98× at
+#: 1000, 1.39× at 2000, 1.6–1.9× at 4000). An explicit ``[run] threads`` / ``--threads`` is
+#: honoured at every N.
 PARALLEL_MIN_N = 2000
 
 

@@ -97,15 +97,20 @@ def inspect_point(h5: Path, result: dict | None, target: float) -> tuple[str, fl
 # --------------------------------------------------------------------------- in the child process
 def run_task(task_path: str | Path) -> dict[str, Any]:
     """Run the point described by ``TASK.json`` (in this process); return its result record."""
+    from ..config import default_config, merge  # the engine's imports: in the point process only
+
     task = json.loads(Path(task_path).read_text())
     p = {k: Path(v) for k, v in task["paths"].items()}
-    cfg, target, discard = task["config"], float(task["strain"]), float(task["discard_strain"])
+    target, discard = float(task["strain"]), float(task["discard_strain"])
     t0 = time.time()
     prev = read_json(p["result"]) or {}
     rec: dict[str, Any] = {"id": task["id"], "status": "failed", "error": "", "file": p["h5"].name,
                            "wall": float(prev.get("wall", 0.0)), "steps": int(prev.get("steps", 0)),
                            "runs": int(prev.get("runs", 0))}
     try:
+        # completed with this version's defaults: a task written by an older shearnet (a sweep
+        # driver started before an upgrade, or an older sweep resumed) lacks the keys added since
+        cfg = merge(default_config(), task["config"], source=str(task_path))
         action, strain0 = inspect_point(p["h5"], prev, target)
         rec["action"] = action
         rec["strain_start"] = strain0

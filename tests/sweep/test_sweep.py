@@ -387,3 +387,29 @@ def test_compact_copy_regenerates_the_same_figure_data(sweep, sd, tmp_path):
         assert rd.compact
         with pytest.raises(InputFileError, match="compact study copy"):
             rd.frame(0)
+
+
+def test_task_written_by_an_older_version_still_runs(tmp_path):
+    """A point's TASK.json holds the configuration its sweep driver resolved. A driver started
+    before an upgrade (or an old sweep folder resumed) writes configurations without the keys
+    added since — the calibration pilot lost 27 points to KeyError: 'rigidity' that way. The
+    point completes them with the current defaults; an unknown (removed) key is a clear error."""
+    from shearnet.sweep.point import paths, run_task, write_json
+
+    spec = expand({"sweep": {"phi": [0.55], "rate": [0.1], "N": 40, "strain": 0.02, "seed": [3]},
+                   "config": {"run": {"sample_interval": 0.01, "frame_interval": 0.01}}}, base_dir=tmp_path)
+    pt = spec.points[0]
+    cfg = json.loads(json.dumps(pt.config))
+    del cfg["analysis"]["rigidity"]  # as written before the key existed
+    p = paths(tmp_path, "old")
+    p["task"].parent.mkdir(parents=True)
+    task = {"id": "old", "config": cfg, "strain": 0.02, "discard_strain": 0.0,
+            "paths": {k: str(v) for k, v in p.items()}, "params": {}}
+    write_json(p["task"], task)
+    rec = run_task(p["task"])
+    assert rec["status"] == "done", rec.get("error")
+    assert rec["strain_reached"] == pytest.approx(0.02, abs=1e-9)
+    cfg["analysis"]["not_a_key"] = 1
+    write_json(p["task"], {**task, "config": cfg})
+    bad = run_task(p["task"])
+    assert bad["status"] == "failed" and "unknown key 'not_a_key' in [analysis]" in bad["error"]

@@ -91,8 +91,11 @@ def intervals(sd) -> None:
         onset, lo, hi = core_onset(rate, pres)
         print(f"φ={phi:g}: 3-core onset (present in ≥ 5 % of frames) at γ̇ = {onset:g}, bracket [{lo:g}, {hi:g}]")
         runs = [np.column_stack([p.net.Z[p.fsel], 2 * p.net.Z[p.fsel] - p.net.Z2[p.fsel]]) for p, _, _ in items]
-        zc = joint_block_bootstrap(runs, lambda rs: D.molloy_reed_crossing(np.concatenate(rs)[:, 0],
-                                                                         np.concatenate(rs)[:, 1]), n_boot=300)
+        def z_c(rs):
+            both = np.concatenate(rs)  # once per resample: (Z, 2Z − ⟨Z_i²⟩) of every frame
+            return D.molloy_reed_crossing(both[:, 0], both[:, 1])
+
+        zc = joint_block_bootstrap(runs, z_c, n_boot=300)
         print(f"φ={phi:g}: Z_c (Molloy–Reed divergence) = {zc}")
 
 

@@ -101,6 +101,26 @@ def block_length(x) -> int:
     return int(min(max(1, math.ceil(BLOCK_TAUS * autocorrelation_time(x))), max(1, len(x) // 4)))
 
 
+def _block_indices(rng, n: int, b: int, m: int) -> np.ndarray:
+    """``m`` moving-block resamples of ``n`` indices: ⌈n/b⌉ blocks of ``b`` consecutive indices
+    from uniform starts, wrapped circularly, cut to n; shape (m, n)."""
+    starts = rng.integers(0, n, (m, -(-n // b)))
+    return ((starts[:, :, None] + np.arange(b)) % n).reshape(m, -1)[:, :n]
+
+
+def _percentiles(vals: np.ndarray, level: float) -> tuple[float, float]:
+    if not np.isfinite(vals).any():
+        return math.nan, math.nan
+    a = (1 - level) / 2
+    lo, hi = np.nanquantile(vals, [a, 1 - a])
+    return float(lo), float(hi)
+
+
+def _check_level(level: float, who: str) -> None:
+    if not 0 < level < 1:
+        raise ConfigError(f"{who}: level must lie in (0, 1), got {level!r}")
+
+
 def block_bootstrap(x, stat: Callable[[np.ndarray], float] = np.mean, *, block: int | None = None,
                     n_boot: int = 2000, level: float = 0.95, seed: int = 0) -> Interval:
     """Moving-block bootstrap interval of ``stat`` over a correlated series ``x`` (rows of a 2-D
@@ -115,26 +135,22 @@ def block_bootstrap(x, stat: Callable[[np.ndarray], float] = np.mean, *, block: 
     n = len(arr)
     if n < 4:
         raise ConfigError(f"block_bootstrap: need at least 4 samples, got {n}")
-    if not 0 < level < 1:
-        raise ConfigError(f"block_bootstrap: level must lie in (0, 1), got {level!r}")
+    _check_level(level, "block_bootstrap")
     b = block_length(arr if arr.ndim == 1 else arr[:, 0]) if block is None else int(block)
     if not 1 <= b <= n:
         raise ConfigError(f"block_bootstrap: block must lie in 1..{n}, got {block!r}")
     rng = np.random.default_rng(seed)
-    nb = -(-n // b)
-    offs = np.arange(b)
     vals = np.empty(n_boot)
     chunk = max(1, 2_000_000 // n)  # resamples drawn at once (index memory ≈ 16 MB)
     for r0 in range(0, n_boot, chunk):
         m = min(chunk, n_boot - r0)
-        idx = ((rng.integers(0, n, (m, nb))[:, :, None] + offs) % n).reshape(m, -1)[:, :n]
+        idx = _block_indices(rng, n, b, m)
         if stat is np.mean and arr.ndim == 1:  # the common case, vectorised
             vals[r0:r0 + m] = arr[idx].mean(axis=1)
         else:
             vals[r0:r0 + m] = [stat(arr[i]) for i in idx]
-    a = (1 - level) / 2
-    lo, hi = np.nanquantile(vals, [a, 1 - a])
-    return Interval(float(stat(arr)), float(lo), float(hi), float(level), b, int(n_boot))
+    lo, hi = _percentiles(vals, level)
+    return Interval(float(stat(arr)), lo, hi, float(level), b, int(n_boot))
 
 
 @dataclass(frozen=True)
@@ -195,18 +211,14 @@ def joint_block_bootstrap(series: list, stat: Callable[[list], float], *, n_boot
     runs = [np.asarray(s, float) for s in series]
     if not runs or any(len(r) < 4 for r in runs):
         raise ConfigError("joint_block_bootstrap: every run needs at least 4 samples")
-    if not 0 < level < 1:
-        raise ConfigError(f"joint_block_bootstrap: level must lie in (0, 1), got {level!r}")
+    _check_level(level, "joint_block_bootstrap")
     blocks = [block_length(r if r.ndim == 1 else r[:, 0]) for r in runs]
     rng = np.random.default_rng(seed)
     vals = np.empty(n_boot)
     for k in range(n_boot):
         res = []
         for r, b in zip(runs, blocks):
-            n = len(r)
-            idx = ((rng.integers(0, n, -(-n // b))[:, None] + np.arange(b)) % n).ravel()[:n]
-            res.append(r[idx])
+            res.append(r[_block_indices(rng, len(r), b, 1)[0]])
         vals[k] = stat(res)
-    a = (1 - level) / 2
-    lo, hi = np.nanquantile(vals, [a, 1 - a]) if np.isfinite(vals).any() else (math.nan, math.nan)
-    return Interval(float(stat(runs)), float(lo), float(hi), float(level), max(blocks), int(n_boot))
+    lo, hi = _percentiles(vals, level)
+    return Interval(float(stat(runs)), lo, hi, float(level), max(blocks), int(n_boot))

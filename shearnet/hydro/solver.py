@@ -20,7 +20,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numba import njit, prange
 
-from ..errors import SolverError
+from ..errors import ConfigError, SolverError
 from ..interfaces import LinearSolver
 from ..threads import kernel
 from .resistance import KIND_NONE, block_rows
@@ -266,8 +266,6 @@ class _Base(LinearSolver):
 
     def __init__(self, rtol: float = 1e-10) -> None:
         if not rtol > 0:
-            from ..errors import ConfigError
-
             raise ConfigError(f"solver rtol must be > 0, got {rtol!r}")
         self.rtol = float(rtol)
         self.last_iterations = 0
@@ -351,8 +349,6 @@ class CGSolver(_Base):
                  precision: str = "auto") -> None:
         super().__init__(rtol)
         if precision not in PRECISIONS:
-            from ..errors import ConfigError
-
             raise ConfigError(f"[solver] precision must be one of {', '.join(PRECISIONS)}, got {precision!r}")
         self.maxiter = int(maxiter)
         self.fallback = fallback

@@ -244,7 +244,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, scheduler: str | None = None,
         for i, (pt, action, strain) in enumerate(todo):
             p = paths(out, pt.id)
             task = {"id": pt.id, "config": pt.config, "strain": pt.strain, "discard_strain": spec.discard_strain,
-                    "paths": {k: str(v) for k, v in p.items()}, "params": pt.params}
+                    "paths": {k: str(v) for k, v in p.items()}, "params": pt.params, "analysis": pt.analysis}
             fut = client.submit(execute_point, task, key=f"shearnet-point-{spec.name}-{pt.id}-{time.time_ns()}",
                                 pure=False, priority=len(todo) - i)
             futures[fut] = pt

@@ -141,8 +141,9 @@ def run_task(task_path: str | Path) -> dict[str, Any]:
         if action != "done":
             from ..analysis.rigidity.frame import rigidity_options
 
-            analyse_file(p["h5"], discard, backend=cfg.get("analysis", {}).get("backend", "numba"),
-                         rigidity=rigidity_options(cfg.get("analysis", {})))
+            # the [analysis] table the sweep asked for (a task of an older driver: the run's)
+            ana = task.get("analysis") or cfg.get("analysis", {})
+            analyse_file(p["h5"], discard, backend=ana.get("backend", "numba"), rigidity=rigidity_options(ana))
         from .averages import point_averages
 
         rec["averages"] = point_averages(p["h5"], discard)

@@ -71,6 +71,8 @@ class Point:
     config: dict[str, Any] | None = None
     error: str = ""
     label: str = ""  # the part of the sweep ("" without parts)
+    #: the ``[analysis]`` table asked for: the sweep runs it on the finished file, not on the fly
+    analysis: dict[str, Any] = field(default_factory=dict)
 
     @property
     def id(self) -> str:
@@ -217,6 +219,7 @@ def _part_points(sw: dict[str, Any], base: dict[str, Any], label: str, source: s
         pt = Point(phi=phi, rate=rate, seed=seed, N=N, strain=strain, model=model, label=label)
         try:
             pt.config = point_config(base, pt)
+            pt.analysis = dict(base.get("analysis", {}))
         except ShearnetError as exc:
             pt.error = f"{type(exc).__name__}: {exc}"
         points.append(pt)
@@ -240,14 +243,15 @@ def spread_order(n: int) -> list[int]:
 
 
 def point_config(base: dict[str, Any], pt: Point) -> dict[str, Any]:
-    """The run configuration of one point (network analysis is done after the run)."""
+    """The run configuration of one point: the network analysis, and the rigidity measures
+    when ``[analysis] rigidity`` asks for them, are done after the run (:attr:`Point.analysis`)."""
     over: dict[str, dict[str, Any]] = {
         "system": {"phi": pt.phi, "N": pt.N, "seed": pt.seed},
         "flow": {"rate": pt.rate},
         "run": {"strain": pt.strain},
         # the on-the-fly analyser only sees the frames since the last (re)start: a resumed
         # point would lose the earlier ones, so the sweep analyses the file afterwards
-        "analysis": {"network": False},
+        "analysis": {"network": False, "rigidity": False},
     }
     if pt.model != base["contact"]["model"]:
         over["contact"] = {"model": pt.model}

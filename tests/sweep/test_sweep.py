@@ -413,3 +413,35 @@ def test_task_written_by_an_older_version_still_runs(tmp_path):
     write_json(p["task"], {**task, "config": cfg})
     bad = run_task(p["task"])
     assert bad["status"] == "failed" and "unknown key 'not_a_key' in [analysis]" in bad["error"]
+
+
+def test_rigidity_asked_by_the_sweep_is_computed_after_the_run(tmp_path):
+    """``[config] analysis = {rigidity = true}`` in a sweep: the run itself has no on-the-fly
+    analysis (a resumed point would lose its earlier frames), so the rigidity request travels
+    with the task and the post-run analysis computes it — the calibration pilot's 30 points failed
+    with "rigidity = true needs network = true" before. Its floppy-mode series must equal a
+    direct rigidity analysis of the same file."""
+    from shearnet.analysis import Frames, NetworkAnalysis
+    from shearnet.analysis.rigidity.frame import RigidityOptions
+    from shearnet.sweep.point import paths, run_task, write_json
+
+    spec = expand({"sweep": {"phi": [0.58], "rate": [0.05], "N": 40, "strain": 0.03, "seed": [3]},
+                   "config": {"run": {"sample_interval": 0.01, "frame_interval": 0.01},
+                              "analysis": {"network": True, "rigidity": True}}}, base_dir=tmp_path)
+    pt = spec.points[0]
+    assert not pt.error, pt.error
+    assert pt.config["analysis"]["rigidity"] is False and pt.analysis["rigidity"] is True
+    p = paths(tmp_path, pt.id)
+    p["task"].parent.mkdir(parents=True)
+    write_json(p["task"], {"id": pt.id, "config": pt.config, "strain": pt.strain, "discard_strain": 0.0,
+                           "paths": {k: str(v) for k, v in p.items()}, "params": pt.params,
+                           "analysis": pt.analysis})
+    rec = run_task(p["task"])
+    assert rec["status"] == "done", rec.get("error")
+    with h5py.File(p["h5"], "r") as f:
+        got = f["analysis/floppy_modes"][()]
+        assert "largest_rigid_fraction" in f["analysis"]
+    ref = NetworkAnalysis("numba", rigidity=RigidityOptions()).compute(Frames.from_h5(p["h5"])).result
+    assert len(got) == 4 and np.array_equal(got, ref.floppy_modes)
+    # 40 particles, 6 velocity components each, minus 3 translations: with contacts fewer
+    assert np.all(got <= 6 * 40 - 3) and got.min() >= 0

@@ -228,7 +228,7 @@ def _core_stress(p):
 # ---------------------------------------------------------------------------------------
 #: the rigidity measures, not part of the default analysis (``analyze(..., measures=...)``,
 #: ``shearnet analyze --rigidity``, ``[analysis] rigidity = true``)
-RIGIDITY_MEASURES = ("rigidity", "rigid_clusters", "constraint_cores")
+RIGIDITY_MEASURES = ("rigidity", "rigid_clusters", "rigid_core", "constraint_cores")
 
 
 def _per_frame(p, name, dtype):
@@ -280,6 +280,34 @@ def _rigid_clusters(p):
             "rigid_percolating": _per_frame(p, "rigid_percolating", np.bool_),
             "cluster_margin": _per_frame(p, "cluster_margin", float),
             **_records("rigid_cluster", sizes), **_records("contact_cluster", csz)}
+
+
+@measure("rigid_core", needs=("rigid_clusters", "coreness", "stress"), default=False, series={
+    "rigid_stress": Series("(N / N_R) sum over the largest rigid cluster of sigma_i^xz, total stresslet: "
+                           "the rigid cluster's sigma-bar, as core_stress for a k-core (NaN without one)"),
+    "rigid_in_3core": Series("fraction of the largest rigid cluster's particles with coreness >= 3 "
+                             "(NaN without a rigid cluster)"),
+    "core3_in_rigid": Series("fraction of the 3-core's particles in some rigid cluster (NaN without a 3-core)")})
+def _rigid_core(p):
+    """docs/rigidity.md "the 3-core and the rigid cluster": is the 3-core (paper §IV) the rigid
+    cluster, and is the rigid cluster's stress σ̄^R = (N/N_R) Σ_{i∈R} σ_i^xz (paper eq. (2) with
+    the largest rigid cluster R for the k-core) that of the 3-core? Ties for the largest
+    cluster go to the smallest label."""
+    out = {k: np.full(p.T, np.nan) for k in ("rigid_stress", "rigid_in_3core", "core3_in_rigid")}
+    st = p.frames.stress
+    s = st["total"] if "total" in st else (st["hydro"] + st["contact"] if "hydro" in st and "contact" in st else None)
+    for t, r in enumerate(p.rigidity):
+        lab = r.rigid_cluster
+        core3 = p.coreness[t] >= 3
+        if core3.any():
+            out["core3_in_rigid"][t] = np.mean(lab[core3] >= 0)
+        if not (lab >= 0).any():
+            continue
+        big = lab == np.argmax(np.bincount(lab[lab >= 0]))
+        out["rigid_in_3core"][t] = np.mean(core3[big])
+        if s is not None:
+            out["rigid_stress"][t] = p.N / big.sum() * s[t][big][:, XZ].sum()
+    return out
 
 
 def _records(prefix, sizes):

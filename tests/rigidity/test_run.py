@@ -154,3 +154,41 @@ def test_run_figure(lfdem_frames, analysed, tmp_path):
     fig = run_figure(analysed, nw.coreness, nw.Z, tmp_path / "rig.png")
     assert (tmp_path / "rig.png").stat().st_size > 10_000
     assert len(fig.axes) == 4
+
+
+def test_rigid_core_against_the_oracle_and_networkx():
+    """rigid_stress, rigid_in_3core, core3_in_rigid from the dense-SVD rigid clusters (oracle),
+    networkx's k-core of the frictional contacts (states 2, 3) and stresslets drawn at random,
+    summed here by hand: σ̄^R = (N/N_R) Σ_{i∈R} σ_i^xz over the largest rigid cluster R."""
+    import networkx as nx
+
+    rng = np.random.default_rng(7)
+    fr = [random_frame(300 + s, n=34, reach=1.5, p_state=(0.05, 0.9, 0.05)) for s in range(4)]
+    for k, f in enumerate(fr):
+        f.strain = 0.1 * k
+        f.stress = rng.normal(size=(f.n, 6))
+    frames = Frames.from_frames(fr)
+    res = analyze(frames, measures=list(RIGIDITY_MEASURES) + ["kcore"], rigidity=RigidityOptions())
+    seen_cluster = seen_core = 0
+    for t, f in enumerate(fr):
+        A, seps = dense_matrix(f)
+        lab = oracle_clusters(f, A, seps)
+        g = nx.Graph()
+        g.add_edges_from(map(tuple, f.pairs[np.isin(f.state, (2, 3))]))
+        lcc = max(nx.connected_components(g), key=len) if g.number_of_edges() else set()
+        core = nx.core_number(g.subgraph(lcc)) if lcc else {}
+        core3 = np.array([core.get(i, 0) >= 3 for i in range(f.n)])
+        if (lab >= 0).any():
+            seen_cluster += 1
+            sizes = np.bincount(lab[lab >= 0])
+            big = lab == np.flatnonzero(sizes == sizes.max())[0]
+            assert res.rigid_stress[t] == pytest.approx(f.n / big.sum() * f.stress[big, 2].sum(), rel=1e-12)
+            assert res.rigid_in_3core[t] == pytest.approx(core3[big].mean(), abs=1e-15)
+        else:
+            assert np.isnan(res.rigid_stress[t]) and np.isnan(res.rigid_in_3core[t])
+        if core3.any():
+            seen_core += 1
+            assert res.core3_in_rigid[t] == pytest.approx((lab[core3] >= 0).mean(), abs=1e-15)
+        else:
+            assert np.isnan(res.core3_in_rigid[t])
+    assert seen_cluster >= 2 and seen_core >= 1  # or the test says little

@@ -168,11 +168,12 @@ class KCore(_NetworkAnalyzer):
 
 
 class CoreStress(_NetworkAnalyzer):
-    """Stress by core, paper eq. (2): σ̄^k = (1/f_k) Σ_{coreness k} σ_i^xz (§IV A)."""
+    """Stress by core, paper eq. (2): σ̄^k = (1/f_k) Σ_{coreness k} σ_i^xz (§IV A); k = 0 the
+    particles without frictional contact (docs/analysis.md)."""
 
     name = "core_stress"
     measures = ("core_stress",)
-    total = _result_property("core_stress", "from the total stresslets (NaN where N_k = 0)")
+    total = _result_property("core_stress", "from the total stresslets (NaN where the group is empty)")
     hydro = _result_property("core_stress_hydro", "from the hydrodynamic part")
     contact = _result_property("core_stress_contact", "from the contact part")
 

@@ -668,14 +668,18 @@ def shell_counts(coreness, K):
 
 
 @njit(cache=True, nogil=True)
-def shell_sums(coreness, s, col, K):
-    """Σ_{i: coreness k} s[t, i, col] per frame and shell ((T, N), (T, N, ·) -> (T, K));
+def core_group_sums(coreness, degree, s, col, K):
+    """Σ_{i in group k} s[t, i, col] per frame and group ((T, N), (T, N), (T, N, ·) -> (T, K)),
+    the groups of paper eq. (2): k ≥ 1 coreness k, k = 0 the particles without any frictional
+    contact (Z_i = 0); a frictional particle of coreness 0 (outside the LCC) is in no group.
     ``s`` is read in place (no copy of the column)."""
     T, n = coreness.shape
     out = np.zeros((T, K))
     for t in range(T):
         for v in range(n):
-            out[t, coreness[t, v]] += s[t, v, col]
+            k = coreness[t, v]
+            if k > 0 or degree[t, v] == 0:
+                out[t, k] += s[t, v, col]
     return out
 
 

@@ -196,30 +196,39 @@ def _core_clusters(p):
 
 
 @measure("core_stress", needs=("coreness", "stress"), series={
-    "core_stress": Series("T x (kmax+1): (1/f_k) sum_{coreness k} sigma_i^xz, total stresslet "
-                          "(NaN if N_k = 0)", axis="k", fill=np.nan),
+    "core_stress": Series("T x (kmax+1): (1/f_k) sum_{coreness k} sigma_i^xz, total stresslet; k = 0: the "
+                          "particles without frictional contact, f_0 = 1 - n (NaN if the group is empty)",
+                          axis="k", fill=np.nan),
     "core_stress_hydro": Series("same for the hydrodynamic part", axis="k", fill=np.nan),
     "core_stress_contact": Series("same for the contact part", axis="k", fill=np.nan),
     "sigma_xz": Series("sum_i sigma_i^xz / V from the per-particle total stresslets (NaN if absent)")})
 def _core_stress(p):
     """Paper eq. (2), §IV A: σ̄^k = (1/f_k) Σ_{i: coreness k} σ_i^xz, per stress part (a missing
-    total is hydro + contact); NaN where N_k = 0 or the part is absent."""
-    Kc, shell = p.K, p.shell_size
+    total is hydro + contact); k = 0 are the particles "with purely hydrodynamic interactions"
+    (Z_i = 0, f_0 = N_0/N = 1 − n), not the frictional particles outside the LCC (in no group
+    with the LCC scope); NaN where the group is empty or the part is absent."""
+    Kc = p.K
+    count = p.shell_size.copy()
+    count[:, 0] = p.N - p.n_active
     sums = {}
     for part in STRESS_PARTS:
         if part in p.frames.stress:
             s = p.frames.stress[part]
-            sums[part] = p.map_frames(lambda t0, t1: K.shell_sums(p.coreness[t0:t1], s[t0:t1], XZ, Kc))
+            sums[part] = p.map_frames(lambda t0, t1: K.core_group_sums(p.coreness[t0:t1], p.degree[t0:t1],
+                                                                       s[t0:t1], XZ, Kc))
     if "total" not in sums and "hydro" in sums and "contact" in sums:
         sums["total"] = sums["hydro"] + sums["contact"]
     out = {}
     for part in STRESS_PARTS:
         cs = np.full((p.T, Kc), np.nan)
         if part in sums:
-            np.divide(sums[part] * p.N, shell, out=cs, where=shell > 0)
+            np.divide(sums[part] * p.N, count, out=cs, where=count > 0)
         out["core_stress" if part == "total" else f"core_stress_{part}"] = cs
-    vol = float(np.prod(p.frames.box))
-    out["sigma_xz"] = sums["total"].sum(axis=1) / vol if "total" in sums else np.full(p.T, np.nan)
+    # σ_xz over every particle (the groups leave out frictional particles outside the LCC)
+    st = p.frames.stress
+    parts = ["total"] if "total" in st else ["hydro", "contact"] if "total" in sums else []
+    tot = sum((st[q][:, :, XZ].sum(axis=1) for q in parts), np.zeros(p.T)) if parts else np.full(p.T, np.nan)
+    out["sigma_xz"] = tot / float(np.prod(p.frames.box))
     return out
 
 

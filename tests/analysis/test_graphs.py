@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from shearnet.analysis import kernels as K
-from shearnet.analysis import analyze
+from shearnet.analysis import Frames, RunStatistics, analyze
 from shearnet.errors import InputFileError
 
 from analysis_helpers import connected_components, core_numbers_peeling, graph_frame, union_find_components
@@ -151,6 +151,48 @@ def test_absent_shell_has_nan_stress(backend):
     s = np.ones((4, 6))
     r = analyze(graph_frame(4, [(a, b) for a in range(4) for b in range(a + 1, 4)], stress=s), backend)
     assert np.isnan(r.core_stress[0, :3]).all() and r.core_stress[0, 3] == pytest.approx(4.0)
+
+
+def _lcc_pair_isolated():
+    """N = 10. LCC: K4 {0,1,2,3} (coreness 3), 4 on 0 and 1 (coreness 2), 5 hanging off 4
+    (coreness 1); a separate frictional pair {6, 7}; frame 0: 8 and 9 isolated (Z_i = 0),
+    frame 1: 8-9 a second pair (no particle without frictional contact)."""
+    lcc = [(a, b) for a in range(4) for b in range(a + 1, 4)] + [(0, 4), (1, 4), (4, 5)]
+    s = np.zeros((10, 6))
+    s[:, 2] = [1.0, 2.0, 3.0, 4.0, 10.0, 20.0, 100.0, 200.0, 5.0, 7.0]
+    h = np.zeros((10, 6))
+    h[:, 2] = [0.5, 0.5, 0.5, 0.5, 4.0, 8.0, 30.0, 50.0, 5.0, 6.0]
+    kw = dict(stress=s, stress_hydro=h, stress_contact=s - h)
+    return Frames.from_frames([graph_frame(10, lcc + [(6, 7)], strain=0.0, **kw),
+                               graph_frame(10, lcc + [(6, 7), (8, 9)], strain=1.0, **kw)])
+
+
+def test_core_stress_k0_is_the_purely_hydrodynamic_particles(backend):
+    """Paper §IV A, eq. (2): σ̄^k = (1/f_k) Σ_{coreness k} σ_i, k = 0 the particles with purely
+    hydrodynamic interactions. The frictional pair outside the LCC is not k = 0. By hand
+    (N = 10, σ_i^xz above): σ̄^3 = (10/4)(1+2+3+4) = 25, σ̄^2 = 10·10 = 100, σ̄^1 = 10·20 = 200,
+    σ̄^0 = (10/2)(5+7) = 60 (frame 0); frame 1 has no Z_i = 0 particle: σ̄^0 = NaN."""
+    r = analyze(_lcc_pair_isolated(), backend)
+    assert r.coreness[0].tolist() == [3, 3, 3, 3, 2, 1, 0, 0, 0, 0]
+    np.testing.assert_allclose(r.core_stress[0], [60.0, 200.0, 100.0, 25.0])
+    # hydro: k=0 (10/2)(5+6) = 55, k=1 10·8, k=2 10·4, k=3 (10/4)·2
+    np.testing.assert_allclose(r.core_stress_hydro[0], [55.0, 80.0, 40.0, 5.0])
+    np.testing.assert_allclose(r.core_stress_contact[0], [5.0, 120.0, 60.0, 20.0])
+    assert np.isnan(r.core_stress[1, 0]) and np.isnan(r.core_stress_hydro[1, 0])
+    np.testing.assert_allclose(r.core_stress[1, 1:], [200.0, 100.0, 25.0])
+    # the eq. (2) weights: N_0/N = 1 - n for k = 0, f_k for k >= 1; together the grouped
+    # particles, i.e. every particle but the pair {6, 7}: 352 - 300 = 52
+    w = np.concatenate([[1 - r.n[0]], r.f_k[0, 1:]])
+    assert w[0] == pytest.approx(0.2) and np.nansum(w * r.core_stress[0]) == pytest.approx(52.0)
+    # P(σ̄^0) integrates to the fraction of frames with a particle of Z_i = 0 (1 of 2)
+    stats = RunStatistics(discard_strain=0).compute(r)
+    dens, edges = stats.distribution("core_stress", k=0, bins=4)
+    assert (dens * np.diff(edges)).sum() == pytest.approx(0.5)
+    assert stats.mean["core_stress"][0] == pytest.approx(60.0)
+    # whole-network coreness: the pair has coreness 1 and joins k = 1: (10/3)(20+100+200)
+    rn = analyze(_lcc_pair_isolated(), backend, coreness_scope="network")
+    np.testing.assert_allclose(rn.core_stress[0], [60.0, 3200.0 / 3, 100.0, 25.0])
+    np.testing.assert_allclose(rn.core_stress[1], [np.nan, 10.0 / 5 * 332.0, 100.0, 25.0])
 
 
 # -- kernels against independent implementations -------------------------------------------

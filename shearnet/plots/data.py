@@ -325,9 +325,9 @@ def chi_and_f3(sd: SweepData, smoothing: int = 1) -> dict[float, dict[str, Any]]
 def core_stress_series(p: PointData, bins: int = 30) -> dict[str, Any]:
     """σ̄^k(γ) for every k and the system Σ_i σ_i^xz, plus their distributions (log-spaced bins).
 
-    σ̄^k = (1/f_k) Σ_{coreness k} σ_i^xz (paper Eq. 2, stresslets in F_CL a/(6π)); the
-    system value is Σ_i σ_i^xz = V σ_xz. P(σ̄^k) integrates to the fraction of time shell k
-    exists.
+    σ̄^k = (1/f_k) Σ_{coreness k} σ_i^xz (paper Eq. 2, stresslets in F_CL a/(6π)), k = 0 the
+    particles without frictional contact (docs/analysis.md); the system value is
+    Σ_i σ_i^xz = V σ_xz. P(σ̄^k) integrates to the fraction of time group k exists.
     """
     net, f = p.net, p.fsel
     strain = net.strain[f]
@@ -349,22 +349,72 @@ def core_stress_series(p: PointData, bins: int = 30) -> dict[str, Any]:
             "phi": p.phi, "rate": p.rate}
 
 
-def pick_core_stress_points(sd: SweepData) -> dict[str, dict[float, PointData]]:
-    """Per φ the points of Figs. 17-19: onset (lowest rate with a 2-shell present in ≥ 1 % of
-    frames, else the lowest rate), just below the first 3-core, and the first 3-core."""
-    out = {"onset": {}, "below_3core": {}, "first_3core": {}}
+#: the paper's Fig. 13: (a) φ = 0.54 (CST) and (b) φ = 0.55 (DST), each at its highest rate
+FIG13_PHIS = (0.54, 0.55)
+
+
+def fig13_picks(sd: SweepData, targets=FIG13_PHIS) -> list[dict[str, Any]]:
+    """The panels of Fig. 13: for each of the paper's φ (0.54, 0.55) the sweep's φ closest to it
+    (a tie goes to the larger φ), at its highest rate; a φ standing in for two targets is drawn
+    once. Each panel: ``phi``, ``point``, ``targets`` (the paper's φ it stands for) and ``note``
+    ("" when the sweep has the paper's φ, else which paper φ it replaces)."""
+    by = sd.by_phi()
+    if not by:
+        raise ConfigError("Fig. 13: no point in the data")
+    phis = sorted(by)
+    panels: dict[float, list[float]] = {}
+    for t in targets:
+        best = min(phis, key=lambda f: (abs(f - t), -f))
+        panels.setdefault(best, []).append(t)
+    out = []
+    for phi, ts in panels.items():
+        missing = [t for t in ts if abs(t - phi) > 1e-9]
+        note = ("" if not missing else "closest to the paper's φ = " + ", ".join(f"{t:g}" for t in missing)
+                + " (not in the sweep)")
+        out.append({"phi": phi, "point": by[phi][-1][0], "targets": ts, "note": note})
+    return out
+
+
+def pick_core_stress_points(sd: SweepData) -> dict[str, dict[float, Any]]:
+    """Per φ the runs of Figs. 17-19 (paper §IV A), each point used by one figure only:
+
+    * ``onset`` (Fig. 17, "at the onset of shear thickening"): the lowest rate with a 2-shell
+      present in ≥ 1 % of the frames, else the lowest rate;
+    * ``below_3core`` (Fig. 18, "just below the appearance of the 3-core"): one rate below the
+      first rate with any 3-core frame (the highest rate if no rate has one); left out when
+      that is the onset run of Fig. 17 (no rate between the two) or the lowest rate has a 3-core;
+    * ``max_chi`` (Fig. 19, "at peak in stress susceptibility"): the rate of the largest
+      χ_σ = ∂σ/∂γ̇ (:func:`chi_and_f3`); left out with fewer than two rates.
+
+    ``left_out[which][φ]`` says why a φ has no point for a figure; ``first_3core[φ]`` and
+    ``max_chi_rate[φ]`` are the rates used (NaN if none)."""
+    out: dict[str, dict] = {"onset": {}, "below_3core": {}, "max_chi": {}, "first_3core": {},
+                            "max_chi_rate": {}, "left_out": {"onset": {}, "below_3core": {}, "max_chi": {}}}
+    chi = chi_and_f3(sd)
     for phi, items in sd.by_phi().items():
         pts = [p for p, _, _ in items]
         has3 = [bool((p.net.shell_size[p.fsel][:, 3] > 0).any()) if p.net.kmax >= 3 else False for p in pts]
         i3 = next((i for i, h in enumerate(has3) if h), None)
-        onset = next((p for p in pts if p.net.kmax >= 2 and (p.net.shell_size[p.fsel][:, 2] > 0).mean() >= 0.01), pts[0])
+        onset = next((p for p in pts if p.net.kmax >= 2 and (p.net.shell_size[p.fsel][:, 2] > 0).mean() >= 0.01),
+                     pts[0])
         out["onset"][phi] = onset
-        if i3 is not None:
-            out["first_3core"][phi] = pts[i3]
-            if i3 > 0:
-                out["below_3core"][phi] = pts[i3 - 1]
+        out["first_3core"][phi] = pts[i3].rate if i3 is not None else math.nan
+        below = pts[-1] if i3 is None else pts[i3 - 1] if i3 > 0 else None
+        if below is None:
+            out["left_out"]["below_3core"][phi] = f"the lowest rate (γ̇ = {pts[0].rate:g}) already has a 3-core"
+        elif below is onset:
+            out["left_out"]["below_3core"][phi] = (
+                f"the rate just below the first 3-core is the onset run of Fig. 17 (γ̇ = {onset.rate:g})"
+                if i3 is not None else f"no 3-core at any rate and the highest rate is the onset run of "
+                                       f"Fig. 17 (γ̇ = {onset.rate:g})")
         else:
-            out["below_3core"][phi] = pts[-1]
+            out["below_3core"][phi] = below
+        rmax = chi[phi]["rate_max_chi"]
+        out["max_chi_rate"][phi] = rmax
+        if math.isfinite(rmax):
+            out["max_chi"][phi] = next(p for p in pts if p.rate == rmax)
+        else:
+            out["left_out"]["max_chi"][phi] = f"χ_σ needs at least two rates ({len(pts)} here)"
     return out
 
 

@@ -243,17 +243,18 @@ def fig12_fk_vs_rate(sd):
 
 
 def fig13_fk_distribution(sd):
-    # the highest rate of each φ (paper: the highest simulated rates)
-    picks = {phi: items[-1][0] for phi, items in sd.by_phi().items()}
-    fig, axes = plt.subplots(1, len(picks), figsize=(3.4 * len(picks), 3.0), squeeze=False)
-    for ax, (phi, p) in zip(axes[0], picks.items()):
+    # the paper's φ = 0.54 and 0.55 (or the sweep's closest, said in the title), highest rate
+    panels = D.fig13_picks(sd)
+    fig, axes = plt.subplots(1, len(panels), figsize=(3.4 * len(panels), 3.2), squeeze=False)
+    for ax, pan in zip(axes[0], panels):
+        phi, p = pan["phi"], pan["point"]
         fd = D.fk_distributions(sd, p)
         for k, d in fd.items():
             c = 0.5 * (d["edges"][1:] + d["edges"][:-1])
             ax.plot(c, d["P"], "o-", color=K_COLORS[k], label=f"P(f_{k})")
         ax.set_xlabel(r"$f_k$")
         ax.set_ylabel(r"$P(f_k)$ (integral = fraction of time present)")
-        ax.set_title(f"φ = {phi:g}, γ̇ = {p.rate:g}")
+        ax.set_title("\n".join([f"φ = {phi:g}, γ̇ = {p.rate:g} (highest rate)"] + textwrap.wrap(pan["note"], 38)))
         ax.legend()
     _label(fig, sd)
     return fig
@@ -320,10 +321,18 @@ def fig16_f3_chi(sd):
     return fig
 
 
-def _core_stress(sd, which: str, title: str):
-    picks = D.pick_core_stress_points(sd)[which]
+class FigureSkipped(Exception):
+    """Raised by a figure function that the data cannot support; the message is the reason
+    :func:`make_figures` records (``skipped: <reason>``)."""
+
+
+def _core_stress(sd, which: str, title: str, what: str):
+    """Figs. 17-19: σ̄^k(γ) and P(σ̄^k) of the runs :func:`~shearnet.plots.data.pick_core_stress_points`
+    picks for ``which``; the φ left out are named with the reason (``what``: the rule, for it)."""
+    cp = D.pick_core_stress_points(sd)
+    picks, left = cp[which], cp["left_out"][which]
     if not picks:
-        return None
+        raise FigureSkipped(f"no run {what}: " + "; ".join(f"φ = {phi:g}: {why}" for phi, why in left.items()))
     fig, axes = plt.subplots(len(picks), 2, figsize=(8.2, 2.7 * len(picks)), squeeze=False)
     for i, (phi, p) in enumerate(picks.items()):
         cs = D.core_stress_series(p)
@@ -333,7 +342,11 @@ def _core_stress(sd, which: str, title: str):
             ax.semilogy(cs["strain"], np.where(v > 0, v, np.nan), ".", ms=2.5, color=K_COLORS.get(k, "k"))
         ax.set_xlabel(r"strain $\gamma$")
         ax.set_ylabel(CORESTRESS)
-        ax.set_title(f"φ = {phi:g}, γ̇ = {p.rate:g}: time series")
+        extra = ""
+        if which == "max_chi":
+            r3 = cp["first_3core"][phi]
+            extra = "\nmax χ_σ; first 3-core " + (f"at γ̇ = {r3:g}" if math.isfinite(r3) else "at no rate")
+        ax.set_title(f"φ = {phi:g}, γ̇ = {p.rate:g}: time series{extra}")
         ax = axes[i, 1]
         e = cs["edges"]
         c = np.sqrt(e[1:] * e[:-1])
@@ -341,27 +354,32 @@ def _core_stress(sd, which: str, title: str):
                               label=r"system $\sum_i \sigma_i^{xz}$ (all particles)")
         for k in cs["series"]:
             handles += ax.semilogx(c, cs["P"][k], "o-", ms=3, color=K_COLORS.get(k, "k"),
-                                   label=rf"$\bar\sigma^{k}$, coreness {k}" + (" (outside the LCC)" if k == 0 else ""))
+                                   label=rf"$\bar\sigma^{k}$, " + ("no frictional contact" if k == 0 else f"coreness {k}"))
         ax.set_xlabel(CORESTRESS)
         ax.set_ylabel(r"$P(\bar\sigma^k)$ per decade")
         ax.set_title("distributions (area = fraction of time present)")
         ax.legend(handles=handles, loc="center left", bbox_to_anchor=(1.02, 0.5), fontsize=7,
                   title="both panels", title_fontsize=7)
+    if left:
+        title += "\n" + "\n".join(textwrap.wrap("; ".join(f"φ = {phi:g} left out: {why}"
+                                                         for phi, why in left.items()), 110))
     fig.suptitle(title)
     _label(fig, sd)
     return fig
 
 
 def fig17_core_stress_onset(sd):
-    return _core_stress(sd, "onset", "Core-averaged stress at the onset of thickening")
+    return _core_stress(sd, "onset", "Core-averaged stress at the onset of thickening", "at the onset")
 
 
 def fig18_core_stress_below_3core(sd):
-    return _core_stress(sd, "below_3core", "Core-averaged stress just below the first 3-core")
+    return _core_stress(sd, "below_3core", "Core-averaged stress just below the first 3-core",
+                        "just below the first 3-core other than the onset run of Fig. 17")
 
 
-def fig19_core_stress_first_3core(sd):
-    return _core_stress(sd, "first_3core", "Core-averaged stress at the first 3-core")
+def fig19_core_stress_max_chi(sd):
+    return _core_stress(sd, "max_chi", "Core-averaged stress at the peak of the stress susceptibility χ_σ",
+                        "at the peak of χ_σ")
 
 
 def _snapshot(sd, k: int):
@@ -459,7 +477,7 @@ FIGURES: dict[str, Callable] = {
     "fig16_f3_chi": fig16_f3_chi,
     "fig17_core_stress_onset": fig17_core_stress_onset,
     "fig18_core_stress_below_3core": fig18_core_stress_below_3core,
-    "fig19_core_stress_first_3core": fig19_core_stress_first_3core,
+    "fig19_core_stress_max_chi": fig19_core_stress_max_chi,
     "fig20_rigidity": fig20_rigidity,
 }
 
@@ -479,13 +497,13 @@ CAPTIONS = {
     "fig10_snapshot_2core": "Fig. 10: a frame whose largest coreness is 2 (the largest such 2-core): all particles, the frictional network (LCC), the 2-core.",
     "fig11_snapshot_3core": "Fig. 11: a frame whose largest coreness is 3 (the largest such 3-core): all particles, the frictional network (LCC), the 3-core.",
     "fig12_fk_vs_rate": "Fig. 12: ⟨f_k⟩ (fraction with coreness k within the LCC, k = 1, 2, 3) and η_r against γ̇.",
-    "fig13_fk_distribution": "Fig. 13: P(f_2), P(f_3) at the highest rate of each φ (integral = fraction of time the shell exists).",
+    "fig13_fk_distribution": "Fig. 13: P(f_2), P(f_3) at the highest rate of the paper's φ = 0.54 and φ = 0.55 (a φ the sweep lacks is replaced by its closest φ, named in the panel title; integral = fraction of time the shell exists).",
     "fig14_fk_vs_Z": "Fig. 14: Z-conditioned shell occupancy f_k^Z, all rates of a φ together.",
     "fig15_f3_rate_vs_Z": "Fig. 15: Z-conditioned 3-core fraction f_3^Z (left axis) and rate γ̇^Z (right axis).",
     "fig16_f3_chi": "Fig. 16: ⟨f_3⟩ and χ_σ = ∂σ/∂γ̇ against γ̇; ringed: the first rate with a 3-core.",
-    "fig17_core_stress_onset": "Fig. 17: core-averaged stress σ̄^k(γ) and P(σ̄^k) at the onset of thickening (lowest rate with a 2-shell in ≥ 1 % of the frames).",
-    "fig18_core_stress_below_3core": "Fig. 18: as Fig. 17, one rate below the first 3-core.",
-    "fig19_core_stress_first_3core": "Fig. 19: as Fig. 17, at the first 3-core.",
+    "fig17_core_stress_onset": "Fig. 17: core-averaged stress σ̄^k(γ) (paper Eq. 2; k = 0: the particles without frictional contact) and P(σ̄^k) at the onset of thickening (lowest rate with a 2-shell in ≥ 1 % of the frames).",
+    "fig18_core_stress_below_3core": "Fig. 18: as Fig. 17, one rate below the first 3-core (a φ whose rate there is the onset run of Fig. 17 is left out, and named).",
+    "fig19_core_stress_max_chi": "Fig. 19: as Fig. 17, at the peak of the stress susceptibility χ_σ = ∂σ/∂γ̇ (the paper's caption; the first 3-core rate in the panel title).",
     "fig20_rigidity": "Fig. 20 (not in the paper; docs/rigidity.md): ⟨largest rigid cluster⟩ / N beside the 3-core "
                       "and LCC fractions against γ̇, their overlap, floppy modes per particle against ⟨Z⟩ "
                       "(points analysed with --rigidity).",
@@ -567,6 +585,10 @@ def make_figures(sd, out: str | Path, formats=("png", "pdf"), only: list[str] | 
                 continue
             try:
                 fig = fn(sd)
+            except FigureSkipped as exc:  # the figure states why
+                done[name] = f"skipped: {exc}"
+                plt.close("all")
+                continue
             except Exception as exc:  # a figure that the data cannot support yet
                 done[name] = f"skipped: {type(exc).__name__}: {exc}"
                 plt.close("all")

@@ -240,7 +240,7 @@ def test_figures_are_written(sweep, sd, tmp_path):
     # a tiny sweep may lack a frame with a 2- or 3-core (snapshots) or a point for 17-19: said, not silent;
     # it is not analysed with rigidity (fig20)
     assert set(skipped) <= {"fig10_snapshot_2core", "fig11_snapshot_3core", "fig17_core_stress_onset",
-                            "fig18_core_stress_below_3core", "fig19_core_stress_first_3core", "fig20_rigidity"}, skipped
+                            "fig18_core_stress_below_3core", "fig19_core_stress_max_chi", "fig20_rigidity"}, skipped
     assert "no point has rigidity data" in skipped["fig20_rigidity"]
     assert all(v.startswith("skipped: ") for v in skipped.values())
     assert len(written) >= 14, done

@@ -21,6 +21,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--scheduler", metavar="ADDRESS", help="use an existing Dask scheduler (tcp://host:8786)")
     p.add_argument("--threads", action="store_true", help="local cluster of threads instead of processes "
                                                           "(points still run in their own processes)")
+    p.add_argument("--first", metavar="GLOB", action="append", default=[],
+                   help="run the points whose id matches GLOB (fnmatch, e.g. '*rate0.024*') before the others, "
+                        "in the order the options are given; repeatable. Only the order changes")
     p.add_argument("--dry-run", action="store_true", help="print the plan (skip / resume / run) and exit")
     p.add_argument("--quiet", action="store_true", help="no progress output")
     return p
@@ -28,6 +31,22 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def main(args) -> int:
     return run_subcommand("sweep", _main, args)
+
+
+def first(points: list, globs: list[str]) -> list:
+    """``points`` with those whose id matches a glob moved to the front, glob by glob (stable);
+    a glob matching no point is an error (a typo would silently change nothing)."""
+    from fnmatch import fnmatchcase
+
+    head, rest = [], list(points)
+    for g in globs:
+        hit = [p for p in rest if fnmatchcase(p.id, g)]
+        if not hit:
+            raise ConfigError(f"--first {g!r} matches no point of the sweep (ids look like {points[0].id!r})")
+        head += hit
+        ids = {p.id for p in hit}
+        rest = [p for p in rest if p.id not in ids]
+    return head + rest
 
 
 def _main(args) -> int:
@@ -39,6 +58,8 @@ def _main(args) -> int:
         raise ConfigError(f"--workers must be >= 1, got {args.workers}")
     if args.scheduler and args.workers:
         raise ConfigError("--workers is for the local cluster; with --scheduler the cluster decides")
+    if args.first:
+        spec.points = first(spec.points, args.first)
     out = Path(args.out) if args.out else (spec.out or Path("runs") / spec.name)
     if args.dry_run:
         idx = Index(out.resolve(), spec)

@@ -445,3 +445,18 @@ def test_rigidity_asked_by_the_sweep_is_computed_after_the_run(tmp_path):
     assert len(got) == 4 and np.array_equal(got, ref.floppy_modes)
     # 40 particles, 6 velocity components each, minus 3 translations: with contacts fewer
     assert np.all(got <= 6 * 40 - 3) and got.min() >= 0
+
+
+def test_first_moves_matching_points_to_the_front(tmp_path):
+    """``shearnet sweep --first GLOB``: the matching points run first, glob by glob, the rest
+    keeps its order; a glob matching nothing is a clear error, not a silent no-op."""
+    from shearnet.errors import ConfigError
+    from shearnet.sweep.cli import first
+
+    spec = expand({"sweep": {"phi": [0.54, 0.56], "rate": [0.01, 0.02, 0.03], "N": 40, "strain": 0.02}},
+                  base_dir=tmp_path)
+    ids = [p.id for p in first(spec.points, ["*rate0.03_*", "phi0.5400_rate0.01_*"])]
+    assert ids[:3] == ["phi0.5400_rate0.03_s1", "phi0.5600_rate0.03_s1", "phi0.5400_rate0.01_s1"]
+    assert ids[3:] == [p.id for p in spec.points if p.id not in ids[:3]] and len(ids) == 6
+    with pytest.raises(ConfigError, match="--first 'rate0.05' matches no point"):
+        first(spec.points, ["rate0.05"])

@@ -1,4 +1,4 @@
-"""``shearnet sweep SWEEP.toml [--out DIR] [--workers N | --scheduler ADDRESS]``."""
+"""``shearnet sweep SWEEP.toml [--out DIR] [--done study/data/NAME] [--workers N | --scheduler ADDRESS]``."""
 from __future__ import annotations
 
 import argparse
@@ -13,9 +13,15 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "sweep", help="run a grid of points (phi x rate x seed) on Dask, resumable",
         description="Expand SWEEP.toml into points, run each (simulation + network analysis) on a Dask "
                     "cluster, one HDF5 per point in OUT/points/, index in OUT/index.csv and OUT/index.json. "
-                    "A rerun skips finished points and resumes interrupted ones from their checkpoint.")
+                    "A rerun skips finished points and resumes interrupted ones from their checkpoint. "
+                    "A study that spans sessions (OUT is lost with the machine) continues from its committed "
+                    "compact copies: shearnet sweep study/X.toml --out runs/X --done study/data/X, then "
+                    "python -m shearnet.sweep.compact runs/X study/data/X and commit study/data/X.")
     p.add_argument("sweep", help="sweep file (TOML, see docs/study.md)")
     p.add_argument("--out", help="output folder (default: [sweep] out, else runs/<sweep name>)")
+    p.add_argument("--done", metavar="DIR", help="folder of committed compact copies (study/data/NAME, written by "
+                                                 "python -m shearnet.sweep.compact; default: [sweep] done): points "
+                                                 "they finished at the same configuration and strain are not run")
     p.add_argument("--workers", type=int, help="local cluster: number of single-threaded worker processes "
                                                "(default: the number of cores)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="use an existing Dask scheduler (tcp://host:8786)")
@@ -50,7 +56,7 @@ def first(points: list, globs: list[str]) -> list:
 
 
 def _main(args) -> int:
-    from .driver import Index, plan, run_sweep
+    from .driver import Index, done_folder, plan, run_sweep
     from .spec import load_sweep
 
     spec = load_sweep(args.sweep)
@@ -61,11 +67,15 @@ def _main(args) -> int:
     if args.first:
         spec.points = first(spec.points, args.first)
     out = Path(args.out) if args.out else (spec.out or Path("runs") / spec.name)
+    done = done_folder(args.done) if args.done else None  # the flag wins over [sweep] done
+    if done is None and spec.done is not None:
+        done = done_folder(spec.done, f"{args.sweep}: [sweep] done =")
     if args.dry_run:
         idx = Index(out.resolve(), spec)
-        for pt, action, strain in plan(spec, out.resolve(), idx):
-            print(f"{pt.id}: {action}" + (f" (strain {strain:.3g})" if action == "resume" else "")
-                  + (f" - {pt.error}" if pt.error else ""))
+        for pt, action, strain, note in plan(spec, out.resolve(), idx, done):
+            print(f"{pt.id}: " + (f"done (committed in {done})" if action == "committed" else action)
+                  + (f" (strain {strain:.3g})" if action == "resume" else "")
+                  + (f" - {pt.error}" if pt.error else "") + (f" - {note}" if note else ""))
         return 0
 
     def _term(signum, frame):
@@ -73,5 +83,5 @@ def _main(args) -> int:
 
     signal.signal(signal.SIGTERM, _term)
     summ = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers, processes=not args.threads,
-                     progress=not args.quiet)
+                     progress=not args.quiet, done=done)
     return 0 if summ["failed"] == 0 and summ["interrupted"] == 0 else 1

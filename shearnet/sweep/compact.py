@@ -8,7 +8,9 @@ degree and coreness), the per-frame scalars of ``/frames`` — and drops positio
 stresslets, the contact lists and the checkpoint; ``/snapshot/k2``, ``/snapshot/k3`` keep the positions
 of the frames the coreness snapshots (Figs. 10 and 11) draw. The copies open with ``shearnet.io.hdf5.open_run``
 (root attribute ``compact``: asking for a dropped frame array is a clear error), and
-``shearnet figures study/data/NAME`` works on the folder. Re-running updates changed points only.
+``shearnet figures study/data/NAME`` works on the folder. Re-running updates changed points only,
+and a later session's sweep merges into the folder (its earlier points stay): a study continues
+across sessions with ``shearnet sweep SPEC --out runs/NAME --done study/data/NAME`` (docs/study.md).
 """
 from __future__ import annotations
 
@@ -22,7 +24,7 @@ import numpy as np
 from ..io.hdf5.layout import COMMITTED
 from ..analysis.run import averaging_start
 from .driver import read_index
-from .point import paths, write_json
+from .point import paths, read_json, write_json
 
 #: per-frame scalar series of /frames that are kept
 FRAME_SCALARS = ("strain", "time", "shear_rate", "le_offset")
@@ -96,26 +98,42 @@ def compact_point(src: Path, dst: Path, discard: float = 1.0) -> None:
 def compact_sweep(src: str | Path, dest: str | Path, log=print) -> list[dict]:
     """Compact every finished point of the sweep folder ``src`` into ``dest``; return their index rows.
 
-    The index of ``dest`` lists every planned point (unfinished ones without a file), so a
-    partial study says how far it got."""
+    The index of ``dest`` lists every planned point of ``src`` (unfinished ones without a file),
+    so a partial study says how far it got, and is merged with the one already there: a point
+    compacted by an earlier session keeps its row and file unless ``src`` finished it anew
+    (then its row and file are replaced); finished points only the old index lists stay, after the rest."""
     src, dest = Path(src), Path(dest)
     idx = read_index(src)
+    old = {r["id"]: r for r in (read_json(dest / "index.json") or {}).get("points", [])}
     (dest / "points").mkdir(parents=True, exist_ok=True)
-    kept = []
+    kept, rows = [], []
     for row in idx["points"]:
         h5 = src / row["file"]
+        prev = old.pop(row["id"], None)
         if row.get("status") != "done" or not h5.exists():
+            if prev is not None and prev.get("status") == "done" and (dest / prev["file"]).exists():
+                rows.append(prev)  # finished in an earlier session (not run again now)
+            elif row.get("status") == "done":  # committed elsewhere (--done): not in this folder
+                rows.append({**row, "status": "pending", "error": f"finished in {row.get('committed', src)}, "
+                                                                  "not compacted here"})
+            else:
+                rows.append(row)
             continue
         out = dest / row["file"]
-        if not out.exists() or out.stat().st_mtime < h5.stat().st_mtime:
+        res = paths(src, row["id"])["result"]
+        new_run = (read_json(res) or {}).get("finished_at") != (read_json(paths(dest, row["id"])["result"]) or {}).get("finished_at")
+        if not out.exists() or out.stat().st_mtime < h5.stat().st_mtime or new_run:
             compact_point(h5, out, float(idx["sweep"].get("discard_strain", 1.0)))
             log(f"{row['id']}: {h5.stat().st_size / 1e6:.1f} MB -> {out.stat().st_size / 1e6:.2f} MB")
-        res = paths(src, row["id"])["result"]
         if res.exists():
             shutil.copyfile(res, paths(dest, row["id"])["result"])
         kept.append(row)
-    write_json(dest / "index.json", {**idx, "compact": f"{len(kept)} finished points compacted by shearnet.sweep.compact"})
-    log(f"{dest}: {len(kept)} of {len(idx['points'])} points")
+        rows.append(row)
+    rows += [r for r in old.values() if r.get("status") == "done" and (dest / r["file"]).exists()]
+    n_done = sum(r.get("status") == "done" and (dest / r["file"]).exists() for r in rows)
+    write_json(dest / "index.json", {**idx, "points": rows,
+                                     "compact": f"{n_done} finished points compacted by shearnet.sweep.compact"})
+    log(f"{dest}: {n_done} of {len(rows)} points ({len(kept)} from {src})")
     return kept
 
 

@@ -20,7 +20,7 @@ from rich.markup import escape
 
 from ..errors import ConfigError
 from ..io.hdf5.info import duration
-from .point import execute_point, inspect_point, paths, pin_threads, read_json, write_json
+from .point import execute_point, inspect_committed, inspect_point, paths, pin_threads, read_json, write_json
 from .spec import SweepSpec
 
 #: index columns before the per-point averages
@@ -82,22 +82,45 @@ def read_index(out: str | Path) -> dict[str, Any]:
     return data
 
 
-def plan(spec: SweepSpec, out: Path, index: Index) -> list[tuple[Any, str, float]]:
-    """``(point, action, strain)`` for every point; failed-at-expansion points are marked."""
+def done_folder(done: str | Path, what: str = "--done") -> Path:
+    """The folder of committed compact copies (``--done``, ``[sweep] done``), checked: it must
+    exist and hold the ``index.json`` of ``python -m shearnet.sweep.compact``."""
+    d = Path(done)
+    if not d.is_dir():
+        raise ConfigError(f"{what} {done}: no such folder (the committed compact copies, e.g. study/data/NAME)")
+    if not (d / "index.json").is_file():
+        raise ConfigError(f"{what} {done}: no index.json there (not a folder written by python -m shearnet.sweep.compact)")
+    return d.resolve()
+
+
+def plan(spec: SweepSpec, out: Path, index: Index, done: Path | None = None) -> list[tuple[Any, str, float, str]]:
+    """``(point, action, strain, note)`` for every point; failed-at-expansion points are marked.
+
+    With ``done`` (a checked :func:`done_folder`), a point not finished in ``out`` whose
+    committed compact copy finished it (:func:`~shearnet.sweep.point.inspect_committed`) is
+    ``committed`` (not run); a copy that does not count is named in ``note``."""
     out_plan = []
     for pt in spec.points:
         if pt.error:
             index.update(pt.id, {"status": "failed", "error": pt.error})
-            out_plan.append((pt, "invalid", 0.0))
+            out_plan.append((pt, "invalid", 0.0, ""))
             continue
         p = paths(out, pt.id)
         prev = read_json(p["result"])
         action, strain = inspect_point(p["h5"], prev, pt.strain)
+        note = ""
+        if action != "done" and done is not None:
+            res, note = inspect_committed(done, pt)
+            if res is not None:
+                index.update(pt.id, {**res, "status": "done"})
+                index.rows[pt.id]["committed"] = str(done)
+                out_plan.append((pt, "committed", float(res.get("strain_reached", pt.strain)), ""))
+                continue
         if action == "done":
             index.update(pt.id, {**prev, "status": "done"})
         elif prev:
             index.update(pt.id, {k: v for k, v in prev.items() if k in ("wall", "steps", "runs", "error")})
-        out_plan.append((pt, action, strain))
+        out_plan.append((pt, action, strain, note))
     return out_plan
 
 
@@ -186,27 +209,37 @@ def _describe(pt, rec: dict[str, Any]) -> str:
 
 def run_sweep(spec: SweepSpec, out: str | Path, *, scheduler: str | None = None, workers: int | None = None,
               processes: bool = True, progress: bool = True, client=None,
-              on_result: Callable[[dict], None] | None = None, poll: float = 2.0) -> dict[str, Any]:
-    """Run every point of ``spec`` that is not finished; return a summary (and write the index)."""
+              on_result: Callable[[dict], None] | None = None, poll: float = 2.0,
+              done: str | Path | None = None) -> dict[str, Any]:
+    """Run every point of ``spec`` that is not finished (in ``out``, or committed in ``done``,
+    default ``spec.done``: see :func:`plan`); return a summary (and write the index)."""
+    if done is not None:
+        done = done_folder(done)
+    elif spec.done is not None:
+        done = done_folder(spec.done, f"{spec.source}: [sweep] done =")
     out = Path(out).resolve()
     (out / "points").mkdir(parents=True, exist_ok=True)
     index = Index(out, spec)
     todo = []
-    steps = plan(spec, out, index)
+    steps = plan(spec, out, index, done)
     index.write()
-    total = sum(pt.strain for pt, a, _ in steps if a not in ("invalid", "done"))
+    total = sum(pt.strain for pt, a, _, _ in steps if a not in ("invalid", "done", "committed"))
     rep = Reporter(total, len(spec.points), enabled=progress)
     rep.line(f"sweep {spec.name}: {len(spec.points)} points -> {out}")
-    for pt, action, strain in steps:
+    for pt, action, strain, note in steps:
         if action == "invalid":
             rep.failed += 1
             rep.line(_describe(pt, {"status": "failed", "error": pt.error}))
         elif action == "done":
             rep.done += 1
             rep.line(f"[dim]skip[/]    phi={pt.phi:g} rate={pt.rate:g} seed={pt.seed}: finished earlier")
+        elif action == "committed":
+            rep.done += 1
+            rep.line(f"[dim]skip[/]    phi={pt.phi:g} rate={pt.rate:g} seed={pt.seed}: committed in {escape(str(done))}")
         else:
             how = {"new": "new run", "resume": f"to resume from strain {strain:.3g}", "analyse": "analyse only"}[action]
-            rep.line(f"[cyan]queue[/]   phi={pt.phi:g} rate={pt.rate:g} seed={pt.seed}: {how}")
+            rep.line(f"[cyan]queue[/]   phi={pt.phi:g} rate={pt.rate:g} seed={pt.seed}: {how}"
+                     + (f" ({escape(note)})" if note else ""))
             todo.append((pt, action, strain))
     summary = {"out": str(out), "points": len(spec.points), "skipped": rep.done, "done": 0, "failed": rep.failed,
                "interrupted": 0}

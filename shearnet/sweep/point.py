@@ -94,6 +94,53 @@ def inspect_point(h5: Path, result: dict | None, target: float) -> tuple[str, fl
     return "resume", strain
 
 
+#: how close a committed copy's last strain must come to a point's target
+COMMITTED_STRAIN_TOL = 1e-9
+
+
+def inspect_committed(done_dir: Path, pt) -> tuple[dict | None, str]:
+    """``(result, "")`` if the compact copy of ``pt`` in ``done_dir/points/`` (a folder of
+    ``shearnet.sweep.compact``) finished it: its result says done, its ``/rheology`` reached the
+    target strain (to ``COMMITTED_STRAIN_TOL``), the configuration stored in the file agrees
+    with the point's in every key a resume must keep (``runner.RESUME_MUST_MATCH``; both
+    completed with this version's defaults) and, if the sweep asks for them, it holds the
+    rigidity measures. Otherwise ``(None, why)`` (``""``: no copy)."""
+    import h5py
+
+    from ..config import default_config, merge
+    from ..errors import ShearnetError
+    from ..io.hdf5.stored_config import config_difference
+    from ..runner import RESUME_MUST_MATCH
+
+    p = paths(done_dir, pt.id)
+    if not p["h5"].exists():
+        return None, ""
+    res = read_json(p["result"])
+    if not res or res.get("status") != "done":
+        return None, f"the committed copy has no finished result ({p['result'].name})"
+    try:
+        with h5py.File(p["h5"], "r") as f:
+            reached = float(f["rheology/strain"][-1])
+            stored = json.loads(f.attrs["config"])
+            rigid = "analysis" in f and "floppy_modes" in f["analysis"]
+    except (OSError, KeyError, ValueError, IndexError) as exc:
+        return None, f"the committed copy cannot be read ({type(exc).__name__}: {exc})"
+    if reached < pt.strain - COMMITTED_STRAIN_TOL:
+        return None, f"the committed copy reached strain {reached:.6g} of {pt.strain:.6g}: run again from the start"
+    try:
+        stored = merge(default_config(), stored, source=f"{p['h5']} (stored config)")
+    except ShearnetError as exc:
+        return None, f"the committed copy's configuration is not one of this version: {exc}"
+    new = json.loads(json.dumps(merge(default_config(), pt.config, source=pt.id), default=str))
+    diff = config_difference(json.loads(json.dumps(stored, default=str)), new, RESUME_MUST_MATCH, "<absent>")
+    if diff is not None:
+        key, old_v, new_v = diff
+        return None, f"the committed copy's configuration differs in {key!r} (file: {old_v!r}, now: {new_v!r})"
+    if pt.analysis.get("rigidity") and not rigid:
+        return None, "the committed copy has no rigidity measures ([analysis] rigidity = true)"
+    return res, ""
+
+
 # --------------------------------------------------------------------------- in the child process
 def run_task(task_path: str | Path) -> dict[str, Any]:
     """Run the point described by ``TASK.json`` (in this process); return its result record."""

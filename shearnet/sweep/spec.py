@@ -14,6 +14,9 @@ A sweep file is TOML::
     discard_strain = 1.0              # transient left out of the per-point averages (the
                                       # averaging rule of docs/analysis.md: strain < min(D, end/2))
     out = "../runs/reduced"           # default output folder (relative to this file)
+    done = "data/reduced"             # committed compact copies of earlier sessions (relative to
+                                      # this file; ``--done`` wins): their finished points are
+                                      # not run again (shearnet.sweep.driver.plan)
     order = "spread"                  # run order: "grid" (phi, then rate, then seed) or
                                       # "spread" (rates by bisection: the middle one first, then
                                       # the midpoints of the gaps) - a partial sweep then covers
@@ -28,7 +31,7 @@ stop the expansion: it carries its error and is reported as failed.
 
 Variants of a scene (a calibration, say) are *parts*: labelled sub-grids with their own
 ``phi``/``rate``/``seed`` (and any other [sweep] key but ``name``, ``base``, ``out`` and
-``order``) and their own config overrides on top of [config]::
+``order``, ``done``) and their own config overrides on top of [config]::
 
     [[sweep.part]]
     label = "kn2e5"
@@ -53,7 +56,8 @@ from ..config import default_config, load_toml, merge, read_toml
 from ..errors import ConfigError, ShearnetError, suggest
 from ..units import UNIT_SUFFIXES, parse_quantity
 
-SWEEP_KEYS = {"name", "base", "phi", "rate", "seed", "strain", "N", "model", "discard_strain", "out", "order", "part"}
+SWEEP_KEYS = {"name", "base", "phi", "rate", "seed", "strain", "N", "model", "discard_strain", "out", "done", "order",
+              "part"}
 #: keys a part may set (the rest belong to the whole sweep)
 PART_KEYS = {"label", "phi", "rate", "seed", "strain", "N", "model", "config"}
 
@@ -96,6 +100,7 @@ class SweepSpec:
     points: list[Point]
     discard_strain: float = DISCARD_STRAIN
     out: Path | None = None
+    done: Path | None = None  # folder of committed compact copies ([sweep] done)
     source: str = ""
     raw: dict[str, Any] = field(default_factory=dict)
 
@@ -190,13 +195,19 @@ def expand(raw: dict[str, Any], base_dir: str | Path = ".", source: str = "sweep
         if pt.id in seen:
             raise ConfigError(f"{source}: point {pt.id} appears twice in the grid")
         seen.add(pt.id)
-    out = None
-    if "out" in sw:
-        out = Path(sw["out"])
-        if not out.is_absolute():
-            out = (base_dir / out).resolve()
+    out, done = (_folder(sw, key, base_dir, source) for key in ("out", "done"))
     return SweepSpec(name=str(sw.get("name", default_name)), points=points, discard_strain=discard,
-                     out=out, source=source, raw=copy.deepcopy(raw))
+                     out=out, done=done, source=source, raw=copy.deepcopy(raw))
+
+
+def _folder(sw: dict[str, Any], key: str, base_dir: Path, source: str) -> Path | None:
+    """The folder ``[sweep] key`` (relative to the sweep file), or None."""
+    if key not in sw:
+        return None
+    if not isinstance(sw[key], str) or not sw[key]:
+        raise ConfigError(f"{source}: [sweep] {key} must be a folder path (a string), got {sw[key]!r}")
+    p = Path(sw[key])
+    return p if p.is_absolute() else (base_dir / p).resolve()
 
 
 def _part_points(sw: dict[str, Any], base: dict[str, Any], label: str, source: str, order: str) -> list[Point]:

@@ -460,3 +460,158 @@ def test_first_moves_matching_points_to_the_front(tmp_path):
     assert ids[3:] == [p.id for p in spec.points if p.id not in ids[:3]] and len(ids) == 6
     with pytest.raises(ConfigError, match="--first 'rate0.05' matches no point"):
         first(spec.points, ["rate0.05"])
+
+
+# ----------------------------------------------------------------------------- across sessions
+@pytest.fixture(scope="module")
+def sessions(tmp_path_factory, client):
+    """A study over two sessions, each on a "fresh machine" (its own sweep folder; only the compact
+    copies in ``dest`` carry over): session 1 runs P1, P2 (φ 0.55, γ̇ 0.05 and 0.2), session 2 the
+    whole grid (γ̇ 0.05, 0.1, 0.2) with ``done = dest``; beside it the same grid in one session."""
+    from shearnet.sweep.compact import compact_sweep
+
+    d = tmp_path_factory.mktemp("sessions")
+    for sub in ("a", "full", "ref"):
+        (d / sub).mkdir()
+    spec_a = load_sweep(write_sweep(d / "a", [0.55], [0.05, 0.2], name="two"))
+    full = write_sweep(d / "full", [0.55], [0.05, 0.1, 0.2], name="two")
+    dest, quiet = d / "dest", (lambda s: None)
+    s1 = run_sweep(spec_a, d / "out1", client=client, progress=False, poll=0.5)
+    compact_sweep(d / "out1", dest, log=quiet)
+    files = {n: (dest / "points" / n).read_bytes() for n in ("phi0.5500_rate0.05_s3.h5", "phi0.5500_rate0.05_s3.result.json")}
+    s2 = run_sweep(load_sweep(full), d / "out2", client=client, progress=False, poll=0.5, done=dest)
+    compact_sweep(d / "out2", dest, log=quiet)
+    ref_spec = load_sweep(write_sweep(d / "ref", [0.55], [0.05, 0.1, 0.2], name="two"))
+    s_ref = run_sweep(ref_spec, d / "out_ref", client=client, progress=False, poll=0.5)
+    compact_sweep(d / "out_ref", d / "ref_dest", log=quiet)
+    return {"d": d, "dest": dest, "full": full, "s1": s1, "s2": s2, "s_ref": s_ref, "files": files,
+            "ref": d / "ref_dest"}
+
+
+def test_a_study_continues_across_sessions_from_its_compact_copies(sessions):
+    """Session 2 runs only the point session 1 did not finish; the merged folder holds every
+    point, P1's committed file untouched, and the same figure data as a one-session run."""
+    from shearnet.plots import data as D
+    from shearnet.sweep.compact import compact_sweep
+
+    s, d, dest = sessions, sessions["d"], sessions["dest"]
+    assert s["s1"]["done"] == 2 and s["s_ref"]["done"] == 3
+    assert s["s2"]["skipped"] == 2 and s["s2"]["done"] == 1 and s["s2"]["failed"] == 0
+    assert sorted(p.name for p in (d / "out2/points").glob("*.h5")) == ["phi0.5500_rate0.1_s3.h5"]
+    out2 = {r["id"]: r for r in read_index(d / "out2")["points"]}
+    assert out2["phi0.5500_rate0.05_s3"]["status"] == "done" and out2["phi0.5500_rate0.05_s3"]["committed"] == str(dest)
+    ids = ["phi0.5500_rate0.05_s3", "phi0.5500_rate0.1_s3", "phi0.5500_rate0.2_s3"]
+    rows = {r["id"]: r for r in read_index(dest)["points"]}
+    assert sorted(rows) == ids and all(r["status"] == "done" and (dest / r["file"]).exists() for r in rows.values())
+    for name, data in s["files"].items():
+        assert (dest / "points" / name).read_bytes() == data, name
+    merged, one = D.load_sweep_dir(dest, min_frames=2), D.load_sweep_dir(s["ref"], min_frames=2)
+    assert not merged.partial and merged.n_done == one.n_done == 3
+    assert [p.path.name for p in merged.points] == [p.path.name for p in one.points]
+    for a, b in zip(merged.averages, one.averages):
+        assert a.keys() == b.keys()
+        for k, v in b.items():
+            if isinstance(v, float):
+                assert a[k] == pytest.approx(v, nan_ok=True, rel=1e-12), k
+    am, ao = D.averages_by_phi(merged)[0.55], D.averages_by_phi(one)[0.55]
+    assert list(am["rate"]) == [0.05, 0.1, 0.2]
+    for k in ("viscosity", "stress", "Z", "n", "f3"):
+        np.testing.assert_allclose(am[k], ao[k], rtol=1e-12, equal_nan=True, err_msg=k)
+    ref_rows = {r["id"]: r for r in read_index(s["ref"])["points"]}
+    for pid in ids:  # the index averages too
+        assert rows[pid]["averages"]["viscosity"] == pytest.approx(ref_rows[pid]["averages"]["viscosity"], rel=1e-12)
+    # a later compact of session 1's folder (whose spec lacks γ̇ = 0.1) keeps the point of session 2
+    compact_sweep(d / "out1", dest, log=lambda s: None)
+    rows = {r["id"]: r for r in read_index(dest)["points"]}
+    assert sorted(rows) == ids and rows["phi0.5500_rate0.1_s3"]["status"] == "done"
+    assert (dest / "points/phi0.5500_rate0.1_s3.h5").exists()
+    assert (dest / "points/phi0.5500_rate0.05_s3.h5").read_bytes() == s["files"]["phi0.5500_rate0.05_s3.h5"]
+    # a session stopped before it finished a point (every row pending) changes nothing
+    from shearnet.sweep.driver import Index
+
+    Index(d / "out3", load_sweep(s["full"])).write()
+    assert compact_sweep(d / "out3", dest, log=lambda s: None) == []
+    assert [(r["id"], r["status"]) for r in read_index(dest)["points"]] == [(i, "done") for i in ids]
+
+
+def test_dry_run_with_done_says_what_is_committed(sessions, capsys, tmp_path):
+    """--dry-run lists committed points as done; [sweep] done (relative to the spec) works and
+    the flag wins over it."""
+    from shearnet.cli import main
+
+    s, dest = sessions, sessions["dest"]
+    assert main(["sweep", str(s["full"]), "--out", str(tmp_path / "fresh"), "--done", str(dest), "--dry-run"]) == 0
+    text = capsys.readouterr().out.splitlines()
+    assert text == [f"phi0.5500_rate{r}_s3: done (committed in {dest})" for r in ("0.05", "0.1", "0.2")]
+    spec = s["full"].read_text().replace('discard_strain', f'done = "../dest"\ndiscard_strain')
+    (s["full"].parent / "with_done.toml").write_text(spec)
+    assert main(["sweep", str(s["full"].parent / "with_done.toml"), "--out", str(tmp_path / "fresh"), "--dry-run"]) == 0
+    assert capsys.readouterr().out.count("done (committed in") == 3
+    (s["full"].parent / "bad_done.toml").write_text(spec.replace("../dest", "nowhere"))
+    assert main(["sweep", str(s["full"].parent / "bad_done.toml"), "--out", str(tmp_path / "fresh"), "--dry-run"]) == 2
+    assert "[sweep] done =" in capsys.readouterr().err
+    assert main(["sweep", str(s["full"].parent / "bad_done.toml"), "--out", str(tmp_path / "fresh"),
+                 "--done", str(dest), "--dry-run"]) == 0
+    assert capsys.readouterr().out.count("done (committed in") == 3
+
+
+def test_a_compact_copy_below_the_target_strain_is_run_again(sessions, client, tmp_path, capsys):
+    """A point committed at strain 0.015 of a target 0.03 is run again from the start ("new":
+    the compact copy has no checkpoint) and its new copy and row replace the old ones; the result
+    equals the one-session run of the same point."""
+    from shearnet.cli import main
+    from shearnet.sweep.compact import compact_sweep
+
+    dest = tmp_path / "dest"
+    short = load_sweep(write_sweep(tmp_path, [0.55], [0.1], strain=0.015, name="two"))
+    assert run_sweep(short, tmp_path / "out1", client=client, progress=False, poll=0.5)["done"] == 1
+    compact_sweep(tmp_path / "out1", dest, log=lambda s: None)
+    f = write_sweep(tmp_path, [0.55], [0.1], strain=0.03, name="two")
+    assert main(["sweep", str(f), "--out", str(tmp_path / "out2"), "--done", str(dest), "--dry-run"]) == 0
+    assert capsys.readouterr().out.strip() == ("phi0.5500_rate0.1_s3: new - the committed copy reached strain 0.015 "
+                                               "of 0.03: run again from the start")
+    s = run_sweep(load_sweep(f), tmp_path / "out2", client=client, progress=False, poll=0.5, done=dest)
+    assert s["done"] == 1 and s["skipped"] == 0
+    res = json.loads((tmp_path / "out2/points/phi0.5500_rate0.1_s3.result.json").read_text())
+    assert res["action"] == "new" and res["strain_start"] == 0.0 and res["runs"] == 1
+    compact_sweep(tmp_path / "out2", dest, log=lambda s: None)
+    (row,) = read_index(dest)["points"]
+    assert row["status"] == "done" and row["strain_reached"] == pytest.approx(0.03, abs=1e-12)
+    with h5py.File(dest / row["file"], "r") as h:
+        assert h["rheology/strain"][-1] == pytest.approx(0.03, abs=1e-12)
+    ref = {r["id"]: r for r in read_index(sessions["ref"])["points"]}["phi0.5500_rate0.1_s3"]["averages"]
+    assert row["averages"]["viscosity"] == pytest.approx(ref["viscosity"], rel=1e-12)
+    assert row["averages"]["Z"] == pytest.approx(ref["Z"], rel=1e-12, abs=1e-15)
+
+
+def test_a_compact_copy_of_another_configuration_is_not_done(sessions, capsys, tmp_path):
+    """A point whose committed copy was run with another configuration (here μ = 1 in the file,
+    0.5 now), or lacks the rigidity measures the sweep asks for, is planned as new, saying why."""
+    from shearnet.cli import main
+
+    s = sessions
+    for extra, why in (('[config]\ncontact = { mu = 0.5 }\n',
+                        "the committed copy's configuration differs in 'contact.mu' (file: 1.0, now: 0.5)"),
+                       ('[config]\nanalysis = { network = true, rigidity = true }\n',
+                        "the committed copy has no rigidity measures ([analysis] rigidity = true)")):
+        f = s["full"].parent / "changed.toml"
+        f.write_text(s["full"].read_text() + extra)
+        assert main(["sweep", str(f), "--out", str(tmp_path / "fresh"), "--done", str(s["dest"]), "--dry-run"]) == 0
+        lines = capsys.readouterr().out.splitlines()
+        assert len(lines) == 3 and all(line.endswith(f": new - {why}") for line in lines), lines
+
+
+def test_done_folder_must_be_a_compact_folder(sessions, capsys, tmp_path):
+    """--done naming a missing folder, or one without index.json: one line, no traceback."""
+    from shearnet.cli import main
+    from shearnet.errors import ConfigError
+
+    (tmp_path / "empty").mkdir()
+    for folder, msg in ((tmp_path / "missing", "no such folder"), (tmp_path / "empty", "no index.json there")):
+        assert main(["sweep", str(sessions["full"]), "--out", str(tmp_path / "o"), "--done", str(folder)]) == 2
+        err = capsys.readouterr().err
+        assert err == f"shearnet sweep: error: --done {folder}: {msg}" + err.split(msg, 1)[1] and err.count("\n") == 1
+        assert "Traceback" not in err
+        with pytest.raises(ConfigError, match=msg):
+            run_sweep(load_sweep(sessions["full"]), tmp_path / "o", done=folder, progress=False)
+    assert not (tmp_path / "o").exists()

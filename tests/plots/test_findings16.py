@@ -1,0 +1,149 @@
+"""study/findings16.py (the sixteen findings of the paper against a sweep, docs/study.md §5) on
+hand-built sweeps whose answers are counted off the construction."""
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from shearnet.analysis import Frame, Frames, analyze
+from shearnet.sweep.averages import PointData
+
+from test_selection import K4, sweep  # the hand-built sweeps of tests/plots/test_selection.py
+
+ROOT = Path(__file__).resolve().parents[2]
+_spec = importlib.util.spec_from_file_location("findings16", ROOT / "study" / "findings16.py")
+F = importlib.util.module_from_spec(_spec)
+sys.modules["findings16"] = F  # dataclasses look their module up there
+_spec.loader.exec_module(F)
+
+
+def star(k: int) -> list[tuple[int, int]]:
+    """Particle 0 in frictional contact with particles 1 … k: degree k, k leaves of degree 1."""
+    return [(0, j) for j in range(1, k + 1)]
+
+
+def clique(m: int) -> list[tuple[int, int]]:
+    return [(a, b) for a in range(m) for b in range(a + 1, m)]
+
+
+def point(phi: float, rate: float, graphs: list, N: int, stress: float = 1.0) -> PointData:
+    """One frame per entry of ``graphs`` (its frictional contact list; strain 0, 0.1, ...), σ constant."""
+    s = np.zeros((N, 6))
+    s[:, 2] = 1.0
+    frames = []
+    for t, edges in enumerate(graphs):
+        e = np.asarray(edges, np.int64).reshape(-1, 2)
+        frames.append(Frame(positions=None, radii=None, box=np.array([10.0, 10.0, 10.0]), pairs=e,
+                            state=np.full(len(e), 2), n=N, strain=0.1 * t, stress=s))
+    net = analyze(Frames.from_frames(frames))
+    T = len(graphs)
+    return PointData(path=Path(f"phi{phi}_rate{rate}.h5"), phi=phi, rate=rate, N=N,
+                     strain=np.asarray(net.strain, float), stress=np.full(T, stress),
+                     viscosity=np.full(T, stress / rate), net=net, discard=0.0, complete=True)
+
+
+def test_max_degree_row():
+    """Paper §III A: the largest Z_i is 8. A star of 9 leaves has a particle of degree 9 (differs);
+    one of 8 (agrees); a sweep whose largest degree is 3 and ⟨Z⟩ < 3 cannot test it."""
+    thick = clique(5)  # K5 on N = 5: ⟨Z⟩ = 4 ≥ 3, the sweep is 'thickened'
+    sd = sweep([point(0.56, 0.02, [star(9)] * 6, N=12), point(0.56, 0.03, [thick] * 6, N=5)])
+    r = F.row_max_degree(sd)
+    assert r.ours.startswith("9 (at φ=0.56 γ̇=0.02; over 12 frames of 2 points)")
+    assert r.verdict == "**differs** (9 > 8)"
+    assert F.row_max_degree(sweep([point(0.54, 0.05, [star(8)] * 6, N=12)])).verdict == "**agrees**"
+    low = F.row_max_degree(sweep([point(0.54, 0.05, [star(3)] * 6, N=12)]))
+    # ⟨Z⟩ = 2·3/12 = 0.5
+    assert low.ours.startswith("3 (") and low.verdict.startswith("**not measurable here** (max ⟨Z⟩ = 0.5 < 3")
+
+
+def test_onset_row_takes_the_nearest_rate_and_says_so():
+    """Paper §III A: ≈ 10 % of particles with one or two contacts at φ = 0.54, γ̇ = 0.03; < 5 % frictional
+    particles at φ = 0.56, γ̇ = 0.015. The sweep has 0.02 and 0.035 at 0.54: the nearest to 0.03 (in
+    ratio: 1.17 against 1.5) is 0.035, where one contact of N = 20 gives 2/20 = 0.1 in every frame;
+    at 0.02 a star of 9 would give 9/20 = 0.45 (degree 1) — the wrong pick would differ. At 0.56 the
+    only rate 0.012 (×1.25 below 0.015) has no contact: ⟨n⟩ = 0 < 0.05."""
+    sd = sweep([point(0.54, 0.02, [star(9)] * 6, N=20), point(0.54, 0.035, [[(0, 1)]] * 6, N=20),
+                point(0.56, 0.012, [[]] * 6, N=20)])
+    r = F.row_onset(sd)
+    assert "φ=0.54 γ̇=0.035 (6 frames): P(Z_i ∈ {1,2}) = 0.1 [0.1, 0.1] (⟨n⟩ = 0.1 [0.1, 0.1])" in r.ours
+    assert "φ=0.56 γ̇=0.012 (6 frames): ⟨n⟩ = 0 [0, 0]" in r.ours
+    assert r.verdict == ("**agrees** (φ=0.54: no rate at 0.03: nearest 0.035; "
+                         "φ=0.56: no rate at 0.015: nearest 0.012)")
+    # at 0.018 (above 0.015) a contact per frame gives ⟨n⟩ = 0.1 ≥ 0.05: ⟨n⟩ rises with γ̇, so this
+    # does not contradict the paper's < 5 % at 0.015 — not measurable, with the reason
+    sd2 = sweep([point(0.54, 0.035, [[(0, 1)]] * 6, N=20), point(0.56, 0.018, [[(0, 1)]] * 6, N=20)])
+    v = F.row_onset(sd2).verdict
+    assert v.startswith("**agrees** where measurable (φ=0.54: no rate at 0.03: nearest 0.035)")
+    assert "not measurable here: φ=0.56: ⟨n⟩ ≥ 0.05 at 0.018 > 0.015, and ⟨n⟩ rises with γ̇" in v
+    # five contacts at 0.035: 10 of 20 particles with degree 1 = 0.5, not ≈ 0.1
+    sd3 = sweep([point(0.54, 0.035, [[(0, 1), (2, 3), (4, 5), (6, 7), (8, 9)]] * 6, N=20)])
+    r3 = F.row_onset(sd3)
+    assert "P(Z_i ∈ {1,2}) = 0.5 [0.5, 0.5]" in r3.ours
+    assert r3.verdict.startswith("**differs** (φ=0.54: no rate at 0.03: nearest 0.035)")
+    assert "φ=0.56: needs φ = 0.56 (sweep has 0.54)" in r3.verdict
+
+
+def test_not_measurable_rows_name_what_is_missing():
+    """A sweep of φ = 0.54 at 0.02 and 0.035 only: no φ = 0.56 (rows 3, 4), no rate within ×1.5 of
+    0.13 (row 16), χ_σ with two rates (row 14)."""
+    sd = sweep([point(0.54, 0.02, [[]] * 6, N=8), point(0.54, 0.035, [K4] * 6, N=8)])
+    assert F.row_dst_window(sd).verdict == "**not measurable here** (φ=0.56: needs φ = 0.56 (sweep has 0.54))"
+    assert F.row_z_after_jump(sd).verdict == "**not measurable here** (φ=0.56: needs φ = 0.56 (sweep has 0.54))"
+    assert F.row_dominance(sd).verdict == (
+        "**not measurable here** (φ=0.54 (CST): no rate within ×1.5 of 0.13: nearest 0.035)")
+    assert F.row_chi_peak(sd).verdict == (
+        "**not measurable here** (φ=0.54: 2 rate(s): χ_σ needs ≥ 3 for a maximum)")
+    # ⟨Z_net⟩ at 0.02: empty frames count as 0 (docs/analysis.md), the paper's ≈ 1 is not met
+    zn = F.row_znet(sd)
+    assert zn.ours == "φ=0.54 γ̇=0.02 (6 frames): 0 [0, 0]" and zn.verdict == "**differs** (φ=0.54)"
+    assert len(F.table(sd)) == 16
+
+
+def test_3core_jump_row_counts_3core_frames():
+    """Paper §IV: the 3-core jumps to f_3 ≥ 0.3. N = 20: K6 is a 3-core of 6/20 = 0.3, K4 one of
+    4/20 = 0.2. 8 K6 frames and 4 empty: 8 of 8 3-core frames ≥ 0.3; 2 K6 and 6 K4: 2 of 8 = 0.25."""
+    big = sweep([point(0.56, 0.03, [clique(6)] * 8 + [[]] * 4, N=20)])
+    r = F.row_3core_jump(big)
+    assert r.ours.startswith("1.00 [1.00, 1.00] of 8 3-core frames (φ=0.56 γ̇=0.03 (12 frames))")
+    assert r.verdict == "**agrees**"
+    small = sweep([point(0.56, 0.03, [clique(6)] * 2 + [clique(4)] * 6, N=20)])
+    r = F.row_3core_jump(small)
+    assert r.ours.startswith("0.25 [") and "of 8 3-core frames" in r.ours
+    assert r.verdict == "**differs**"
+    # K6 is its own 5-core: the paper's maximum coreness 3 is exceeded
+    assert F.row_max_coreness(small).ours == "5 (at φ=0.56 γ̇=0.03)"
+    assert F.row_max_coreness(small).verdict == "**differs** (5 > 3)"
+
+
+def test_cli_bad_input(tmp_path, capsys):
+    assert F.main([str(tmp_path)]) == 2
+    assert "no readable index.json" in capsys.readouterr().err
+    assert F.main([]) == 2
+
+
+def test_rows_over_a_three_rate_dst_sweep():
+    """φ = 0.56 at 0.012, 0.02, 0.03 (N = 8): no contact, one contact (Z = 2/8 = 0.25), K4 (Z = 12/8 =
+    1.5) in every frame; σ = 1, 2, 10. The steepest ⟨Z⟩ rise is 0.02 → 0.03, inside the paper's window
+    0.02–0.033 (row 3), but ⟨Z⟩ = 1.5 above it, not ≈ 3 (row 4). χ_σ by second-order differences on
+    the uneven grid: (2 − 1)/0.008 = 125, (0.008²·10 + (0.01² − 0.008²)·2 − 0.01²·1)/(0.008·0.01·0.018)
+    = 425, (10 − 2)/0.01 = 800: the maximum is at 0.03, the first rate with a 3-core (row 14)."""
+    sd = sweep([point(0.56, 0.012, [[]] * 6, N=8, stress=1.0), point(0.56, 0.02, [[(0, 1)]] * 6, N=8, stress=2.0),
+                point(0.56, 0.03, [K4] * 6, N=8, stress=10.0)])
+    r3 = F.row_dst_window(sd)
+    assert "steepest ⟨Z⟩ rise 0.25 → 1.5 between γ̇ = 0.02 and 0.03" in r3.ours
+    assert r3.verdict == "**agrees** (φ=0.56: jump bracket 0.02–0.03 (no rate decided bimodal))"
+    r4 = F.row_z_after_jump(sd)
+    assert r4.ours == "φ=0.56 γ̇=0.03 (6 frames): ⟨Z⟩ = 1.5 [1.5, 1.5]" and r4.verdict == "**differs** (φ=0.56)"
+    r14 = F.row_chi_peak(sd)
+    assert "max χ_σ at 0.03; 3-core onset 0.03 [0.03, 0.03]" in r14.ours
+    assert "0.012: 125 ±" in r14.ours and "0.02: 425 ±" in r14.ours and "0.03: 800 ±" in r14.ours
+    assert r14.verdict == "**agrees**"
+    # η_r = σ/γ̇ = 83, 100, 333: thickening (333 > 2·83), but 6 frames cannot decide two stress states
+    r2 = F.row_cst_dst(sd)
+    assert "η_r 83.3 → 100 → 333" in r2.ours
+    assert "φ=0.56: ln σ undecided at every rate (runs too short)" in r2.verdict
+    assert "φ=0.54: needs φ = 0.54 (sweep has 0.56)" in r2.verdict

@@ -79,10 +79,11 @@ def test_onset_row_takes_the_nearest_rate_and_says_so():
     v = F.row_onset(sd2).verdict
     assert v.startswith("**agrees** where measurable (φ=0.54: no rate at 0.03: nearest 0.035)")
     assert "not measurable here: φ=0.56: ⟨n⟩ ≥ 0.05 at 0.018 > 0.015, and ⟨n⟩ rises with γ̇" in v
-    # five contacts at 0.035: 10 of 20 particles with degree 1 = 0.5, not ≈ 0.1
-    sd3 = sweep([point(0.54, 0.035, [[(0, 1), (2, 3), (4, 5), (6, 7), (8, 9)]] * 6, N=20)])
+    # a star of 3 and a contact at 0.035: 3 + 2 of 20 particles with degree 1 = 0.25, not ≈ 0.1 (the
+    # centre has degree 3: ⟨n⟩ = 6/20 = 0.3 counts it, P(Z_i ∈ {1, 2}) does not)
+    sd3 = sweep([point(0.54, 0.035, [star(3) + [(4, 5)]] * 6, N=20)])
     r3 = F.row_onset(sd3)
-    assert "P(Z_i ∈ {1,2}) = 0.5 [0.5, 0.5]" in r3.ours
+    assert "P(Z_i ∈ {1,2}) = 0.25 [0.25, 0.25] (⟨n⟩ = 0.3 [0.3, 0.3])" in r3.ours
     assert r3.verdict.startswith("**differs** (φ=0.54: no rate at 0.03: nearest 0.035)")
     assert "φ=0.56: needs φ = 0.56 (sweep has 0.54)" in r3.verdict
 
@@ -147,3 +148,14 @@ def test_rows_over_a_three_rate_dst_sweep():
     assert "η_r 83.3 → 100 → 333" in r2.ours
     assert "φ=0.56: ln σ undecided at every rate (runs too short)" in r2.verdict
     assert "φ=0.54: needs φ = 0.54 (sweep has 0.56)" in r2.verdict
+
+
+def test_f1_peak_needs_an_interior_maximum():
+    """Paper §IV: the 2-core is born at the maximum of f_1(Z). Frames at Z = 0.11, 0.16, 0.21 (three
+    each) fall in the bins [0.1, 0.15), [0.15, 0.2), [0.2, 0.25) of centres 0.125, 0.175, 0.225."""
+    Z = np.repeat([0.11, 0.16, 0.21], 3)
+    def run(f1):
+        return [np.column_stack([Z, np.repeat(f1, 3)])]
+    assert F.f1_peak(run([0.1, 0.3, 0.2])) == pytest.approx(0.175)
+    assert np.isnan(F.f1_peak(run([0.1, 0.2, 0.3])))  # still rising at the largest sampled Z
+    assert np.isnan(F.f1_peak(run([0.3, 0.2, 0.1])))  # falling from the smallest sampled Z

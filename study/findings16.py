@@ -149,7 +149,7 @@ def ln_stress(p) -> np.ndarray:
     return np.log(s) if np.all(s > 0) else s
 
 
-def rising_steps(rate, iv: list[Interval]) -> list[str]:
+def falling_steps(rate, iv: list[Interval]) -> list[str]:
     """Consecutive rates where the quantity falls for sure (upper bound below the lower bound before)."""
     return [f"{rate[i]:g}→{rate[i + 1]:g}" for i in range(len(iv) - 1) if iv[i + 1].hi < iv[i].lo]
 
@@ -174,11 +174,11 @@ def row_sigmoidal(sd) -> Row:
         ivn = [block_bootstrap(series(p, "n")) for p, _, _ in items]
         z = np.array([i.value for i in ivZ])
         slope = np.diff(z) / np.diff(np.log(rate))
-        falls = rising_steps(rate, ivZ) + rising_steps(rate, ivn)
+        falls = [f"⟨Z⟩ {x}" for x in falling_steps(rate, ivZ)] + [f"⟨n⟩ {x}" for x in falling_steps(rate, ivn)]
         level = slope[-1] < slope.max()
         ours.append(f"φ={phi:g}: ⟨Z⟩ = " + ", ".join(f"{x:.3g}" for x in z) + f" at γ̇ = {', '.join(f'{x:g}' for x in rate)}")
         if falls:
-            parts.append((f"φ={phi:g}", DIFFERS, "falls at " + ", ".join(falls)))
+            parts.append((f"φ={phi:g}", DIFFERS, "falls: " + ", ".join(falls)))
         elif not level:
             parts.append((f"φ={phi:g}", DIFFERS, "still steepening at the highest rate (no saturation seen)"))
         else:

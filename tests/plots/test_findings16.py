@@ -159,3 +159,21 @@ def test_f1_peak_needs_an_interior_maximum():
     assert F.f1_peak(run([0.1, 0.3, 0.2])) == pytest.approx(0.175)
     assert np.isnan(F.f1_peak(run([0.1, 0.2, 0.3])))  # still rising at the largest sampled Z
     assert np.isnan(F.f1_peak(run([0.3, 0.2, 0.1])))  # falling from the smallest sampled Z
+
+
+def test_sigmoidal_row():
+    """Paper §III A: ⟨Z⟩ and ⟨n⟩ sigmoidal. N = 8 at γ̇ = 0.01, 0.02, 0.04, 0.08: Z = 0, 2/8 = 0.25,
+    12/8 = 1.5 (K4), 14/8 = 1.75 (K4 and a contact): steps per ln γ̇ ∝ 0.25, 1.25, 0.25 — it levels
+    off (agrees). Swapping the last two graphs makes ⟨Z⟩ fall (1.75 → 1.5); ending on the steepest
+    step (0, 0, 0.25, 1.5) is no saturation (both differ)."""
+    rates = (0.01, 0.02, 0.04, 0.08)
+    def sd_of(graphs):
+        return sweep([point(0.54, r, [g] * 6, N=8) for r, g in zip(rates, graphs)])
+    one, k4, k4p = [(0, 1)], K4, K4 + [(4, 5)]
+    r = F.row_sigmoidal(sd_of([[], one, k4, k4p]))
+    assert r.ours == "φ=0.54: ⟨Z⟩ = 0, 0.25, 1.5, 1.75 at γ̇ = 0.01, 0.02, 0.04, 0.08"
+    assert r.verdict == "**agrees**"
+    assert F.row_sigmoidal(sd_of([[], one, k4p, k4])).verdict == "**differs** (φ=0.54: falls: ⟨Z⟩ 0.04→0.08, ⟨n⟩ 0.04→0.08)"
+    assert F.row_sigmoidal(sd_of([[], [], one, k4])).verdict == (
+        "**differs** (φ=0.54: still steepening at the highest rate (no saturation seen))")
+    assert len(F.markdown(sd_of([[], one, k4, k4p]), F.table(sd_of([[], one, k4, k4p]))).splitlines()) > 16

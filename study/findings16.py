@@ -217,7 +217,8 @@ def row_cst_dst(sd) -> Row:
         if want == "DST":
             status = AGREES if thick and two else DIFFERS if not thick or not open_ else NOT_MEASURABLE
             reason = (f"two stress states at γ̇ = {', '.join(map(str, two))}" if status == AGREES else
-                      "no thickening" if not thick else "ln σ undecided at every rate (runs too short)"
+                      "no thickening" if not thick else
+                      f"no rate bimodal, ln σ undecided at γ̇ = {', '.join(map(str, open_))} (runs too short)"
                       if status == NOT_MEASURABLE else "no rate with two stress states")
         else:
             status = DIFFERS if (two or not thick) else NOT_MEASURABLE if open_ else AGREES
@@ -624,7 +625,7 @@ def row_dominance(sd) -> Row:
     limit"."""
     r = Row("2-core-dominant state at the highest rate: persists in CST, gone in DST (§IV, Fig. 13; §V)",
             "present at φ = 0.54, γ̇ = 0.13; absent at φ ≥ 0.55 (0.55 at γ̇ = 0.09)",
-            f"fraction of frames with f_2 > f_3 (2-shell larger than the 3-core) at the rate nearest the paper's "
+            f"fraction of frames with f_2 > f_3 (2-shell larger than the 3-core, coreness ≥ 3) at the rate nearest the paper's "
             f"(0.13 CST, 0.09 DST; within ×{RATE_FACTOR:g}); CST agrees if ≥ 0.05, DST if < 0.05 (the core_onset "
             "presence threshold)")
     ours, parts = [], []
@@ -637,7 +638,7 @@ def row_dominance(sd) -> Row:
         if p is None:
             parts.append((f"φ={phi:g} ({reg})", NOT_MEASURABLE, note))
             continue
-        iv = block_bootstrap((shell(p, 2) > shell(p, 3)).astype(float))
+        iv = block_bootstrap((shell(p, 2) > core3(p)).astype(float))
         ours.append(f"{label(p)} ({reg}): {iv_str(iv, '.2f')}")
         ok = iv.value >= 0.05 if reg == "CST" else iv.value < 0.05
         parts.append((f"φ={phi:g} ({reg})", AGREES if ok else DIFFERS, note))

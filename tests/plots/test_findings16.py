@@ -30,10 +30,11 @@ def clique(m: int) -> list[tuple[int, int]]:
     return [(a, b) for a in range(m) for b in range(a + 1, m)]
 
 
-def point(phi: float, rate: float, graphs: list, N: int, stress: float = 1.0) -> PointData:
-    """One frame per entry of ``graphs`` (its frictional contact list; strain 0, 0.1, ...), σ constant."""
+def point(phi: float, rate: float, graphs: list, N: int, stress: float = 1.0, sxz=None) -> PointData:
+    """One frame per entry of ``graphs`` (its frictional contact list; strain 0, 0.1, ...), σ constant;
+    per-particle stresslets σ_i^xz = ``sxz`` (default 1)."""
     s = np.zeros((N, 6))
-    s[:, 2] = 1.0
+    s[:, 2] = 1.0 if sxz is None else sxz
     frames = []
     for t, edges in enumerate(graphs):
         e = np.asarray(edges, np.int64).reshape(-1, 2)
@@ -146,7 +147,7 @@ def test_rows_over_a_three_rate_dst_sweep():
     # η_r = σ/γ̇ = 83, 100, 333: thickening (333 > 2·83), but 6 frames cannot decide two stress states
     r2 = F.row_cst_dst(sd)
     assert "η_r 83.3 → 100 → 333" in r2.ours
-    assert "φ=0.56: ln σ undecided at every rate (runs too short)" in r2.verdict
+    assert "φ=0.56: no rate bimodal, ln σ undecided at γ̇ = 0.012, 0.02, 0.03 (runs too short)" in r2.verdict
     assert "φ=0.54: needs φ = 0.54 (sweep has 0.56)" in r2.verdict
 
 
@@ -177,3 +178,27 @@ def test_sigmoidal_row():
     assert F.row_sigmoidal(sd_of([[], [], one, k4])).verdict == (
         "**differs** (φ=0.54: still steepening at the highest rate (no saturation seen))")
     assert len(F.markdown(sd_of([[], one, k4, k4p]), F.table(sd_of([[], one, k4, k4p]))).splitlines()) > 16
+
+
+def test_core_stress_and_dominance_rows():
+    """N = 8: K4 on 0–3 and the triangle 3–4–5: particles 0–3 form the 3-core, 4 and 5 the 2-shell.
+    σ_i^xz = 10 (0–3), 1 (4, 5), 0.5 (6, 7): eq. (2) σ̄³ = (8/4)·40 = 80, σ̄² = (8/2)·2 = 8, ratio 10 —
+    an order of magnitude, as the paper's DST (agrees at φ = 0.56), not its CST 'comparable' (differs at
+    φ = 0.54). Row 16 at 0.13 (CST) / 0.09 (DST): 2-shell 2/8 against a 3-core of 4/8 is 3-core
+    dominant; a triangle alone (2-shell 3/8, no 3-core) is 2-core dominant."""
+    g = K4 + [(3, 4), (4, 5), (5, 3)]
+    sxz = np.array([10, 10, 10, 10, 1, 1, 0.5, 0.5])
+    sd = sweep([point(0.54, 0.13, [g] * 6, N=8, sxz=sxz), point(0.56, 0.09, [g] * 6, N=8, sxz=sxz)])
+    r = F.row_core_stress(sd)
+    assert "φ=0.54 γ̇=0.13 (6 frames) (CST, 6 3-core frames): 10 [10, 10]" in r.ours
+    assert "φ=0.56 γ̇=0.09 (6 frames) (DST, 6 3-core frames): 10 [10, 10]" in r.ours
+    assert r.verdict == "**differs** (φ=0.54 (CST)); agrees at φ=0.56 (DST)"
+    d = F.row_dominance(sd)
+    assert d.ours == "φ=0.54 γ̇=0.13 (6 frames) (CST): 0.00 [0.00, 0.00]; φ=0.56 γ̇=0.09 (6 frames) (DST): 0.00 [0.00, 0.00]"
+    assert d.verdict == "**differs** (φ=0.54 (CST)); agrees at φ=0.56 (DST)"
+    tri = [(0, 1), (1, 2), (0, 2)]
+    sd2 = sweep([point(0.54, 0.12, [tri] * 3 + [g] * 3, N=8), point(0.56, 0.09, [tri] + [g] * 5, N=8)])
+    d2 = F.row_dominance(sd2)
+    assert d2.ours.startswith("φ=0.54 γ̇=0.12 (6 frames) (CST): 0.50 [")
+    assert "φ=0.56 γ̇=0.09 (6 frames) (DST): 0.17 [" in d2.ours
+    assert d2.verdict == "**differs** (φ=0.56 (DST)); agrees at φ=0.54 (CST): no rate at 0.13: nearest 0.12"

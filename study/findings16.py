@@ -454,7 +454,8 @@ def row_zc(sd) -> Row:
             both = np.concatenate(rs)
             return D.molloy_reed_crossing(both[:, 0], both[:, 1])
         iv = joint_block_bootstrap(_zc_runs(items), z_c, n_boot=300)
-        ours.append(f"φ={phi:g} ({', '.join(f'{p.rate:g}' for p, _, _ in items)}): {iv_str(iv)}")
+        ours.append(f"φ={phi:g} ({', '.join(f'{p.rate:g}' for p, _, _ in items)}; "
+                    f"{sum(int(p.fsel.sum()) for p, _, _ in items)} frames): {iv_str(iv)}")
         if not math.isfinite(iv.value):
             parts.append((f"φ={phi:g}", NOT_MEASURABLE, "no sign change of 2Z − ⟨Z_i²⟩ in the sampled Z (no GCC or too few frames)"))
         else:
@@ -491,7 +492,8 @@ def row_2core_birth(sd) -> Row:
     for phi, items in sd.by_phi().items():
         runs = [np.column_stack([series(p, "Z"), shell(p, 1)]) for p, _, _ in items]
         iv = joint_block_bootstrap(runs, f1_peak, n_boot=300)
-        ours.append(f"φ={phi:g}: {iv_str(iv)}")
+        ours.append(f"φ={phi:g} ({', '.join(f'{p.rate:g}' for p, _, _ in items)}; "
+                    f"{sum(int(p.fsel.sum()) for p, _, _ in items)} frames): {iv_str(iv)}")
         if not math.isfinite(iv.value):
             parts.append((f"φ={phi:g}", NOT_MEASURABLE, "f_1 has no maximum inside the sampled Z"))
         else:

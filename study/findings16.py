@@ -385,8 +385,9 @@ def row_pn_bimodal(sd) -> Row:
     region 0.02 < γ̇ < 0.033, as seen at γ̇ = 0.024 and 0.026"."""
     r = Row("P(n) bimodal in the DST window (φ = 0.56), unimodal at φ = 0.54 (§III A, Fig. 3)",
             "bimodal at 0.024, 0.026 (φ = 0.56); one maximum at every γ̇ (φ = 0.54)",
-            "stated test (bimodality: ΔBIC > 10 and D > 2 on samples one per 2 τ, ≥ 10 of them); φ = 0.56: some "
-            "rate within the window 0.02–0.033 (widened by ×1.5 for the nearest rate) bimodal; φ = 0.54: no rate bimodal")
+            "stated test (bimodality: ΔBIC > 10 and D > 2 on samples one per 2 τ, ≥ 10 of them); φ = 0.56: agrees if "
+            "some rate within the window 0.02–0.033 widened by ×1.5 is bimodal, differs if none is and a rate inside "
+            "0.02–0.033 is decided unimodal; φ = 0.54: no rate bimodal")
     ours, parts = [], []
     for target in (0.54, 0.56):
         phi, note = nearest_phi(sd, target)
@@ -406,9 +407,15 @@ def row_pn_bimodal(sd) -> Row:
         two = [p.rate for p, b, _ in bm if b]
         open_ = [p.rate for p, b, _ in bm if b is None]
         if target == 0.56:
-            st = AGREES if two else NOT_MEASURABLE if open_ else DIFFERS
+            # a unimodal rate counts against the paper only inside its window proper
+            lo, hi = PAPER_WINDOW
+            one = [p.rate for p, b, _ in bm if b is False]
+            inside = [x for x in one if lo <= x <= hi]
+            st = AGREES if two else DIFFERS if inside and not open_ else NOT_MEASURABLE
             reason = (f"bimodal at {', '.join(map(str, two))}" if two else
-                      f"undecided at {', '.join(map(str, open_))}" if open_ else "unimodal at every window rate")
+                      f"unimodal at {', '.join(map(str, inside))}" if st == DIFFERS else
+                      f"undecided at {', '.join(map(str, open_))}" if open_ else
+                      f"unimodal at {', '.join(map(str, one))}, outside the paper's window {lo:g}–{hi:g}")
         else:
             st = DIFFERS if two else NOT_MEASURABLE if open_ else AGREES
             reason = (f"bimodal at {', '.join(map(str, two))}" if two else

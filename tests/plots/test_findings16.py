@@ -202,3 +202,16 @@ def test_core_stress_and_dominance_rows():
     assert d2.ours.startswith("φ=0.54 γ̇=0.12 (6 frames) (CST): 0.50 [")
     assert "φ=0.56 γ̇=0.09 (6 frames) (DST): 0.17 [" in d2.ours
     assert d2.verdict == "**differs** (φ=0.56 (DST)); agrees at φ=0.54 (CST): no rate at 0.13: nearest 0.12"
+
+
+def test_pn_row_counts_unimodal_only_inside_the_papers_window():
+    """Paper Fig. 3: P(n) bimodal at φ = 0.56 in 0.02 < γ̇ < 0.033. A constant n (one contact of N = 8
+    in 24 frames: enough decorrelated samples, no spread) is decided unimodal; at 0.018, outside
+    the window, that says nothing against the paper; at 0.024, inside it, it differs."""
+    g = [[(0, 1)]] * 24
+    out = F.row_pn_bimodal(sweep([point(0.56, 0.018, g, N=8)]))
+    assert "φ=0.56 γ̇=0.018 (24 frames) unimodal" in out.ours
+    assert "φ=0.56: unimodal at 0.018, outside the paper's window 0.02–0.033" in out.verdict
+    assert out.verdict.startswith("**not measurable here**")
+    inside = F.row_pn_bimodal(sweep([point(0.56, 0.024, g, N=8)]))
+    assert inside.verdict.startswith("**differs** (φ=0.56: unimodal at 0.024)")

@@ -20,7 +20,7 @@ from rich.markup import escape
 
 from ..errors import ConfigError
 from ..io.hdf5.info import duration
-from .point import execute_point, inspect_committed, inspect_point, paths, pin_threads, read_json, write_json
+from .point import execute_point, inspect_committed, inspect_point, paths, read_json, write_json
 from .spec import SweepSpec
 
 #: index columns before the per-point averages
@@ -125,10 +125,10 @@ def plan(spec: SweepSpec, out: Path, index: Index, done: Path | None = None) -> 
 
 
 def make_client(scheduler: str | None = None, workers: int | None = None, processes: bool = True):
-    """A Dask client: an existing scheduler, or a local cluster of single-threaded workers."""
+    """A Dask client: an existing scheduler, or a local cluster of single-threaded workers (each
+    point runs in its own process with one thread: :func:`~shearnet.sweep.point.pinned_env`)."""
     from distributed import Client, LocalCluster
 
-    pin_threads()  # inherited by local worker processes and their point processes
     if scheduler:
         return Client(scheduler), None
     n = int(workers or os.cpu_count() or 1)

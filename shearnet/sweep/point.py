@@ -30,9 +30,11 @@ THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NU
 STRAIN_TOL = 1e-6
 
 
-def pin_threads() -> None:
-    """Set every ``THREAD_VARS`` to 1 in this process's environment (inherited by its children)."""
-    os.environ.update(dict.fromkeys(THREAD_VARS, "1"))
+def pinned_env() -> dict[str, str]:
+    """This process's environment with every ``THREAD_VARS`` set to 1: the point process's.
+    Given to the child rather than set here: numba re-reads NUMBA_NUM_THREADS when it compiles,
+    and a process whose thread pool already runs with more threads then fails."""
+    return {**os.environ, **dict.fromkeys(THREAD_VARS, "1")}
 
 
 def paths(out_dir: str | Path, pid: str) -> dict[str, Path]:
@@ -252,13 +254,12 @@ def execute_point(task: dict[str, Any]) -> dict[str, Any]:
     p = {k: Path(v) for k, v in task["paths"].items()}
     p["task"].parent.mkdir(parents=True, exist_ok=True)
     write_json(p["task"], task)
-    pin_threads()  # this worker and the point process (a user-started cluster may not have set them)
     t0 = time.time()
     with open(p["log"], "ab") as log:
         log.write(f"\n=== {time.strftime('%Y-%m-%d %H:%M:%S')} pid {os.getpid()} point {task['id']}\n".encode())
         log.flush()
         proc = subprocess.Popen([sys.executable, "-m", "shearnet.sweep._child", str(p["task"])],
-                                stdout=log, stderr=subprocess.STDOUT,
+                                stdout=log, stderr=subprocess.STDOUT, env=pinned_env(),
                                 preexec_fn=_pdeathsig if sys.platform.startswith("linux") else None)
         try:
             rc = proc.wait()

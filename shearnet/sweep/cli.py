@@ -30,6 +30,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--first", metavar="GLOB", action="append", default=[],
                    help="run the points whose id matches GLOB (fnmatch, e.g. '*rate0.024*') before the others, "
                         "in the order the options are given; repeatable. Only the order changes")
+    p.add_argument("--reanalyse", action="store_true",
+                   help="only analyse the finished points again, with this version's analysis (simulations kept, "
+                        "unfinished points left): after an analysis change, before compacting")
     p.add_argument("--dry-run", action="store_true", help="print the plan (skip / resume / run) and exit")
     p.add_argument("--quiet", action="store_true", help="no progress output")
     return p
@@ -72,7 +75,7 @@ def _main(args) -> int:
         done = done_folder(spec.done, f"{args.sweep}: [sweep] done =")
     if args.dry_run:
         idx = Index(out.resolve(), spec)
-        for pt, action, strain, note in plan(spec, out.resolve(), idx, done):
+        for pt, action, strain, note in plan(spec, out.resolve(), idx, done, args.reanalyse):
             print(f"{pt.id}: " + (f"done (committed in {done})" if action == "committed" else action)
                   + (f" (strain {strain:.3g})" if action == "resume" else "")
                   + (f" - {pt.error}" if pt.error else "") + (f" - {note}" if note else ""))
@@ -83,5 +86,5 @@ def _main(args) -> int:
 
     signal.signal(signal.SIGTERM, _term)
     summ = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers, processes=not args.threads,
-                     progress=not args.quiet, done=done)
+                     progress=not args.quiet, done=done, reanalyse=args.reanalyse)
     return 0 if summ["failed"] == 0 and summ["interrupted"] == 0 else 1

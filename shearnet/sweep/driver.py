@@ -93,8 +93,12 @@ def done_folder(done: str | Path, what: str = "--done") -> Path:
     return d.resolve()
 
 
-def plan(spec: SweepSpec, out: Path, index: Index, done: Path | None = None) -> list[tuple[Any, str, float, str]]:
+def plan(spec: SweepSpec, out: Path, index: Index, done: Path | None = None,
+         reanalyse: bool = False) -> list[tuple[Any, str, float, str]]:
     """``(point, action, strain, note)`` for every point; failed-at-expansion points are marked.
+
+    With ``reanalyse``, a point finished in ``out`` is analysed again (``analyse``: this
+    version's analysis and averages, the simulation untouched).
 
     With ``done`` (a checked :func:`done_folder`), a point not finished in ``out`` whose
     committed compact copy finished it (:func:`~shearnet.sweep.point.inspect_committed`) is
@@ -116,6 +120,8 @@ def plan(spec: SweepSpec, out: Path, index: Index, done: Path | None = None) -> 
                 index.rows[pt.id]["committed"] = str(done)
                 out_plan.append((pt, "committed", float(res.get("strain_reached", pt.strain)), ""))
                 continue
+        if action == "done" and reanalyse:
+            action, note = "analyse", "analysed again (--reanalyse)"
         if action == "done":
             index.update(pt.id, {**prev, "status": "done"})
         elif prev:
@@ -210,9 +216,10 @@ def _describe(pt, rec: dict[str, Any]) -> str:
 def run_sweep(spec: SweepSpec, out: str | Path, *, scheduler: str | None = None, workers: int | None = None,
               processes: bool = True, progress: bool = True, client=None,
               on_result: Callable[[dict], None] | None = None, poll: float = 2.0,
-              done: str | Path | None = None) -> dict[str, Any]:
+              done: str | Path | None = None, reanalyse: bool = False) -> dict[str, Any]:
     """Run every point of ``spec`` that is not finished (in ``out``, or committed in ``done``,
-    default ``spec.done``: see :func:`plan`); return a summary (and write the index)."""
+    default ``spec.done``: see :func:`plan`; with ``reanalyse`` only the finished ones are
+    analysed again, nothing is simulated); return a summary (and write the index)."""
     if done is not None:
         done = done_folder(done)
     elif spec.done is not None:
@@ -221,9 +228,10 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, scheduler: str | None = None,
     (out / "points").mkdir(parents=True, exist_ok=True)
     index = Index(out, spec)
     todo = []
-    steps = plan(spec, out, index, done)
+    steps = plan(spec, out, index, done, reanalyse)
     index.write()
-    total = sum(pt.strain for pt, a, _, _ in steps if a not in ("invalid", "done", "committed"))
+    total = sum(pt.strain for pt, a, _, _ in steps if a not in ("invalid", "done", "committed")
+                and (a == "analyse" or not reanalyse))
     rep = Reporter(total, len(spec.points), enabled=progress)
     rep.line(f"sweep {spec.name}: {len(spec.points)} points -> {out}")
     for pt, action, strain, note in steps:
@@ -236,6 +244,9 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, scheduler: str | None = None,
         elif action == "committed":
             rep.done += 1
             rep.line(f"[dim]skip[/]    phi={pt.phi:g} rate={pt.rate:g} seed={pt.seed}: committed in {escape(str(done))}")
+        elif reanalyse and action != "analyse":
+            rep.line(f"[dim]leave[/]   phi={pt.phi:g} rate={pt.rate:g} seed={pt.seed}: not finished "
+                     "(--reanalyse only analyses finished points)")
         else:
             how = {"new": "new run", "resume": f"to resume from strain {strain:.3g}", "analyse": "analyse only"}[action]
             rep.line(f"[cyan]queue[/]   phi={pt.phi:g} rate={pt.rate:g} seed={pt.seed}: {how}"
@@ -277,7 +288,8 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, scheduler: str | None = None,
         for i, (pt, action, strain) in enumerate(todo):
             p = paths(out, pt.id)
             task = {"id": pt.id, "config": pt.config, "strain": pt.strain, "discard_strain": spec.discard_strain,
-                    "paths": {k: str(v) for k, v in p.items()}, "params": pt.params, "analysis": pt.analysis}
+                    "paths": {k: str(v) for k, v in p.items()}, "params": pt.params, "analysis": pt.analysis,
+                    "reanalyse": reanalyse and action == "analyse"}
             fut = client.submit(execute_point, task, key=f"shearnet-point-{spec.name}-{pt.id}-{time.time_ns()}",
                                 pure=False, priority=len(todo) - i)
             futures[fut] = pt

@@ -161,6 +161,8 @@ def run_task(task_path: str | Path) -> dict[str, Any]:
         # driver started before an upgrade, or an older sweep resumed) lacks the keys added since
         cfg = merge(default_config(), task["config"], source=str(task_path))
         action, strain0 = inspect_point(p["h5"], prev, target)
+        if action == "done" and task.get("reanalyse"):
+            action = "analyse"  # the sweep's --reanalyse: this version's analysis of a finished run
         rec["action"] = action
         rec["strain_start"] = strain0
         if action in ("new", "resume"):

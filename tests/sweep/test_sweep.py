@@ -615,3 +615,33 @@ def test_done_folder_must_be_a_compact_folder(sessions, capsys, tmp_path):
         with pytest.raises(ConfigError, match=msg):
             run_sweep(load_sweep(sessions["full"]), tmp_path / "o", done=folder, progress=False)
     assert not (tmp_path / "o").exists()
+
+
+def test_reanalyse_recomputes_the_analysis_and_keeps_the_simulation(tmp_path, client):
+    """``--reanalyse``: a finished point whose /analysis was written by an older version (here:
+    ⟨n⟩ overwritten) is analysed again — the series equal a fresh run's — while its simulation
+    (the /rheology samples, the step count) is untouched; without the flag it is skipped. An
+    unfinished point is left alone: --reanalyse simulates nothing."""
+    f = write_sweep(tmp_path, [0.55], [0.1], name="rea")
+    out = tmp_path / "out"
+    run_sweep(load_sweep(f), out, client=client, progress=False)
+    h5 = out / "points/phi0.5500_rate0.1_s3.h5"
+    with h5py.File(h5, "a") as g:
+        n_ref, rheo = g["analysis/n"][()], g["rheology/viscosity"][()]
+        g["analysis/n"][...] = -1.0  # "an older analysis"
+    steps = rows_by_id(out)["phi0.5500_rate0.1_s3"]["steps"]
+    s = run_sweep(load_sweep(f), out, client=client, progress=False)
+    assert s["skipped"] == 1 and s["done"] == 0
+    with h5py.File(h5, "r") as g:
+        assert np.all(g["analysis/n"][()] == -1.0)
+    s = run_sweep(load_sweep(f), out, client=client, progress=False, reanalyse=True)
+    assert s["done"] == 1 and s["skipped"] == 0 and s["failed"] == 0
+    with h5py.File(h5, "r") as g:
+        assert np.array_equal(g["analysis/n"][()], n_ref) and n_ref.max() >= 0
+        assert np.array_equal(g["rheology/viscosity"][()], rheo)
+    assert rows_by_id(out)["phi0.5500_rate0.1_s3"]["steps"] == steps
+    longer = load_sweep(f)
+    longer.points[0].strain = 0.06  # now unfinished: not resumed by --reanalyse
+    s = run_sweep(longer, out, client=client, progress=False, reanalyse=True)
+    assert s["done"] == 0 and s["failed"] == 0
+    assert rows_by_id(out)["phi0.5500_rate0.1_s3"]["steps"] == steps

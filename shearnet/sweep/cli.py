@@ -72,7 +72,7 @@ def _main(args) -> int:
     out = Path(args.out) if args.out else (spec.out or Path("runs") / spec.name)
     done = done_folder(args.done) if args.done else None  # the flag wins over [sweep] done
     if done is None and spec.done is not None:
-        done = done_folder(spec.done, f"{args.sweep}: [sweep] done =")
+        done = done_folder(spec.done, f"{args.sweep}: [sweep] done =", missing_ok=True)
     if args.dry_run:
         idx = Index(out.resolve(), spec)
         for pt, action, strain, note in plan(spec, out.resolve(), idx, done, args.reanalyse):

@@ -82,10 +82,14 @@ def read_index(out: str | Path) -> dict[str, Any]:
     return data
 
 
-def done_folder(done: str | Path, what: str = "--done") -> Path:
+def done_folder(done: str | Path, what: str = "--done", missing_ok: bool = False) -> Path | None:
     """The folder of committed compact copies (``--done``, ``[sweep] done``), checked: it must
-    exist and hold the ``index.json`` of ``python -m shearnet.sweep.compact``."""
+    exist and hold the ``index.json`` of ``python -m shearnet.sweep.compact``. With
+    ``missing_ok`` (the sweep file's key: a study's first session has committed nothing yet) a
+    missing or empty folder is ``None``."""
     d = Path(done)
+    if missing_ok and (not d.exists() or (d.is_dir() and not any(d.iterdir()))):
+        return None
     if not d.is_dir():
         raise ConfigError(f"{what} {done}: no such folder (the committed compact copies, e.g. study/data/NAME)")
     if not (d / "index.json").is_file():
@@ -223,7 +227,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, scheduler: str | None = None,
     if done is not None:
         done = done_folder(done)
     elif spec.done is not None:
-        done = done_folder(spec.done, f"{spec.source}: [sweep] done =")
+        done = done_folder(spec.done, f"{spec.source}: [sweep] done =", missing_ok=True)
     out = Path(out).resolve()
     (out / "points").mkdir(parents=True, exist_ok=True)
     index = Index(out, spec)

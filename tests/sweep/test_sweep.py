@@ -535,8 +535,8 @@ def test_a_study_continues_across_sessions_from_its_compact_copies(sessions):
 
 
 def test_dry_run_with_done_says_what_is_committed(sessions, capsys, tmp_path):
-    """--dry-run lists committed points as done; [sweep] done (relative to the spec) works and
-    the flag wins over it."""
+    """--dry-run lists committed points as done; [sweep] done (relative to the spec) works, may
+    name a folder not written yet (a study's first session), and the flag wins over it."""
     from shearnet.cli import main
 
     s, dest = sessions, sessions["dest"]
@@ -547,7 +547,14 @@ def test_dry_run_with_done_says_what_is_committed(sessions, capsys, tmp_path):
     (s["full"].parent / "with_done.toml").write_text(spec)
     assert main(["sweep", str(s["full"].parent / "with_done.toml"), "--out", str(tmp_path / "fresh"), "--dry-run"]) == 0
     assert capsys.readouterr().out.count("done (committed in") == 3
-    (s["full"].parent / "bad_done.toml").write_text(spec.replace("../dest", "nowhere"))
+    # the key's folder not there yet (a study's first session): nothing committed, every point new
+    (s["full"].parent / "first_done.toml").write_text(spec.replace("../dest", "nowhere"))
+    assert main(["sweep", str(s["full"].parent / "first_done.toml"), "--out", str(tmp_path / "fresh"), "--dry-run"]) == 0
+    assert capsys.readouterr().out.count(": new") == 3
+    # a folder with files but no index.json is not a compact folder: an error
+    (s["full"].parent / "notcompact").mkdir()
+    (s["full"].parent / "notcompact" / "x.h5").write_text("")
+    (s["full"].parent / "bad_done.toml").write_text(spec.replace("../dest", "notcompact"))
     assert main(["sweep", str(s["full"].parent / "bad_done.toml"), "--out", str(tmp_path / "fresh"), "--dry-run"]) == 2
     assert "[sweep] done =" in capsys.readouterr().err
     assert main(["sweep", str(s["full"].parent / "bad_done.toml"), "--out", str(tmp_path / "fresh"),

@@ -11,7 +11,8 @@ holding a rigid cluster and a 3-core, how often one comes without the other, the
 share of the 3-core inside rigid clusters), R's size, σ̄^R / σ̄³ on frames holding both, and
 floppy modes per particle. Per part and φ: the rigidity onset (R in ≥ 5 % of the frames) beside
 the 3-core onset and the χ_σ peak; floppy modes per particle against the frictional Z, binned,
-beside Maxwell's count for all-sticking contacts, 6 − 3Z/2 (zero at Z = 4).
+beside Maxwell's count for all-sticking contacts, 6 − 3Z/2 (zero at Z = 4), and the share of
+those frames holding a rigid cluster.
 """
 from __future__ import annotations
 
@@ -93,12 +94,14 @@ def floppy_vs_z(sd, width: float = 0.25) -> list[str]:
         Z = np.concatenate([np.asarray(p.net.Z)[p.fsel] for p, _, _ in items])
         fl = np.concatenate([np.asarray(p.net.floppy_modes)[p.fsel] / p.net.N for p, _, _ in items])
         red = np.concatenate([np.asarray(p.net.redundant)[p.fsel] / p.net.N for p, _, _ in items])
+        rig = np.concatenate([np.asarray(p.net.largest_rigid_size)[p.fsel] > 0 for p, _, _ in items])
         edges = np.arange(0.0, Z.max() + width, width)
         cells = []
         for lo, hi in zip(edges[:-1], edges[1:]):
             m = (Z >= lo) & (Z < hi)
             if m.sum() >= 5:
-                cells.append(f"Z∈[{lo:.2g},{hi:.2g}): {fl[m].mean():.3g} ({m.sum()} fr., redundant/N {red[m].mean():.2g})")
+                cells.append(f"Z∈[{lo:.2g},{hi:.2g}): {fl[m].mean():.3g} ({m.sum()} fr., redundant/N {red[m].mean():.2g}, "
+                             f"rigid cluster in {rig[m].mean():.2f})")
         out.append(f"φ={phi:g}: floppy modes / N by frictional Z — " + "; ".join(cells)
                    + f". Maxwell, all sticking: 6 − 1.5 Z (0 at Z = 4)")
     return out

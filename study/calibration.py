@@ -52,13 +52,11 @@ def max_overlap(p) -> float:
 
 
 def core_stress_ratio(p) -> float:
-    """⟨σ̄³⟩/⟨σ̄²⟩ over the averaged frames where the 3-core exists (paper Eq. 2, Figs. 17-19)."""
-    net, f = p.net, p.fsel
-    if net.kmax < 3:
-        return math.nan
-    cs = net.core_stress[f]
-    has = np.isfinite(cs[:, 3]) & (cs[:, 3] > 0) & np.isfinite(cs[:, 2]) & (cs[:, 2] > 0)
-    return float(cs[has, 3].mean() / cs[has, 2].mean()) if has.any() else math.nan
+    """⟨σ̄³⟩/⟨σ̄²⟩ (paper Eq. 2, Figs. 17-19), each mean over the frames where its group exists
+    (the paper's P(σ̄^k) over the run): the one definition, ``findings16.stress_ratio``."""
+    from findings16 import stress_ratio  # study/ is this script's folder (sys.path[0])
+
+    return stress_ratio(p).value
 
 
 def main() -> int:

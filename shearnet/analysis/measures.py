@@ -303,8 +303,7 @@ def _rigid_core(p):
     the largest rigid cluster R for the k-core) that of the 3-core? Ties for the largest
     cluster go to the smallest label."""
     out = {k: np.full(p.T, np.nan) for k in ("rigid_stress", "rigid_in_3core", "core3_in_rigid")}
-    st = p.frames.stress
-    s = st["total"] if "total" in st else (st["hydro"] + st["contact"] if "hydro" in st and "contact" in st else None)
+    sxz = p.frames.stress_xz()[0][0]  # total xz stresslets (hydro + contact if no total; NaN if absent)
     for t, r in enumerate(p.rigidity):
         lab = r.rigid_cluster
         core3 = p.coreness[t] >= 3
@@ -314,8 +313,7 @@ def _rigid_core(p):
             continue
         big = lab == np.argmax(np.bincount(lab[lab >= 0]))
         out["rigid_in_3core"][t] = np.mean(core3[big])
-        if s is not None:
-            out["rigid_stress"][t] = p.N / big.sum() * s[t][big][:, XZ].sum()
+        out["rigid_stress"][t] = p.N / big.sum() * sxz[t][big].sum()
     return out
 
 

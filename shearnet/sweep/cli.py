@@ -59,7 +59,7 @@ def first(points: list, globs: list[str]) -> list:
 
 
 def _main(args) -> int:
-    from .driver import Index, done_folder, plan, run_sweep
+    from .driver import Index, plan, run_sweep, sweep_done
     from .spec import load_sweep
 
     spec = load_sweep(args.sweep)
@@ -70,10 +70,8 @@ def _main(args) -> int:
     if args.first:
         spec.points = first(spec.points, args.first)
     out = Path(args.out) if args.out else (spec.out or Path("runs") / spec.name)
-    done = done_folder(args.done) if args.done else None  # the flag wins over [sweep] done
-    if done is None and spec.done is not None:
-        done = done_folder(spec.done, f"{args.sweep}: [sweep] done =", missing_ok=True)
     if args.dry_run:
+        done = sweep_done(spec, args.done)  # the flag wins over [sweep] done
         idx = Index(out.resolve(), spec)
         for pt, action, strain, note in plan(spec, out.resolve(), idx, done, args.reanalyse):
             print(f"{pt.id}: " + (f"done (committed in {done})" if action == "committed" else action)
@@ -86,5 +84,5 @@ def _main(args) -> int:
 
     signal.signal(signal.SIGTERM, _term)
     summ = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers, processes=not args.threads,
-                     progress=not args.quiet, done=done, reanalyse=args.reanalyse)
+                     progress=not args.quiet, done=args.done, reanalyse=args.reanalyse)
     return 0 if summ["failed"] == 0 and summ["interrupted"] == 0 else 1

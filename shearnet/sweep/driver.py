@@ -97,6 +97,16 @@ def done_folder(done: str | Path, what: str = "--done", missing_ok: bool = False
     return d.resolve()
 
 
+def sweep_done(spec: SweepSpec, done: str | Path | None = None) -> Path | None:
+    """The checked folder of committed copies: ``done`` (``--done``) if given, else the sweep
+    file's ``[sweep] done`` (which may not exist yet: a study's first session)."""
+    if done is not None:
+        return done_folder(done)
+    if spec.done is not None:
+        return done_folder(spec.done, f"{spec.source}: [sweep] done =", missing_ok=True)
+    return None
+
+
 def plan(spec: SweepSpec, out: Path, index: Index, done: Path | None = None,
          reanalyse: bool = False) -> list[tuple[Any, str, float, str]]:
     """``(point, action, strain, note)`` for every point; failed-at-expansion points are marked.
@@ -224,10 +234,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, scheduler: str | None = None,
     """Run every point of ``spec`` that is not finished (in ``out``, or committed in ``done``,
     default ``spec.done``: see :func:`plan`; with ``reanalyse`` only the finished ones are
     analysed again, nothing is simulated); return a summary (and write the index)."""
-    if done is not None:
-        done = done_folder(done)
-    elif spec.done is not None:
-        done = done_folder(spec.done, f"{spec.source}: [sweep] done =", missing_ok=True)
+    done = sweep_done(spec, done)
     out = Path(out).resolve()
     (out / "points").mkdir(parents=True, exist_ok=True)
     index = Index(out, spec)

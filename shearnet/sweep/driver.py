@@ -211,8 +211,14 @@ class Reporter:
             self.progress.stop()
 
 
-def _describe(pt, rec: dict[str, Any]) -> str:
+def _head(pt) -> str:
+    """How the log names a point: its part's label too, or the parts' points look alike."""
     head = f"phi={pt.phi:g} rate={pt.rate:g} seed={pt.seed}"
+    return f"{escape(pt.label)} {head}" if pt.label else head
+
+
+def _describe(pt, rec: dict[str, Any]) -> str:
+    head = _head(pt)
     st = rec.get("status")
     rec = {**rec, "error": escape(str(rec.get("error", "")))}
     if st == "done":
@@ -251,16 +257,16 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, scheduler: str | None = None,
             rep.line(_describe(pt, {"status": "failed", "error": pt.error}))
         elif action == "done":
             rep.done += 1
-            rep.line(f"[dim]skip[/]    phi={pt.phi:g} rate={pt.rate:g} seed={pt.seed}: finished earlier")
+            rep.line(f"[dim]skip[/]    {_head(pt)}: finished earlier")
         elif action == "committed":
             rep.done += 1
-            rep.line(f"[dim]skip[/]    phi={pt.phi:g} rate={pt.rate:g} seed={pt.seed}: committed in {escape(str(done))}")
+            rep.line(f"[dim]skip[/]    {_head(pt)}: committed in {escape(str(done))}")
         elif reanalyse and action != "analyse":
-            rep.line(f"[dim]leave[/]   phi={pt.phi:g} rate={pt.rate:g} seed={pt.seed}: not finished "
+            rep.line(f"[dim]leave[/]   {_head(pt)}: not finished "
                      "(--reanalyse only analyses finished points)")
         else:
             how = {"new": "new run", "resume": f"to resume from strain {strain:.3g}", "analyse": "analyse only"}[action]
-            rep.line(f"[cyan]queue[/]   phi={pt.phi:g} rate={pt.rate:g} seed={pt.seed}: {how}"
+            rep.line(f"[cyan]queue[/]   {_head(pt)}: {how}"
                      + (f" ({escape(note)})" if note else ""))
             todo.append((pt, action, strain))
     summary = {"out": str(out), "points": len(spec.points), "skipped": rep.done, "done": 0, "failed": rep.failed,
@@ -287,7 +293,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, scheduler: str | None = None,
                 if pr and pr.get("time", 0) > rep.t0:
                     if pt.id not in started:  # announced when its first step is reported, not at submission
                         started.add(pt.id)
-                        rep.line(f"[cyan]running[/] phi={pt.phi:g} rate={pt.rate:g} seed={pt.seed}")
+                        rep.line(f"[cyan]running[/] {_head(pt)}")
                     live_strain[pt.id] = max(live_strain[pt.id], float(pr["strain"]))
             rep.set_strain(finished_strain + sum(live_strain[p.id] - base_strain[p.id] for p, _, _ in todo
                                                  if index.rows[p.id]["status"] in ("pending", "running")))

@@ -652,3 +652,18 @@ def test_reanalyse_recomputes_the_analysis_and_keeps_the_simulation(tmp_path, cl
     s = run_sweep(longer, out, client=client, progress=False, reanalyse=True)
     assert s["done"] == 0 and s["failed"] == 0
     assert rows_by_id(out)["phi0.5500_rate0.1_s3"]["steps"] == steps
+
+
+def test_log_names_the_part_of_each_point():
+    """Two parts at the same φ, rate and seed (the pilot's variants) must not log the same line:
+    the calibration sweep's queue showed three identical "phi=0.56 rate=0.024 seed=1" lines."""
+    from shearnet.sweep.driver import _describe, _head
+
+    spec = expand({"sweep": {"phi": [0.5], "rate": [0.1], "N": 20, "strain": 0.1, "part": [
+        {"label": "soft", "config": {"contact": {"kn": "1000h"}}},
+        {"label": "stiff", "config": {"contact": {"kn": "9000h"}}}]}})
+    soft, stiff = spec.points
+    assert _head(soft) == "soft phi=0.5 rate=0.1 seed=1" and _head(stiff) == "stiff phi=0.5 rate=0.1 seed=1"
+    assert _describe(stiff, {"status": "failed", "error": "x"}).endswith("stiff phi=0.5 rate=0.1 seed=1: x")
+    plain = expand({"sweep": {"phi": [0.5], "rate": [0.1], "N": 20, "strain": 0.1}}).points[0]
+    assert _head(plain) == "phi=0.5 rate=0.1 seed=1"

@@ -120,13 +120,14 @@ def compact_sweep(src: str | Path, dest: str | Path, log=print) -> list[dict]:
                 rows.append(row)
             continue
         out = dest / row["file"]
-        res = paths(src, row["id"])["result"]
-        new_run = (read_json(res) or {}).get("finished_at") != (read_json(paths(dest, row["id"])["result"]) or {}).get("finished_at")
+        res, res_dest = paths(src, row["id"])["result"], paths(dest, row["id"])["result"]
+        # a point re-run from the start (e.g. to a longer strain) replaces its copy even if older on disk
+        new_run = (read_json(res) or {}).get("finished_at") != (read_json(res_dest) or {}).get("finished_at")
         if not out.exists() or out.stat().st_mtime < h5.stat().st_mtime or new_run:
             compact_point(h5, out, float(idx["sweep"].get("discard_strain", 1.0)))
             log(f"{row['id']}: {h5.stat().st_size / 1e6:.1f} MB -> {out.stat().st_size / 1e6:.2f} MB")
         if res.exists():
-            shutil.copyfile(res, paths(dest, row["id"])["result"])
+            shutil.copyfile(res, res_dest)
         kept.append(row)
         rows.append(row)
     rows += [r for r in old.values() if r.get("status") == "done" and (dest / r["file"]).exists()]

@@ -44,11 +44,15 @@ def max_overlap(p) -> float:
     """The largest overlap over the averaged samples, −min ξ (ξ = 2r/(a_i + a_j) − 2, /rheology/min_gap)."""
     from shearnet.io.hdf5 import open_run
 
-    with open_run(p.path, live=True) as rd:
-        g = np.asarray(rd.rheology("min_gap"), float)
-        s = np.asarray(rd.rheology("strain"), float)
-    sel = s >= p.discard - 1e-12
-    return float(-np.nanmin(g[sel])) if sel.any() else math.nan
+    worst = math.nan
+    for run in p.members:  # a state point pooled from seeds: the largest over its runs
+        with open_run(run.path, live=True) as rd:
+            g = np.asarray(rd.rheology("min_gap"), float)
+            s = np.asarray(rd.rheology("strain"), float)
+        sel = s >= run.discard - 1e-12
+        if sel.any():
+            worst = float(np.nanmax([worst, -np.nanmin(g[sel])]))
+    return worst
 
 
 def core_stress_ratio(p) -> float:
@@ -62,6 +66,7 @@ def core_stress_ratio(p) -> float:
 def main() -> int:
     from shearnet.errors import ConfigError
     from shearnet.plots import data as D
+    from shearnet.sweep.averages import averages_of
     from shearnet.sweep.driver import read_index
 
     out = Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "runs" / "calibration"
@@ -75,11 +80,15 @@ def main() -> int:
         except ConfigError:
             continue
         for phi, items in sd.by_phi().items():
-            seeds = sorted({int(r.get("seed", 1)) for _, r, _ in items})
-            for p, r, a in items:
-                print(f"| {label} | {phi:g} | {p.rate:g} | {p.strain.max():.2f}{'' if r.get('status') == 'done' else ' (running)'} | "
-                      f"{a['viscosity']:.3g} ± {a['viscosity_err']:.2g} | {a['Z']:.3g} | {a['n']:.3g} | "
-                      f"{a['Z_net']:.3g} | {a['core3']:.3g} | {a['max_degree']} | {max_overlap(p):.3f} |")
+            seeds = sorted({int(x) for _, r, _ in items for x in r.get("seeds", [r.get("seed", 1)])})
+            for q, r, _ in items:  # one row per run (seed-to-seed spread); the markers below pool seeds
+                for run, seed in zip(q.members, r.get("seeds", [r.get("seed", 1)])):
+                    a = averages_of(run)
+                    who = f"{label} (seed {seed})" if len(seeds) > 1 else label
+                    print(f"| {who} | {phi:g} | {run.rate:g} | {run.strain.max():.2f}"
+                          f"{'' if run.complete else ' (running)'} | "
+                          f"{a['viscosity']:.3g} ± {a['viscosity_err']:.2g} | {a['Z']:.3g} | {a['n']:.3g} | "
+                          f"{a['Z_net']:.3g} | {a['core3']:.3g} | {a['max_degree']} | {max_overlap(run):.3f} |")
             rate = np.array([p.rate for p, _, _ in items])
             eta = np.array([a["viscosity"] for _, _, a in items])
             Z = np.array([a["Z"] for _, _, a in items])

@@ -44,12 +44,13 @@ def point_rows(sd) -> list[dict]:
     for phi, items in sd.by_phi().items():
         for p, r, a in items:
             net, f = p.net, p.fsel
+            pid = r["id"] + (f" (seeds {r['seed']})" if "seeds" in r else "")  # seeds pooled
             if "largest_rigid_size" not in net.data:
-                rows.append({"point": r["id"], "skip": "no rigidity series (analysed without [analysis] rigidity)"})
+                rows.append({"point": pid, "skip": "no rigidity series (analysed without [analysis] rigidity)"})
                 continue
             R = np.asarray(net.largest_rigid_size)[f] > 0
             c3 = (net.shell_size[f][:, 3] > 0) if net.kmax >= 3 else np.zeros(f.sum(), bool)
-            row = {"point": r["id"], "phi": phi, "rate": p.rate, "frames": int(f.sum()),
+            row = {"point": pid, "phi": phi, "rate": p.rate, "frames": int(f.sum()),
                    "eta": a["viscosity"], "Z": float(np.mean(net.Z[f])),
                    "P_R": _iv(R), "P_3": _iv(c3), "R_not3": int((R & ~c3).sum()), "3_notR": int((c3 & ~R).sum()),
                    "size_R": _iv(np.where(R, np.asarray(net.largest_rigid_fraction)[f], np.nan)),
@@ -77,11 +78,11 @@ def onsets(sd) -> list[str]:
                   for p, _, _ in items]
         oR, oR_lo, oR_hi = core_onset(rate, pres_R)
         o3, o3_lo, o3_hi = core_onset(rate, pres_3)
-        u, first = np.unique(rate, return_index=True)  # one point per rate (the first seed) for χ_σ
-        chi = stress_susceptibility(u, np.array([items[i][2]["stress"] for i in first])) if len(u) > 2 else None
-        peak = f"{rate_of_max(u, chi):g}" if chi is not None else "— (fewer than 3 rates)"
+        # one state point per rate (seeds pooled by SweepData.by_phi)
+        chi = stress_susceptibility(rate, np.array([a["stress"] for _, _, a in items])) if len(rate) > 2 else None
+        peak = f"{rate_of_max(rate, chi):g}" if chi is not None else "— (fewer than 3 rates)"
         out.append(f"φ={phi:g}: rigid cluster in ≥ 5 % of frames from γ̇ = {oR:g} [{oR_lo:g}, {oR_hi:g}]; "
-                   f"3-core from {o3:g} [{o3_lo:g}, {o3_hi:g}]; χ_σ peak at {peak} (rates {u.tolist()})")
+                   f"3-core from {o3:g} [{o3_lo:g}, {o3_hi:g}]; χ_σ peak at {peak} (rates {rate.tolist()})")
     return out
 
 

@@ -17,7 +17,7 @@ from ..analysis.rigidity.run import core_overlap
 from ..analysis.run import DISCARD_STRAIN, RunStatistics, block_sem
 from ..analysis.sweep_measures import RunSummary, first_core_rate, stress_susceptibility, z_conditioned
 from ..errors import ConfigError
-from ..sweep.averages import PointData, averages_of, load_point
+from ..sweep.averages import PointData, averages_of, load_point, pool_runs
 from ..sweep.compact import snapshot_frame
 from ..sweep.driver import read_index
 
@@ -34,6 +34,7 @@ class SweepData:
     discard: float
     averages: list[dict[str, Any]] = field(default_factory=list)
     all_rows: list[dict[str, Any]] = field(default_factory=list)  # every index row
+    _state: list | None = field(default=None, init=False, repr=False, compare=False)  # state_points() cache
 
     @property
     def n_done(self) -> int:
@@ -52,12 +53,36 @@ class SweepData:
     def phis(self) -> list[float]:
         return sorted({key(p.phi) for p in self.points})
 
+    def state_points(self) -> list[tuple[PointData, dict, dict]]:
+        """One (point, index row, averages) per state point (φ, γ̇), sorted: the runs of one
+        state point (seeds) pooled by :func:`~shearnet.sweep.averages.pool_runs` — the sweep's
+        averaging rule (docs/analysis.md): every curve over γ̇ (χ_σ, onsets, brackets) sees each
+        rate once. The pooled row lists the runs' ``seeds``; ``seed`` reads "1 2 3"."""
+        if self._state is None:
+            groups: dict[tuple[float, float], list] = {}
+            for p, r, a in zip(self.points, self.rows, self.averages):
+                groups.setdefault((key(p.phi), round(float(p.rate), 9)), []).append((p, r, a))
+            out = []
+            for (phi, rate), g in sorted(groups.items()):
+                if len(g) == 1:
+                    out.append(g[0])
+                    continue
+                if not all(isinstance(p, PointData) for p, _, _ in g):
+                    raise ConfigError(f"{self.out}: {len(g)} rows at φ = {phi:g}, γ̇ = {rate:g}; a points CSV "
+                                      "holds one row per state point (seeds pooled): write it again with --csv")
+                seeds = [r.get("seed") for _, r, _ in g]
+                pooled = pool_runs([p for p, _, _ in g])
+                row = {**g[0][1], "seeds": seeds, "seed": " ".join(str(x) for x in seeds),
+                       "status": "done" if all(r.get("status") == "done" for _, r, _ in g) else "running"}
+                out.append((pooled, row, averages_of(pooled)))
+            self._state = out
+        return self._state
+
     def by_phi(self) -> dict[float, list[tuple[PointData, dict, dict]]]:
+        """Per φ the state points (:meth:`state_points`: seeds pooled) in order of γ̇."""
         out: dict[float, list] = {}
-        for p, r, a in zip(self.points, self.rows, self.averages):
+        for p, r, a in self.state_points():
             out.setdefault(key(p.phi), []).append((p, r, a))
-        for v in out.values():
-            v.sort(key=lambda t: t[0].rate)
         return dict(sorted(out.items()))
 
     def note(self) -> str:
@@ -187,7 +212,7 @@ def z_vs_stress(sd: SweepData) -> dict[float, dict[str, np.ndarray]]:
     out = {}
     for phi, items in sd.by_phi().items():
         sig, Z, rate = [], [], []
-        for p, _, _ in items:
+        for p in (run for q, _, _ in items for run in q.members):  # per run: its own strain axis
             f = p.fsel
             sig.append(np.interp(p.net.strain[f], p.strain, p.stress))
             Z.append(p.net.Z[f])
@@ -328,9 +353,9 @@ def core_stress_series(p: PointData, bins: int = 30) -> dict[str, Any]:
     σ̄^k = (1/f_k) Σ_{coreness k} σ_i^xz (paper Eq. 2, stresslets in F_CL a/(6π)), k = 0 the
     particles without frictional contact (docs/analysis.md); the system value is
     Σ_i σ_i^xz = V σ_xz. P(σ̄^k) integrates to the fraction of time group k exists.
+    A pooled state point (several seeds): P over all its frames, the traces of its first run.
     """
     net, f = p.net, p.fsel
-    strain = net.strain[f]
     cs = net.core_stress[f]
     total = net.sigma_xz[f] * net.volume
     series = {k: cs[:, k] for k in range(cs.shape[1])}
@@ -345,8 +370,13 @@ def core_stress_series(p: PointData, bins: int = 30) -> dict[str, Any]:
         dist[k] = h
     ok = np.isfinite(total) & (total > 0)
     dist["total"] = np.histogram(total[ok], bins=edges)[0] / max(len(total), 1) / np.diff(np.log10(edges))
-    return {"strain": strain, "series": series, "total": total, "edges": edges, "P": dist,
-            "phi": p.phi, "rate": p.rate}
+    # the traces over strain are of one run (a pooled state point's first seed), the P(σ̄^k) of all
+    tr = p.members[0]
+    tf = tr.fsel
+    tcs = tr.net.core_stress[tf]
+    return {"strain": tr.net.strain[tf], "series": {k: tcs[:, k] for k in range(tcs.shape[1])},
+            "total": tr.net.sigma_xz[tf] * tr.net.volume, "edges": edges, "P": dist,
+            "phi": p.phi, "rate": p.rate, "runs": len(p.members)}
 
 
 #: the paper's Fig. 13: (a) φ = 0.54 (CST) and (b) φ = 0.55 (DST), each at its highest rate
@@ -452,7 +482,7 @@ def rigidity_by_phi(sd: SweepData, k: int = 3) -> dict[float, dict[str, np.ndarr
     where the structure exists (NaN if never), floppy modes and redundant constraints per
     particle, ⟨Z⟩ (frictional). Raises ConfigError when no point has rigidity data."""
     out: dict[float, dict[str, list]] = {}
-    for p in sd.points:
+    for p, _, _ in sd.state_points():
         net = getattr(p, "net", None)
         if net is None or "largest_rigid_fraction" not in net.data:
             continue
@@ -559,7 +589,7 @@ def write_points_csv(sd: SweepData, path: str | Path) -> Path:
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    rows = sorted(zip(sd.points, sd.rows, sd.averages), key=lambda t: (t[0].phi, t[0].rate))
+    rows = sd.state_points()  # one row per state point, seeds pooled: the numbers the figures draw
     with path.open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(CSV_COLUMNS)

@@ -346,7 +346,8 @@ def _core_stress(sd, which: str, title: str, what: str):
         if which == "max_chi":
             r3 = cp["first_3core"][phi]
             extra = "\nmax χ_σ; first 3-core " + (f"at γ̇ = {r3:g}" if math.isfinite(r3) else "at no rate")
-        ax.set_title(f"φ = {phi:g}, γ̇ = {p.rate:g}: time series{extra}")
+        one = f" (the first of {cs['runs']} runs)" if cs["runs"] > 1 else ""
+        ax.set_title(f"φ = {phi:g}, γ̇ = {p.rate:g}: time series{one}{extra}")
         ax = axes[i, 1]
         e = cs["edges"]
         c = np.sqrt(e[1:] * e[:-1])

@@ -8,7 +8,7 @@ network analysis is computed from the frames on the spot.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +18,7 @@ from ..analysis.frames import Frames
 from ..analysis.measures import analyze
 from ..analysis.results import NetworkResult
 from ..analysis.run import DISCARD_STRAIN, averaging_start, block_sem
+from ..errors import ConfigError
 from ..io.hdf5 import open_run
 
 XZ = 2  # LF_DEM stress order xx, xy, xz, yz, yy, zz
@@ -38,14 +39,53 @@ class PointData:
     discard: float
     complete: bool  # closed cleanly and analysed
     target: float = math.nan
+    #: the runs (seeds) a state point pooled by :func:`pool_runs` joins; () for one run
+    runs: tuple["PointData", ...] = ()
+    _rsel: np.ndarray | None = field(default=None, repr=False)
+    _fsel: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def rsel(self) -> np.ndarray:
-        return self.strain >= self.discard - 1e-12
+        """Rheology samples inside the averaging window (each pooled run's own window)."""
+        return self._rsel if self._rsel is not None else self.strain >= self.discard - 1e-12
 
     @property
     def fsel(self) -> np.ndarray:
-        return self.net.strain >= self.discard - 1e-12
+        """Frames inside the averaging window (each pooled run's own window)."""
+        return self._fsel if self._fsel is not None else self.net.strain >= self.discard - 1e-12
+
+    @property
+    def members(self) -> tuple["PointData", ...]:
+        """The single runs behind this point: its pooled runs, or itself."""
+        return self.runs or (self,)
+
+
+def pool_runs(runs: list[PointData]) -> PointData:
+    """One state point (φ, γ̇, N) from several runs of it, e.g. packing seeds (docs/analysis.md,
+    "Averaging"): their samples and frames joined, each run cut by its own averaging window, so
+    every average, distribution and bootstrap over the pooled point weights each frame equally
+    (for runs of equal length: the mean over seeds). Series not computed for every run are left
+    out. Things that need one run's file or its strain axis use :attr:`PointData.members`."""
+    if not runs:
+        raise ConfigError("pool_runs: no run to pool")
+    if len(runs) == 1:
+        return runs[0]
+    p0 = runs[0]
+    state = (round(p0.phi, 6), round(p0.rate, 9), p0.N)
+    other = [p.path for p in runs if (round(p.phi, 6), round(p.rate, 9), p.N) != state]
+    if other:
+        raise ConfigError(f"pool_runs: {other[0]} is another state point than {p0.path} "
+                          f"(φ = {p0.phi:g}, γ̇ = {p0.rate:g}, N = {p0.N})")
+    common = set.intersection(*(set(p.net.data) for p in runs))
+    net = NetworkResult.concatenate([NetworkResult(p.net.N, p.net.volume,
+                                                   {k: v for k, v in p.net.data.items() if k in common},
+                                                   p.net.meta) for p in runs])
+    cat = np.concatenate
+    return PointData(path=p0.path, phi=p0.phi, rate=p0.rate, N=p0.N, strain=cat([p.strain for p in runs]),
+                     stress=cat([p.stress for p in runs]), viscosity=cat([p.viscosity for p in runs]), net=net,
+                     discard=min(p.discard for p in runs), complete=all(p.complete for p in runs),
+                     target=min(p.target for p in runs), runs=tuple(runs),
+                     _rsel=cat([p.rsel for p in runs]), _fsel=cat([p.fsel for p in runs]))
 
 
 def load_point(h5: str | Path, discard: float = DISCARD_STRAIN, backend: str = "numba") -> PointData:

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from ..errors import ConfigError, run_subcommand
 
@@ -24,7 +25,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--only", nargs="*", help="figure names or prefixes (e.g. fig02 fig16)")
     p.add_argument("--csv", help="also write the per-point averages to this CSV file")
     p.add_argument("--min-frames", type=int, default=20, help="points with fewer frames after the transient are left out")
-    p.add_argument("--part", help="only the points of this labelled part of the sweep ([[sweep.part]])")
+    p.add_argument("--part", help="only the points of this labelled part of the sweep ([[sweep.part]]); "
+                                  "without it a sweep of several parts draws each into OUT/LABEL/")
     return p
 
 
@@ -51,14 +53,41 @@ def _main(args) -> int:
     if args.from_csv:
         if args.csv or args.discard_strain is not None or args.part:
             raise ConfigError("--csv, --discard-strain and --part need the sweep folder; a points CSV is already averaged")
-        sd = load_points_csv(args.from_csv)
+        jobs = [(load_points_csv(args.from_csv), Path(args.out), args.csv)]
     else:
-        sd = load_sweep_dir(args.sweep_dir, discard=args.discard_strain, min_frames=args.min_frames, part=args.part)
-    print(f"{sd.name}: {len(sd.points)} points with data ({sd.n_done} of {sd.n_planned} finished)"
-          + (f" - {sd.note()}" if sd.partial else ""))
-    if args.csv:
-        print(f"per-point averages: {write_points_csv(sd, args.csv)}")
-    done = make_figures(sd, args.out, formats=fmts, only=args.only, dpi=args.dpi)
-    for name, res in done.items():
-        print(f"  {name}: " + (", ".join(str(f) for f in res) if isinstance(res, list) else res))
+        parts = [args.part] if args.part else sweep_parts(args.sweep_dir)
+        if len(parts) > 1:  # parts are different scenes (stiffness, bound, ...): never one curve
+            print(f"{args.sweep_dir}: {len(parts)} parts ({', '.join(parts)}): the figures of each in "
+                  f"{Path(args.out) / '<part>'} (--part LABEL for one)")
+        jobs = []
+        for part in parts:
+            try:
+                sd = load_sweep_dir(args.sweep_dir, discard=args.discard_strain, min_frames=args.min_frames,
+                                    part=part or None)
+            except ConfigError as exc:
+                if len(parts) == 1:
+                    raise
+                print(f"{part}: skipped: {exc}")
+                continue
+            out = Path(args.out) / part if len(parts) > 1 else Path(args.out)
+            csv = (Path(args.csv).with_name(f"{Path(args.csv).stem}_{part}{Path(args.csv).suffix}")
+                   if args.csv and len(parts) > 1 else args.csv)
+            jobs.append((sd, out, csv))
+    for sd, out, csv in jobs:
+        print(f"{sd.name}: {len(sd.points)} points with data ({sd.n_done} of {sd.n_planned} finished)"
+              + (f" - {sd.note()}" if sd.partial else ""))
+        if csv:
+            print(f"per-point averages: {write_points_csv(sd, csv)}")
+        done = make_figures(sd, out, formats=fmts, only=args.only, dpi=args.dpi)
+        for name, res in done.items():
+            print(f"  {name}: " + (", ".join(str(f) for f in res) if isinstance(res, list) else res))
+    if not jobs:
+        raise ConfigError(f"{args.sweep_dir}: no part has data yet")
     return 0
+
+
+def sweep_parts(sweep_dir) -> list[str]:
+    """The part labels of a sweep folder's index, sorted (``[""]`` for a sweep without parts)."""
+    from ..sweep.driver import read_index
+
+    return sorted({r.get("label", "") for r in read_index(Path(sweep_dir))["points"]}) or [""]

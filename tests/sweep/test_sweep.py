@@ -253,6 +253,32 @@ def test_figures_are_written(sweep, sd, tmp_path):
         assert [f.suffix for f in files] == [".png", ".pdf"] and all(f.stat().st_size > 1000 for f in files)
 
 
+def test_figures_of_a_sweep_of_parts_are_drawn_per_part(sweep, tmp_path, capsys):
+    """Parts are different scenes (the pilot's stiffnesses at one φ): one curve through them made
+    χ_σ fail with "shear rates must be distinct". Without --part each part is drawn into OUT/LABEL/,
+    its own two rates on one curve; --part draws one; a part without data is named, not fatal."""
+    import shutil
+
+    from shearnet.cli import main
+
+    src = tmp_path / "parts"
+    shutil.copytree(sweep["out"], src)
+    idx = json.loads((src / "index.json").read_text())
+    for r in idx["points"]:  # φ = 0.55's two rates in part "soft", the rest (failed, invalid) in "none"
+        r["label"] = "soft" if r["status"] == "done" else "none"
+    (src / "index.json").write_text(json.dumps(idx))
+    assert main(["figures", str(src), "--out", str(tmp_path / "f"), "--only", "fig16", "--formats", "png",
+                 "--dpi", "30", "--min-frames", "2", "--csv", str(tmp_path / "p.csv")]) == 0
+    text = capsys.readouterr().out
+    assert "2 parts (none, soft)" in text and "none: skipped:" in text and "no point has data yet" in text
+    assert (tmp_path / "f" / "soft" / "fig16_f3_chi.png").stat().st_size > 1000
+    with (tmp_path / "p_soft.csv").open() as fh:
+        assert sorted(float(r["rate"]) for r in csv.DictReader(fh)) == [0.05, 0.2]
+    assert main(["figures", str(src), "--out", str(tmp_path / "g"), "--only", "fig16", "--formats", "png",
+                 "--dpi", "30", "--min-frames", "2", "--part", "soft"]) == 0
+    assert (tmp_path / "g" / "fig16_f3_chi.png").exists() and not (tmp_path / "g" / "soft").exists()
+
+
 def test_figure_data_equal_the_averages(sweep, sd):
     from shearnet.plots import data as D
 

@@ -236,10 +236,12 @@ def _describe(pt, rec: dict[str, Any]) -> str:
 def run_sweep(spec: SweepSpec, out: str | Path, *, scheduler: str | None = None, workers: int | None = None,
               processes: bool = True, progress: bool = True, client=None,
               on_result: Callable[[dict], None] | None = None, poll: float = 2.0,
-              done: str | Path | None = None, reanalyse: bool = False) -> dict[str, Any]:
+              done: str | Path | None = None, reanalyse: bool = False,
+              start_until: float | None = None) -> dict[str, Any]:
     """Run every point of ``spec`` that is not finished (in ``out``, or committed in ``done``,
     default ``spec.done``: see :func:`plan`; with ``reanalyse`` only the finished ones are
-    analysed again, nothing is simulated); return a summary (and write the index)."""
+    analysed again, nothing is simulated; past ``start_until``, epoch seconds, no point starts:
+    the rest stay pending for the next session); return a summary (and write the index)."""
     done = sweep_done(spec, done)
     out = Path(out).resolve()
     (out / "points").mkdir(parents=True, exist_ok=True)
@@ -270,7 +272,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, scheduler: str | None = None,
                      + (f" ({escape(note)})" if note else ""))
             todo.append((pt, action, strain))
     summary = {"out": str(out), "points": len(spec.points), "skipped": rep.done, "done": 0, "failed": rep.failed,
-               "interrupted": 0}
+               "interrupted": 0, "deferred": 0}
     if not todo:
         rep.stop()
         rep.line("nothing to run")
@@ -306,7 +308,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, scheduler: str | None = None,
             p = paths(out, pt.id)
             task = {"id": pt.id, "config": pt.config, "strain": pt.strain, "discard_strain": spec.discard_strain,
                     "paths": {k: str(v) for k, v in p.items()}, "params": pt.params, "analysis": pt.analysis,
-                    "reanalyse": reanalyse and action == "analyse"}
+                    "reanalyse": reanalyse and action == "analyse", "start_until": start_until}
             fut = client.submit(execute_point, task, key=f"shearnet-point-{spec.name}-{pt.id}-{time.time_ns()}",
                                 pure=False, priority=len(todo) - i)
             futures[fut] = pt
@@ -321,6 +323,10 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, scheduler: str | None = None,
             index.update(pt.id, rec)
             index.write()
             st = rec.get("status")
+            if rec.get("deferred"):
+                summary["deferred"] += 1
+                rep.line(f"[dim]later[/]   {_head(pt)}: {escape(rec.get('error', ''))}")
+                continue
             if st == "done":
                 rep.done += 1
                 summary["done"] += 1
@@ -344,5 +350,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, scheduler: str | None = None,
                 if cluster is not None:
                     cluster.close()
     rep.line(f"sweep {spec.name}: {summary['done']} finished, {summary['skipped']} skipped, "
-             f"{summary['failed']} failed, {summary['interrupted']} interrupted; index {out / 'index.csv'}")
+             f"{summary['failed']} failed, {summary['interrupted']} interrupted"
+             + (f", {summary['deferred']} left for later (--start-until)" if summary["deferred"] else "")
+             + f"; index {out / 'index.csv'}")
     return summary

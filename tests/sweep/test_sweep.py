@@ -693,3 +693,39 @@ def test_log_names_the_part_of_each_point():
     assert _describe(stiff, {"status": "failed", "error": "x"}).endswith("stiff phi=0.5 rate=0.1 seed=1: x")
     plain = expand({"sweep": {"phi": [0.5], "rate": [0.1], "N": 20, "strain": 0.1}}).points[0]
     assert _head(plain) == "phi=0.5 rate=0.1 seed=1"
+
+
+def test_start_until_leaves_the_rest_for_the_next_session(tmp_path, client):
+    """A session of fixed length: past --start-until no point starts (a point that cannot finish
+    before the machine goes is lost work); those points stay pending with the reason, nothing is
+    written for them, and the next run starts them as new."""
+    import time as _time
+
+    f = write_sweep(tmp_path, [0.55], [0.05, 0.2])
+    spec = load_sweep(f)
+    out = tmp_path / "out"
+    summ = run_sweep(spec, out, client=client, progress=False, poll=0.2, start_until=_time.time() - 1)
+    assert summ["deferred"] == 2 and summ["done"] == 0 and summ["failed"] == 0
+    rows = rows_by_id(out)
+    assert {r["status"] for r in rows.values()} == {"pending"}
+    assert all(r["error"].startswith("not started: past --start-until ") for r in rows.values())
+    assert not list((out / "points").glob("*.h5")) and not list((out / "points").glob("*.task.json"))
+    from shearnet.sweep.driver import Index, plan
+
+    assert [a for _, a, _, _ in plan(spec, out, Index(out, spec), None, False)] == ["new", "new"]
+
+
+def test_start_until_times():
+    from datetime import datetime
+
+    from shearnet.errors import ConfigError
+    from shearnet.sweep.cli import parse_when
+
+    now = datetime(2026, 12, 22, 13, 0).timestamp()
+    assert parse_when("+90m", now) == now + 5400 and parse_when("+1h30m", now) == now + 5400
+    assert parse_when("+2h", now) == now + 7200
+    assert parse_when("14:30", now) == datetime(2026, 12, 22, 14, 30).timestamp()
+    assert parse_when("9:05", now) == datetime(2026, 12, 23, 9, 5).timestamp()  # the next 9:05: tomorrow
+    for bad in ("14h", "+", "25:00", "soon", "+1d"):
+        with pytest.raises(ConfigError, match="give HH:MM"):
+            parse_when(bad, now)

@@ -41,6 +41,8 @@ Variants of a scene (a calibration, say) are *parts*: labelled sub-grids with th
 
 A part's points carry its label (ids ``kn2e5_phi0.5600_rate0.018_s1``). With ``order =
 "spread"`` the parts are interleaved by bisection rank, so a partial sweep covers every part.
+A part's ``stage`` (integer, default 0) orders parts: every point of stage 0 comes before those
+of stage 1 (e.g. the extra seeds of a study after its main grid), interleaved within a stage.
 """
 from __future__ import annotations
 
@@ -59,7 +61,7 @@ from ..units import UNIT_SUFFIXES, parse_quantity
 SWEEP_KEYS = {"name", "base", "phi", "rate", "seed", "strain", "N", "model", "discard_strain", "out", "done", "order",
               "part"}
 #: keys a part may set (the rest belong to the whole sweep)
-PART_KEYS = {"label", "phi", "rate", "seed", "strain", "N", "model", "config"}
+PART_KEYS = {"label", "phi", "rate", "seed", "strain", "N", "model", "config", "stage"}
 
 
 @dataclass
@@ -164,11 +166,11 @@ def expand(raw: dict[str, Any], base_dir: str | Path = ".", source: str = "sweep
         raise ConfigError(f"{source}: [sweep] order must be 'grid' or 'spread', got {order!r}")
     parts = sw.get("part")
     if parts is None:
-        groups = [_part_points(sw, base, "", source, order)]
+        groups, stages = [_part_points(sw, base, "", source, order)], [0]
     else:
         if not isinstance(parts, list) or not parts or not all(isinstance(t, dict) for t in parts):
             raise ConfigError(f"{source}: [[sweep.part]] must be a list of tables")
-        groups, labels = [], {}
+        groups, labels, stages = [], {}, []
         for k, part in enumerate(parts):
             where = f"{source} [[sweep.part]] #{k + 1}"
             unknown = set(part) - PART_KEYS
@@ -184,12 +186,21 @@ def expand(raw: dict[str, Any], base_dir: str | Path = ".", source: str = "sweep
             # a label names one scene: parts may share it (other φ or rates), not with other overrides
             if labels.setdefault(label, over) != over:
                 raise ConfigError(f"{where}: label {label!r} is used by another part with other config overrides")
-            merged = {**{k: v for k, v in sw.items() if k != "part"}, **{k: v for k, v in part.items() if k != "config"}}
+            stage = part.get("stage", 0)
+            if not isinstance(stage, int) or isinstance(stage, bool) or stage < 0:
+                raise ConfigError(f"{where}: stage must be an integer >= 0 (parts of stage 1 run after those "
+                                  f"of stage 0), got {stage!r}")
+            stages.append(stage)
+            merged = {**{k: v for k, v in sw.items() if k not in ("part", "stage")},
+                      **{k: v for k, v in part.items() if k not in ("config", "stage")}}
             groups.append(_part_points(merged, merge(base, over, source=f"{where} config"), label, where, order))
-    if order == "spread":  # parts interleaved by bisection rank: a partial sweep covers them all
-        points = [pt for rank in itertools.zip_longest(*groups) for pt in rank if pt is not None]
-    else:
-        points = list(itertools.chain(*groups))
+    points = []
+    for st in sorted(set(stages)):  # stage by stage (e.g. extra seeds after the main grid)
+        grp = [g for g, s_ in zip(groups, stages) if s_ == st]
+        if order == "spread":  # parts interleaved by bisection rank: a partial sweep covers them all
+            points += [pt for rank in itertools.zip_longest(*grp) for pt in rank if pt is not None]
+        else:
+            points += list(itertools.chain(*grp))
     seen = set()
     for pt in points:
         if pt.id in seen:

@@ -729,3 +729,25 @@ def test_start_until_times():
     for bad in ("14h", "+", "25:00", "soon", "+1d"):
         with pytest.raises(ConfigError, match="give HH:MM"):
             parse_when(bad, now)
+
+
+def test_part_stages_run_the_main_grid_before_the_extra_seeds():
+    """The production study's extra seeds (2 rates × 2 seeds per φ) were interleaved by bisection
+    rank with the 11-rate main grid (the second point run was an extra seed); with
+    ``stage = 1`` they come after every stage-0 point, interleaved among themselves."""
+    from shearnet.errors import ConfigError
+
+    main = {"label": "p", "phi": [0.55, 0.56], "rate": [0.01, 0.02, 0.03, 0.04, 0.05]}
+    seeds = {"label": "p", "phi": [0.55], "rate": [0.02, 0.04], "seed": [2, 3], "stage": 1}
+    spec = expand({"sweep": {"N": 20, "strain": 0.1, "order": "spread", "part": [main, seeds]}})
+    ids = [p.id for p in spec.points]
+    assert len(ids) == 14 and all(i.endswith("_s1") for i in ids[:10]) and not any(i.endswith("_s1") for i in ids[10:])
+    # stage 0 alone is the bisection order of the main grid: the middle rate first, both φ
+    assert ids[:2] == ["p_phi0.5500_rate0.03_s1", "p_phi0.5600_rate0.03_s1"]
+    # without stages the first extra seed came second
+    flat = expand({"sweep": {"N": 20, "strain": 0.1, "order": "spread",
+                             "part": [main, {k: v for k, v in seeds.items() if k != "stage"}]}})
+    assert flat.points[1].id == "p_phi0.5500_rate0.02_s2"
+    for bad in (-1, 1.5, True, "1"):
+        with pytest.raises(ConfigError, match="stage must be an integer >= 0"):
+            expand({"sweep": {"N": 20, "strain": 0.1, "part": [{**seeds, "stage": bad}]}})

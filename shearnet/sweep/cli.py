@@ -33,10 +33,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--reanalyse", action="store_true",
                    help="only analyse the finished points again, with this version's analysis (simulations kept, "
                         "unfinished points left): after an analysis change, before compacting")
-    p.add_argument("--start-until", metavar="WHEN",
-                   help="start no point after WHEN (HH:MM, the next such time of day, or +DURATION from now: "
-                        "+90m, +2h, +1h30m); running points finish, the rest stay for the next session. For a "
-                        "session of fixed length: its end minus the longest point")
+    p.add_argument("--end-by", metavar="WHEN",
+                   help="start a point only if it is expected to finish by WHEN (HH:MM, the next such time of day, "
+                        "or +DURATION from now: +90m, +2h, +1h30m; expected: its strain x the wall time per unit "
+                        "strain of the nearest finished points x 1.25); the rest stay for the next session")
     p.add_argument("--dry-run", action="store_true", help="print the plan (skip / resume / run) and exit")
     p.add_argument("--quiet", action="store_true", help="no progress output")
     return p
@@ -60,28 +60,6 @@ def first(points: list, globs: list[str]) -> list:
         ids = {p.id for p in hit}
         rest = [p for p in rest if p.id not in ids]
     return head + rest
-
-
-def parse_when(text: str, now: float | None = None) -> float:
-    """``--start-until``: "HH:MM" (local time; the next such moment) or "+DURATION" ("+90m",
-    "+2h", "+1h30m") → epoch seconds."""
-    import re
-    import time
-    from datetime import datetime, timedelta
-
-    now = time.time() if now is None else now
-    t = text.strip()
-    m = re.fullmatch(r"\+(?:(\d+(?:\.\d+)?)h)?(?:(\d+(?:\.\d+)?)m)?", t)
-    if m and any(m.groups()):
-        return now + 3600 * float(m.group(1) or 0) + 60 * float(m.group(2) or 0)
-    m = re.fullmatch(r"(\d{1,2}):(\d{2})", t)
-    if m and int(m.group(1)) < 24 and int(m.group(2)) < 60:
-        base = datetime.fromtimestamp(now)
-        at = base.replace(hour=int(m.group(1)), minute=int(m.group(2)), second=0, microsecond=0)
-        if at.timestamp() <= now:
-            at += timedelta(days=1)
-        return at.timestamp()
-    raise ConfigError(f"--start-until {text!r}: give HH:MM (e.g. 14:30) or +DURATION (e.g. +90m, +2h, +1h30m)")
 
 
 def _main(args) -> int:
@@ -109,7 +87,9 @@ def _main(args) -> int:
         raise KeyboardInterrupt
 
     signal.signal(signal.SIGTERM, _term)
-    until = parse_when(args.start_until) if args.start_until else None
+    from .budget import parse_when
+
+    end_by = parse_when(args.end_by) if args.end_by else None
     summ = run_sweep(spec, out, scheduler=args.scheduler, workers=args.workers, processes=not args.threads,
-                     progress=not args.quiet, done=args.done, reanalyse=args.reanalyse, start_until=until)
+                     progress=not args.quiet, done=args.done, reanalyse=args.reanalyse, end_by=end_by)
     return 0 if summ["failed"] == 0 and summ["interrupted"] == 0 else 1

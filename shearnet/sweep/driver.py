@@ -237,11 +237,12 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, scheduler: str | None = None,
               processes: bool = True, progress: bool = True, client=None,
               on_result: Callable[[dict], None] | None = None, poll: float = 2.0,
               done: str | Path | None = None, reanalyse: bool = False,
-              start_until: float | None = None) -> dict[str, Any]:
+              end_by: float | None = None) -> dict[str, Any]:
     """Run every point of ``spec`` that is not finished (in ``out``, or committed in ``done``,
     default ``spec.done``: see :func:`plan`; with ``reanalyse`` only the finished ones are
-    analysed again, nothing is simulated; past ``start_until``, epoch seconds, no point starts:
-    the rest stay pending for the next session); return a summary (and write the index)."""
+    analysed again, nothing is simulated; with ``end_by``, epoch seconds, a point starts only if
+    expected to finish by then, :mod:`shearnet.sweep.budget`: the rest stay pending for the next
+    session); return a summary (and write the index)."""
     done = sweep_done(spec, done)
     out = Path(out).resolve()
     (out / "points").mkdir(parents=True, exist_ok=True)
@@ -308,7 +309,8 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, scheduler: str | None = None,
             p = paths(out, pt.id)
             task = {"id": pt.id, "config": pt.config, "strain": pt.strain, "discard_strain": spec.discard_strain,
                     "paths": {k: str(v) for k, v in p.items()}, "params": pt.params, "analysis": pt.analysis,
-                    "reanalyse": reanalyse and action == "analyse", "start_until": start_until}
+                    "reanalyse": reanalyse and action == "analyse", "end_by": end_by,
+                    "done": str(done) if done else None}
             fut = client.submit(execute_point, task, key=f"shearnet-point-{spec.name}-{pt.id}-{time.time_ns()}",
                                 pure=False, priority=len(todo) - i)
             futures[fut] = pt
@@ -351,6 +353,6 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, scheduler: str | None = None,
                     cluster.close()
     rep.line(f"sweep {spec.name}: {summary['done']} finished, {summary['skipped']} skipped, "
              f"{summary['failed']} failed, {summary['interrupted']} interrupted"
-             + (f", {summary['deferred']} left for later (--start-until)" if summary["deferred"] else "")
+             + (f", {summary['deferred']} left for later (--end-by)" if summary["deferred"] else "")
              + f"; index {out / 'index.csv'}")
     return summary

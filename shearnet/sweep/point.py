@@ -253,13 +253,13 @@ def _pdeathsig() -> None:  # pragma: no cover - runs in the child between fork a
 
 def execute_point(task: dict[str, Any]) -> dict[str, Any]:
     """The Dask task: write ``TASK.json``, run the point in a child process, return its result.
-    Past the task's ``start_until`` (epoch s) nothing is started: the point stays pending."""
+    A point not expected to finish by the task's ``end_by`` is not started: it stays pending."""
     p = {k: Path(v) for k, v in task["paths"].items()}
-    until = task.get("start_until")
-    if until is not None and time.time() > float(until):  # the sweep's --start-until: leave it for later
-        when = time.strftime("%H:%M", time.localtime(float(until)))
-        return {"id": task["id"], "status": "pending", "deferred": True, "file": p["h5"].name,
-                "error": f"not started: past --start-until {when}"}
+    from .budget import may_start  # (it reads this module's JSON helpers)
+
+    ok, why = may_start(task)  # the sweep's --end-by: a point that cannot finish in time waits
+    if not ok:
+        return {"id": task["id"], "status": "pending", "deferred": True, "file": p["h5"].name, "error": why}
     p["task"].parent.mkdir(parents=True, exist_ok=True)
     write_json(p["task"], task)
     t0 = time.time()

@@ -695,31 +695,86 @@ def test_log_names_the_part_of_each_point():
     assert _head(plain) == "phi=0.5 rate=0.1 seed=1"
 
 
-def test_start_until_leaves_the_rest_for_the_next_session(tmp_path, client):
-    """A session of fixed length: past --start-until no point starts (a point that cannot finish
-    before the machine goes is lost work); those points stay pending with the reason, nothing is
-    written for them, and the next run starts them as new."""
+def test_end_by_leaves_the_rest_for_the_next_session(tmp_path, client):
+    """A session of fixed length: past --end-by no point starts (a point that cannot finish before
+    the machine goes is lost work); those points stay pending with the reason, nothing is written
+    for them, and the next run starts them as new."""
     import time as _time
 
     f = write_sweep(tmp_path, [0.55], [0.05, 0.2])
     spec = load_sweep(f)
     out = tmp_path / "out"
-    summ = run_sweep(spec, out, client=client, progress=False, poll=0.2, start_until=_time.time() - 1)
+    summ = run_sweep(spec, out, client=client, progress=False, poll=0.2, end_by=_time.time() - 1)
     assert summ["deferred"] == 2 and summ["done"] == 0 and summ["failed"] == 0
     rows = rows_by_id(out)
     assert {r["status"] for r in rows.values()} == {"pending"}
-    assert all(r["error"].startswith("not started: past --start-until ") for r in rows.values())
+    assert all(r["error"].startswith("not started: past --end-by ") for r in rows.values())
     assert not list((out / "points").glob("*.h5")) and not list((out / "points").glob("*.task.json"))
     from shearnet.sweep.driver import Index, plan
 
     assert [a for _, a, _, _ in plan(spec, out, Index(out, spec), None, False)] == ["new", "new"]
 
 
-def test_start_until_times():
+def _row(label, phi, rate, wps, status="done"):
+    return {"label": label, "phi": phi, "rate": rate, "wall_per_strain": wps, "status": status}
+
+
+def test_end_by_cost_comes_from_the_nearest_finished_points():
+    """The cost per unit strain at (part, φ, γ̇): the finished neighbours in rate at the same part and
+    φ, the slower of the two (across a DST jump the cost rises 5×: 0.03 between 200 s at 0.02 and
+    1000 s at 0.04 is expected at 1000); another part at that φ when the part has none; the largest
+    known at a φ never run; unfinished rows and rows without a cost do not count."""
+    from shearnet.sweep.budget import cost_per_strain
+
+    rows = [_row("a", 0.56, 0.02, 200.0), _row("a", 0.56, 0.04, 1000.0), _row("a", 0.56, 0.05, 5000.0, "failed"),
+            _row("b", 0.56, 0.01, 150.0), _row("a", 0.54, 0.03, 300.0), _row("a", 0.56, 0.06, "")]
+    assert cost_per_strain(rows, "a", 0.56, 0.03) == 1000.0
+    assert cost_per_strain(rows, "a", 0.56, 0.02) == 200.0  # the point itself (finished elsewhere)
+    assert cost_per_strain(rows, "a", 0.56, 0.015) == 200.0 and cost_per_strain(rows, "a", 0.56, 0.08) == 1000.0
+    assert cost_per_strain(rows, "c", 0.56, 0.005) == 150.0  # part c unknown: part b's 0.01 at φ 0.56
+    assert cost_per_strain(rows, "a", 0.58, 0.03) == 1000.0  # φ 0.58 never run: the largest known
+    assert cost_per_strain([_row("a", 0.56, 0.02, 200.0, "pending")], "a", 0.56, 0.02) is None
+
+
+def test_end_by_defers_a_point_that_would_not_finish(tmp_path):
+    """execute_point under --end-by: with the sweep's index saying 0.05 costs 600 s per unit strain,
+    a point of strain 1 at 0.06 is expected to take 1.25 × 600 s = 12.5 min: deferred with 10 min
+    left, started with 20 min left; a resumed point counts only the strain still to run; past
+    --end-by execute_point returns the point pending without writing its task."""
+    import time as _time
+
+    from shearnet.sweep.budget import may_start
+    from shearnet.sweep.point import execute_point, paths, write_json
+
+    out = tmp_path / "out"
+    (out / "points").mkdir(parents=True)
+    write_json(out / "index.json", {"points": [_row("", 0.55, 0.05, 600.0)]})
+    p = paths(out, "phi0.5500_rate0.06_s1")
+    task = {"id": "phi0.5500_rate0.06_s1", "strain": 1.0, "paths": {k: str(v) for k, v in p.items()},
+            "params": {"label": "", "phi": 0.55, "rate": 0.06}, "done": None}
+    now = _time.time()
+    ok, why = may_start({**task, "end_by": now + 600}, now)
+    assert not ok and why.startswith("not started: expected ≈ 12 min (strain 1 × 600 s per unit strain") \
+        and "10 min left before --end-by" in why
+    assert may_start({**task, "end_by": now + 1200}, now) == (True, "")
+    assert may_start(task, now) == (True, "")  # no --end-by
+    write_json(p["progress"], {"strain": 0.5, "target": 1.0})  # an interrupted run at strain 0.5: 6.25 min
+    assert may_start({**task, "end_by": now + 600}, now) == (True, "")
+    rec = execute_point({**task, "end_by": now - 1})
+    assert rec["status"] == "pending" and rec["deferred"] and not p["task"].exists()
+    # a committed copy's index (--done) counts as well
+    write_json(out / "index.json", {"points": []})
+    done = tmp_path / "done"
+    done.mkdir()
+    write_json(done / "index.json", {"points": [_row("", 0.55, 0.07, 6000.0)]})
+    assert not may_start({**task, "end_by": now + 3600, "done": str(done)}, now)[0]
+
+
+def test_end_by_times():
     from datetime import datetime
 
     from shearnet.errors import ConfigError
-    from shearnet.sweep.cli import parse_when
+    from shearnet.sweep.budget import parse_when
 
     now = datetime(2026, 12, 22, 13, 0).timestamp()
     assert parse_when("+90m", now) == now + 5400 and parse_when("+1h30m", now) == now + 5400

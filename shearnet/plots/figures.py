@@ -537,8 +537,9 @@ def write_captions(sd, done: dict, out: Path) -> Path:
 def tidy_log_axes(fig) -> None:
     """Enough labelled ticks on every log axis: at 1, 2 and 5 × 10^n when it spans less
     than 2.5 decades (a 20–600 axis reads 20, 50, 100, 200, 500), at every 1…9 × 10^n when
-    even that gives fewer than three, every decade up to 6 decades, matplotlib's choice
-    beyond; minor ticks unlabelled."""
+    even that gives fewer than three, then at every 1, 1.5, …, 9.5 × 10^n (0.018–0.032 reads
+    0.02, 0.025, 0.03), every decade up to 6 decades, matplotlib's choice beyond; minor
+    ticks unlabelled."""
     for ax in fig.axes:
         for axis, scale, lim in ((ax.xaxis, ax.get_xscale(), ax.get_xlim()), (ax.yaxis, ax.get_yscale(), ax.get_ylim())):
             lo, hi = sorted(lim)
@@ -546,13 +547,18 @@ def tidy_log_axes(fig) -> None:
                 continue
             decades = math.log10(hi / lo)
             if decades < 2.5:
-                for subs in ((1.0, 2.0, 5.0), tuple(float(m) for m in range(1, 10))):
-                    loc = matplotlib.ticker.LogLocator(base=10, subs=subs)
-                    if sum(lo <= v <= hi for v in loc.tick_values(lo, hi)) >= 3:
+                # the pilot's 0.018–0.032 (a quarter decade) has only 0.02 and 0.03 at 1…9 × 10^n:
+                # matplotlib then labelled its own minor ticks, "0.02, 0.02, 0.03"; halves give 0.025
+                for subs in ((1.0, 2.0, 5.0), tuple(float(m) for m in range(1, 10)),
+                             tuple(m / 2 for m in range(2, 20))):
+                    ticks = [m * 10.0 ** e for e in range(math.floor(math.log10(lo)), math.ceil(math.log10(hi)) + 1)
+                             for m in subs if lo <= m * 10.0 ** e <= hi]
+                    if len(ticks) >= 3:
                         break
                 else:
                     continue  # a sliver of a decade: matplotlib labels it itself
-                axis.set_major_locator(loc)
+                # fixed ticks: LogLocator falls back to linear ones below a decade, whatever its subs
+                axis.set_major_locator(matplotlib.ticker.FixedLocator(ticks))
                 axis.set_major_formatter(matplotlib.ticker.FuncFormatter(_tick_label))
             elif decades <= 6:
                 axis.set_major_locator(matplotlib.ticker.LogLocator(base=10, subs=(1.0,), numticks=12))
@@ -565,8 +571,9 @@ def _tick_label(v: float, _pos=None) -> str:
     if v <= 0:
         return ""
     e = math.floor(math.log10(v) + 1e-9)
-    if -5 <= e <= 5:
-        return f"{v:.{max(0, -e)}f}" if e < 0 else f"{v:.0f}"
+    if -5 <= e <= 5:  # three significant digits, trailing zeros dropped (0.025, not 0.03)
+        t = f"{v:.{max(0, 2 - e)}f}"
+        return t.rstrip("0").rstrip(".") if "." in t else t
     m = v / 10 ** e
     return rf"${m:g}\times10^{{{e}}}$" if abs(m - 1) > 1e-9 else rf"$10^{{{e}}}$"
 

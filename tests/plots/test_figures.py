@@ -40,6 +40,8 @@ def visible_labels(ax, which="y"):
 @pytest.mark.parametrize("span, expected, count", [((20, 600), ["20", "50", "100", "200", "500"], 5),
                                                    ((0.005, 0.15), ["0.005", "0.01", "0.02", "0.05", "0.1"], 5),
                                                    ((1.1e4, 2.6e4), ["20000"], 3),  # 1..9 x 10^n on a sliver
+                                                   # the pilot's rates: a quarter decade, halves
+                                                   ((0.017, 0.033), ["0.02", "0.025", "0.03"], 3),
                                                    ((1, 1e5), [], 6)])  # every decade
 def test_log_axes_have_labelled_ticks(span, expected, count):
     fig, ax = plt.subplots()
@@ -52,8 +54,8 @@ def test_log_axes_have_labelled_ticks(span, expected, count):
 
 
 def test_tick_label():
-    assert [_tick_label(v) for v in (0.005, 0.02, 1, 20, 500, 1e6, 2e-7)] == \
-        ["0.005", "0.02", "1", "20", "500", r"$10^{6}$", r"$2\times10^{-7}$"]
+    assert [_tick_label(v) for v in (0.005, 0.02, 1, 20, 500, 1e6, 2e-7, 0.025, 1.5, 0.0175)] == \
+        ["0.005", "0.02", "1", "20", "500", r"$10^{6}$", r"$2\times10^{-7}$", "0.025", "1.5", "0.0175"]
 
 
 def _lab(c):

@@ -4,8 +4,9 @@ A session of fixed length on a machine that does not outlive it loses every poin
 running at its end (the checkpoint goes with the machine). With ``--end-by`` a point is started
 only if it is expected to finish in time, so the end of a session is filled with the cheap
 points instead. The expectation is measured, not modelled: the strain still to run times the
-wall time per unit strain of the finished points nearest to it — same part and φ, the rates just
-below and above, the slower of the two (the cost jumps by 5× across a DST transition) — from the
+wall time per unit strain of the finished points nearest to it — the rates just below and above,
+the slower of the two (the cost jumps by 5× across a DST transition), in its own part and in
+every part at that φ, the slower again — from the
 sweep's own index and its committed one (``--done``), times :data:`MARGIN`.
 """
 from __future__ import annotations
@@ -43,20 +44,28 @@ def parse_when(text: str, now: float | None = None) -> float:
 
 def cost_per_strain(rows: list[dict[str, Any]], label: str, phi: float, rate: float) -> float | None:
     """Wall seconds per unit strain expected at (``label``, φ, γ̇) from finished index rows: the
-    nearest finished rates below and above at the same part and φ (else any part at that φ), the
-    larger of the two; with no finished point at that φ the largest known; None if none is known."""
+    nearest finished rates below and above, the larger, among the part's points at that φ and
+    among every part's at that φ, the larger again; with no finished point at that φ the largest
+    known; None if none is known."""
     known = [r for r in rows if r.get("status") == "done" and _positive(r.get("wall_per_strain"))]
     if not known:
         return None
     same_phi = [r for r in known if math.isclose(float(r["phi"]), phi, abs_tol=1e-9)]
-    for group in ([r for r in same_phi if r.get("label", "") == label], same_phi):
-        if group:
-            below = [r for r in group if float(r["rate"]) <= rate * (1 + 1e-9)]
-            above = [r for r in group if float(r["rate"]) >= rate * (1 - 1e-9)]
-            near = ([max(below, key=lambda r: float(r["rate"]))] if below else []) + \
-                   ([min(above, key=lambda r: float(r["rate"]))] if above else [])
-            return max(float(r["wall_per_strain"]) for r in near)
-    return max(float(r["wall_per_strain"]) for r in known)
+    if not same_phi:
+        return max(float(r["wall_per_strain"]) for r in known)
+    # the part's own neighbours, and every part's at that φ: a part run only below a DST jump
+    # would otherwise predict its thickened rates at the unthickened cost
+    return max(_neighbours(group, rate) for group in ([r for r in same_phi if r.get("label", "") == label],
+                                                      same_phi) if group)
+
+
+def _neighbours(group: list[dict[str, Any]], rate: float) -> float:
+    """The larger cost of the nearest rates at or below and at or above ``rate``."""
+    below = [r for r in group if float(r["rate"]) <= rate * (1 + 1e-9)]
+    above = [r for r in group if float(r["rate"]) >= rate * (1 - 1e-9)]
+    near = ([max(below, key=lambda r: float(r["rate"]))] if below else []) + \
+           ([min(above, key=lambda r: float(r["rate"]))] if above else [])
+    return max(float(r["wall_per_strain"]) for r in near)
 
 
 def estimate_seconds(task: dict[str, Any]) -> tuple[float | None, str]:

@@ -720,10 +720,11 @@ def _row(label, phi, rate, wps, status="done"):
 
 
 def test_end_by_cost_comes_from_the_nearest_finished_points():
-    """The cost per unit strain at (part, φ, γ̇): the finished neighbours in rate at the same part and
-    φ, the slower of the two (across a DST jump the cost rises 5×: 0.03 between 200 s at 0.02 and
-    1000 s at 0.04 is expected at 1000); another part at that φ when the part has none; the largest
-    known at a φ never run; unfinished rows and rows without a cost do not count."""
+    """The cost per unit strain at (part, φ, γ̇): the finished neighbours in rate, the slower of the
+    two (across a DST jump the cost rises 5×: 0.03 between 200 s at 0.02 and 1000 s at 0.04 is
+    expected at 1000), in the part and in every part at that φ, the slower again (part b, run only
+    at 0.01, is expected at 0.03 as part a's neighbours say); the largest known at a φ never run;
+    unfinished rows and rows without a cost do not count."""
     from shearnet.sweep.budget import cost_per_strain
 
     rows = [_row("a", 0.56, 0.02, 200.0), _row("a", 0.56, 0.04, 1000.0), _row("a", 0.56, 0.05, 5000.0, "failed"),
@@ -731,7 +732,8 @@ def test_end_by_cost_comes_from_the_nearest_finished_points():
     assert cost_per_strain(rows, "a", 0.56, 0.03) == 1000.0
     assert cost_per_strain(rows, "a", 0.56, 0.02) == 200.0  # the point itself (finished elsewhere)
     assert cost_per_strain(rows, "a", 0.56, 0.015) == 200.0 and cost_per_strain(rows, "a", 0.56, 0.08) == 1000.0
-    assert cost_per_strain(rows, "c", 0.56, 0.005) == 150.0  # part c unknown: part b's 0.01 at φ 0.56
+    assert cost_per_strain(rows, "b", 0.56, 0.03) == 1000.0 and cost_per_strain(rows, "b", 0.56, 0.01) == 150.0
+    assert cost_per_strain(rows, "c", 0.56, 0.005) == 150.0  # part c unknown: the nearest at φ 0.56 (b's 0.01)
     assert cost_per_strain(rows, "a", 0.58, 0.03) == 1000.0  # φ 0.58 never run: the largest known
     assert cost_per_strain([_row("a", 0.56, 0.02, 200.0, "pending")], "a", 0.56, 0.02) is None
 

@@ -8,7 +8,9 @@ the transient (averaging rule of shearnet.analysis.run), with the largest overla
 and φ the paper's markers (docs/paper.md): the DST jump (the pair of neighbouring rates with the
 largest viscosity ratio), ⟨Z⟩ above it, ⟨n⟩ and ⟨Z_net⟩ at the paper's reference rates
 (interpolated linearly in the rate between the two measured rates that bracket it), the largest
-frictional degree, and σ̄³/σ̄² (paper Eq. 2) over the frames of the first point with a 3-core.
+frictional degree, and σ̄³/σ̄² (paper Eq. 2) over the frames of the first point with a 3-core;
+per (φ, γ̇) where a variant ran, every run beside the base part's seed-1 run with the distance
+in combined block errors (:func:`variants`).
 """
 from __future__ import annotations
 
@@ -113,7 +115,46 @@ def main() -> int:
               f"{ratio:.3g} ({r3:g}) |")
     print("| paper | | | " + " | ".join(PAPER[k] for k in ("DST window (0.56)", "Z after jump (0.56)", "n(0.54, 0.03)",
                                                         "Z_net = 1 at", "max_degree", "σ̄³/σ̄² (DST)")) + " |")
+    print()
+    variants(out)
     return 0
+
+
+#: the variants (plain bound, dashpot, seed 2) are compared with this part's seed-1 run
+BASE_PART = "kn2e5"
+
+
+def variants(out: Path) -> None:
+    """Every run at a (φ, γ̇) where the variants ran, beside the base part's seed-1 run there:
+    η_r and ⟨Z⟩ with block errors and their distance from the base in combined errors
+    (z = Δ / √(δ² + δ_base²); block errors of 10 blocks, correlations within a block ignored)."""
+    from shearnet.plots import data as D
+    from shearnet.sweep.averages import averages_of
+    from shearnet.sweep.driver import read_index
+
+    runs = []
+    for label in sorted({r.get("label", "") for r in read_index(out)["points"]}):
+        try:
+            sd = D.load_sweep_dir(out, min_frames=20, part=label)
+        except Exception:  # a part with no data yet
+            continue
+        runs += [(label, r.get("seed", 1), p, averages_of(p)) for p, r in zip(sd.points, sd.rows)]
+    states = sorted({(D.key(p.phi), p.rate) for lab, _, p, _ in runs if lab != BASE_PART})
+    print(f"| φ | γ̇ | run | η_r | z(η_r) vs {BASE_PART} seed 1 | ⟨Z⟩ | z(⟨Z⟩) | ⟨n⟩ | max Z_i | σ̄³/σ̄² | largest overlap |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for phi, rate in states:
+        here = [t for t in runs if D.key(t[2].phi) == phi and math.isclose(t[2].rate, rate)]
+        base = next((a for lab, seed, _, a in here if lab == BASE_PART and int(seed) == 1), None)
+        for lab, seed, p, a in sorted(here, key=lambda t: (t[0] != BASE_PART, t[0], int(t[1]))):
+            def z(k):
+                if base is None or (lab == BASE_PART and int(seed) == 1):
+                    return "—"
+                d = math.hypot(a[k + "_err"], base[k + "_err"])
+                return f"{(a[k] - base[k]) / d:+.1f}" if d > 0 else "—"
+            ratio = core_stress_ratio(p) if a["presence3"] > 0 else math.nan
+            print(f"| {phi:g} | {rate:g} | {lab} seed {seed} | {a['viscosity']:.3g} ± {a['viscosity_err']:.2g} | "
+                  f"{z('viscosity')} | {a['Z']:.3g} ± {a['Z_err']:.2g} | {z('Z')} | {a['n']:.3g} | {a['max_degree']} | "
+                  f"{ratio:.3g} | {max_overlap(p):.3f} |")
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """Compact copies of a sweep's finished points, small enough to commit (e.g. study/data/NAME/).
 
-    python -m shearnet.sweep.compact SWEEP_OUT study/data/NAME
+    python -m shearnet.sweep.compact SWEEP_OUT study/data/NAME [--commit] [--watch MINUTES]
 
 Each point keeps what the figures and intervals need — the run attributes and configuration,
 ``/rheology`` (every sample), ``/analysis`` (every per-frame network measure, per-particle
@@ -138,12 +138,63 @@ def compact_sweep(src: str | Path, dest: str | Path, log=print) -> list[dict]:
     return kept
 
 
+def commit_folder(dest: str | Path) -> list[str] | None:
+    """``git add`` and ``git commit`` the folder ``dest`` alone (other staged or changed files of
+    the repository are left as they are) when anything in it changed; returns the ids of the
+    points whose copies the commit holds ([] for the index alone), None when nothing changed."""
+    import subprocess
+
+    dest = Path(dest).resolve()
+
+    def git(*args: str) -> str:
+        return subprocess.run(["git", *args], cwd=dest, check=True, capture_output=True, text=True).stdout
+
+    git("add", "--", ".")
+    changed = [ln[3:] for ln in git("status", "--porcelain", "--", ".").splitlines()]
+    if not changed:
+        return None
+    ids = sorted({Path(f).name[:-3] for f in changed if f.endswith(".h5")})
+    what = f"{len(ids)} point{'s' if len(ids) != 1 else ''} ({', '.join(ids)})" if ids else "index"
+    git("commit", "-q", "-m", f"{dest.name}: {what}, compacted by shearnet.sweep.compact", "--", ".")
+    return ids
+
+
+def sweep_settled(src: str | Path) -> bool:
+    """No point of the sweep folder is still to run in this session: every row done or failed,
+    or left for later by ``--end-by``."""
+    rows = read_index(src)["points"]
+    return all(r.get("status") in ("done", "failed")
+               or (r.get("status") == "pending" and str(r.get("error", "")).startswith("not started"))
+               for r in rows)
+
+
 def main(argv: list[str]) -> int:
-    if len(argv) != 2:
-        print("usage: python -m shearnet.sweep.compact SWEEP_OUT DEST")
-        return 2
-    compact_sweep(argv[0], argv[1])
-    return 0
+    import argparse
+    import time
+
+    ap = argparse.ArgumentParser(prog="python -m shearnet.sweep.compact",
+                                 description="Compact the finished points of a sweep folder into DEST "
+                                             "(study/data/NAME), merging with what DEST holds.")
+    ap.add_argument("src", metavar="SWEEP_OUT")
+    ap.add_argument("dest", metavar="DEST")
+    ap.add_argument("--commit", action="store_true", help="git-commit DEST (DEST alone) when it changed")
+    ap.add_argument("--watch", type=float, metavar="MINUTES",
+                    help="repeat every MINUTES until no point is left to run in this session (a study "
+                         "beside a running sweep: each finished point is kept as soon as it is compacted)")
+    a = ap.parse_args(argv)
+    if a.watch is not None and not a.watch > 0:
+        ap.error(f"--watch must be > 0 minutes, got {a.watch}")
+    while True:
+        compact_sweep(a.src, a.dest)
+        if a.commit:
+            try:
+                ids = commit_folder(a.dest)
+                print("nothing new to commit" if ids is None else f"committed {', '.join(ids) or 'the index'}")
+            except Exception as exc:  # noqa: BLE001 - a busy index.lock, say: try again next round
+                print(f"commit failed ({exc}); the next round tries again")
+        if a.watch is None or sweep_settled(a.src):
+            return 0
+        time.sleep(60 * a.watch)
 
 
 if __name__ == "__main__":

@@ -808,3 +808,35 @@ def test_part_stages_run_the_main_grid_before_the_extra_seeds():
     for bad in (-1, 1.5, True, "1"):
         with pytest.raises(ConfigError, match="stage must be an integer >= 0"):
             expand({"sweep": {"N": 20, "strain": 0.1, "part": [{**seeds, "stage": bad}]}})
+
+
+def test_compact_commit_keeps_each_finished_point_in_git(sweep, tmp_path, capsys):
+    """``python -m shearnet.sweep.compact OUT DEST --commit``: DEST alone is committed when it changed
+    (another file staged in the repository stays out of the commit), nothing when it did not;
+    ``--watch`` returns once no point is left to run (this sweep: every row done or failed)."""
+    import subprocess
+
+    from shearnet.sweep.compact import main as compact_main, sweep_settled
+
+    repo = tmp_path / "repo"
+    dest = repo / "study" / "data" / "tiny"
+    dest.mkdir(parents=True)
+
+    def git(*a):
+        return subprocess.run(["git", *a], cwd=repo, check=True, capture_output=True, text=True).stdout
+
+    git("init", "-q")
+    git("config", "user.email", "t@example.org")
+    git("config", "user.name", "t")
+    (repo / "other.txt").write_text("staged, not part of the study\n")
+    git("add", "other.txt")
+    assert sweep_settled(sweep["out"])
+    assert compact_main([str(sweep["out"]), str(dest), "--commit", "--watch", "0.01"]) == 0
+    assert "committed phi0.5500_rate0.05_s3, phi0.5500_rate0.2_s3" in capsys.readouterr().out
+    log = git("log", "--format=%s", "--name-only")
+    assert log.startswith("tiny: 2 points (phi0.5500_rate0.05_s3, phi0.5500_rate0.2_s3), compacted by")
+    assert "other.txt" not in log and "study/data/tiny/points/phi0.5500_rate0.2_s3.h5" in log
+    assert git("diff", "--cached", "--name-only").strip() == "other.txt"
+    assert compact_main([str(sweep["out"]), str(dest), "--commit"]) == 0
+    assert "nothing new to commit" in capsys.readouterr().out
+    assert len(git("log", "--format=%h").split()) == 1

@@ -670,7 +670,8 @@ def table(sd: D.SweepData) -> list[Row]:
 
 def markdown(sd: D.SweepData, rows: list[Row]) -> str:
     cell = lambda s: s.replace("|", "\\|")
-    out = [f"Sweep {sd.name}: {len(sd.points)} points ({', '.join(label(p) for p in sd.points)})"
+    state = [p for p, _, _ in sd.state_points()]  # seeds of one (φ, γ̇) pooled
+    out = [f"Sweep {sd.name}: {len(sd.points)} runs, {len(state)} state points ({', '.join(label(p) for p in state)})"
            + (f"; {sd.note()}" if sd.note() else ""), "",
            "| # | finding (paper §/Fig.) | paper | ours [95 % interval] | verdict |", "|---|---|---|---|---|"]
     for i, r in enumerate(rows, 1):

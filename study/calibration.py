@@ -124,10 +124,11 @@ def main() -> int:
 BASE_PART = "kn2e5"
 
 
-def variants(out: Path) -> None:
+def variants(out: Path, min_frames: int = 20) -> None:
     """Every run at a (φ, γ̇) where the variants ran, beside the base part's seed-1 run there:
     η_r and ⟨Z⟩ with block errors and their distance from the base in combined errors
     (z = Δ / √(δ² + δ_base²); block errors of 10 blocks, correlations within a block ignored)."""
+    from shearnet.errors import ConfigError
     from shearnet.plots import data as D
     from shearnet.sweep.averages import averages_of
     from shearnet.sweep.driver import read_index
@@ -135,8 +136,8 @@ def variants(out: Path) -> None:
     runs = []
     for label in sorted({r.get("label", "") for r in read_index(out)["points"]}):
         try:
-            sd = D.load_sweep_dir(out, min_frames=20, part=label)
-        except Exception:  # a part with no data yet
+            sd = D.load_sweep_dir(out, min_frames=min_frames, part=label)
+        except ConfigError:  # a part with no data yet
             continue
         runs += [(label, r.get("seed", 1), p, averages_of(p)) for p, r in zip(sd.points, sd.rows)]
     states = sorted({(D.key(p.phi), p.rate) for lab, _, p, _ in runs if lab != BASE_PART})

@@ -6,6 +6,7 @@ in the packer (φ = 0.70 cannot be packed), two are invalid (γ̇ < 0).
 from __future__ import annotations
 
 import csv
+import math
 import json
 import textwrap
 from pathlib import Path
@@ -840,3 +841,44 @@ def test_compact_commit_keeps_each_finished_point_in_git(sweep, tmp_path, capsys
     assert compact_main([str(sweep["out"]), str(dest), "--commit"]) == 0
     assert "nothing new to commit" in capsys.readouterr().out
     assert len(git("log", "--format=%h").split()) == 1
+
+
+def test_calibration_variants_table(sweep, tmp_path, capsys):
+    """study/calibration.py's variants table: at a (φ, γ̇) where a variant ran, each run beside the
+    base part's seed-1 run, with z = Δ / √(δ² + δ_base²) from the runs' own averages. The variant
+    here is a copy of the base run with its viscosity series 10 % higher: z = 0.1 η / (δ √(1.1² + 1))."""
+    import importlib.util
+    import shutil
+    import sys as _sys
+
+    from shearnet.plots import data as D
+    from shearnet.sweep.averages import averages_of
+
+    root = Path(__file__).resolve().parents[2]
+    for name in ("findings16", "calibration"):
+        spec = importlib.util.spec_from_file_location(name, root / "study" / f"{name}.py")
+        mod = importlib.util.module_from_spec(spec)
+        _sys.modules[name] = mod
+        spec.loader.exec_module(mod)
+    cal = _sys.modules["calibration"]
+    src = tmp_path / "cal"
+    shutil.copytree(sweep["out"], src)
+    idx = json.loads((src / "index.json").read_text())
+    done = [r for r in idx["points"] if r["status"] == "done"]
+    base = next(r for r in done if r["rate"] == 0.05)
+    var_file = "points/plainbound_phi0.5500_rate0.05_s3.h5"
+    shutil.copyfile(src / base["file"], src / var_file)
+    with h5py.File(src / var_file, "a") as f:
+        f["rheology/viscosity"][...] = 1.1 * f["rheology/viscosity"][()]
+    idx["points"] = [{**base, "label": cal.BASE_PART, "seed": 1},  # the base is the seed-1 run
+                     {**base, "label": "plainbound", "id": "plainbound_phi0.5500_rate0.05_s3", "file": var_file}]
+    (src / "index.json").write_text(json.dumps(idx))
+    cal.variants(src, min_frames=2)
+    lines = [ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("| 0.55 |")]
+    assert len(lines) == 2 and f"| {cal.BASE_PART} seed 1 |" in lines[0] and "| plainbound seed 3 |" in lines[1]
+    a = averages_of(D.load_sweep_dir(src, min_frames=2, part="plainbound").points[0])
+    b = averages_of(D.load_sweep_dir(src, min_frames=2, part=cal.BASE_PART).points[0])
+    cells = [c.strip() for c in lines[1].split("|")]
+    want = 0.1 * b["viscosity"] / (b["viscosity_err"] * math.hypot(1.1, 1.0))
+    assert a["viscosity"] == pytest.approx(1.1 * b["viscosity"]) and float(cells[5]) == pytest.approx(want, abs=0.051)
+    assert cells[4].startswith(f"{a['viscosity']:.3g} ± ")

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ConfigError
+from ..io.hdf5.info import duration
 from .point import read_json
 
 MARGIN = 1.25  # the load of the machine changes between sessions
@@ -100,7 +101,7 @@ def may_start(task: dict[str, Any], now: float | None = None) -> tuple[bool, str
         return False, f"not started: past --end-by {when}"
     est, how = estimate_seconds(task)
     if est is not None and now + est > float(end_by):
-        return False, (f"not started: expected ≈ {est / 60:.0f} min ({how}), {(float(end_by) - now) / 60:.0f} min "
+        return False, (f"not started: expected ≈ {duration(est)} ({how}), {duration(float(end_by) - now)} "
                        f"left before --end-by {when}")
     return True, ""
 

@@ -73,11 +73,7 @@ def estimate_seconds(task: dict[str, Any]) -> tuple[float | None, str]:
     """(expected wall seconds, how it was estimated) of a sweep task's point, from the indexes
     of its sweep folder and of ``task["done"]`` as they are now (points finished earlier in this
     session count); the strain still to run starts at the point's last reported strain."""
-    h5 = Path(task["paths"]["h5"])
-    rows: list[dict[str, Any]] = []
-    for folder in (h5.parent.parent, task.get("done")):
-        if folder:
-            rows += _rows(Path(folder) / "index.json")
+    rows = known_costs(Path(task["paths"]["h5"]).parent.parent, task.get("done"))
     prm = task["params"]
     wps = cost_per_strain(rows, prm.get("label", ""), float(prm["phi"]), float(prm["rate"]))
     if wps is None:
@@ -113,5 +109,11 @@ def _positive(x) -> bool:
         return False
 
 
-def _rows(index: Path) -> list[dict[str, Any]]:
-    return list((read_json(index) or {}).get("points", []))
+def known_costs(out: str | Path, done: str | Path | None = None) -> list[dict[str, Any]]:
+    """The index rows of the sweep folder ``out`` and of the committed folder ``done`` (either may
+    not exist yet): what :func:`cost_per_strain` measures by."""
+    rows: list[dict[str, Any]] = []
+    for folder in (out, done):
+        if folder:
+            rows += list((read_json(Path(folder) / "index.json") or {}).get("points", []))
+    return rows

@@ -75,12 +75,29 @@ def _main(args) -> int:
         spec.points = first(spec.points, args.first)
     out = Path(args.out) if args.out else (spec.out or Path("runs") / spec.name)
     if args.dry_run:
+        from ..io.hdf5.info import duration
+        from .budget import cost_per_strain, known_costs
+
         done = sweep_done(spec, args.done)  # the flag wins over [sweep] done
         idx = Index(out.resolve(), spec)
+        costs = known_costs(out.resolve(), done)
+        total, unknown = 0.0, 0
         for pt, action, strain, note in plan(spec, out.resolve(), idx, done, args.reanalyse):
+            expect = ""
+            if action in ("new", "resume") and not pt.error:
+                wps = cost_per_strain(costs, pt.label, pt.phi, pt.rate)
+                if wps is None:
+                    unknown += 1
+                else:
+                    total += wps * (pt.strain - (strain if action == "resume" else 0.0))
+                    expect = f" (≈ {duration(wps * (pt.strain - (strain if action == 'resume' else 0.0)))})"
             print(f"{pt.id}: " + (f"done (committed in {done})" if action == "committed" else action)
-                  + (f" (strain {strain:.3g})" if action == "resume" else "")
+                  + (f" (strain {strain:.3g})" if action == "resume" else "") + expect
                   + (f" - {pt.error}" if pt.error else "") + (f" - {note}" if note else ""))
+        if total or unknown:
+            print(f"expected: ≈ {duration(total)} of one worker at the measured cost of the nearest finished "
+                  "points (shearnet.sweep.budget, without its margin)"
+                  + (f"; {unknown} point(s) without a measured cost yet" if unknown else ""))
         return 0
 
     def _term(signum, frame):

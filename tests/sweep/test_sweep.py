@@ -221,6 +221,13 @@ def test_cli_dry_run(sweep, capsys):
     text = capsys.readouterr().out
     assert "phi0.5500_rate0.05_s3: done" in text and "phi0.7000_rate0.05_s3: new" in text
     assert "rate must be > 0" in text
+    # the failed φ = 0.70 points are new again, expected at the largest measured cost (no φ = 0.70
+    # point ever finished): strain 0.03 × the slower finished point's wall per unit strain, each
+    from shearnet.io.hdf5.info import duration
+
+    wps = max(r["wall_per_strain"] for r in read_index(sweep["out"])["points"] if r["status"] == "done")
+    assert f"phi0.7000_rate0.05_s3: new (≈ {duration(0.03 * wps)})" in text
+    assert f"expected: ≈ {duration(2 * 0.03 * wps)} of one worker" in text
 
 
 # ----------------------------------------------------------------------------- figures

@@ -609,8 +609,11 @@ def test_a_compact_copy_below_the_target_strain_is_run_again(sessions, client, t
     compact_sweep(tmp_path / "out1", dest, log=lambda s: None)
     f = write_sweep(tmp_path, [0.55], [0.1], strain=0.03, name="two")
     assert main(["sweep", str(f), "--out", str(tmp_path / "out2"), "--done", str(dest), "--dry-run"]) == 0
-    assert capsys.readouterr().out.strip() == ("phi0.5500_rate0.1_s3: new - the committed copy reached strain 0.015 "
-                                               "of 0.03: run again from the start")
+    point, total = capsys.readouterr().out.strip().splitlines()
+    # expected at the committed copy's own measured cost (0.03 strain from the start)
+    assert point.startswith("phi0.5500_rate0.1_s3: new (≈ ") and point.endswith(
+        " s) - the committed copy reached strain 0.015 of 0.03: run again from the start")
+    assert total.startswith("expected: ≈ ") and total.endswith("(shearnet.sweep.budget, without its margin)")
     s = run_sweep(load_sweep(f), tmp_path / "out2", client=client, progress=False, poll=0.5, done=dest)
     assert s["done"] == 1 and s["skipped"] == 0
     res = json.loads((tmp_path / "out2/points/phi0.5500_rate0.1_s3.result.json").read_text())
@@ -638,8 +641,8 @@ def test_a_compact_copy_of_another_configuration_is_not_done(sessions, capsys, t
         f = s["full"].parent / "changed.toml"
         f.write_text(s["full"].read_text() + extra)
         assert main(["sweep", str(f), "--out", str(tmp_path / "fresh"), "--done", str(s["dest"]), "--dry-run"]) == 0
-        lines = capsys.readouterr().out.splitlines()
-        assert len(lines) == 3 and all(line.endswith(f": new - {why}") for line in lines), lines
+        lines = [ln for ln in capsys.readouterr().out.splitlines() if not ln.startswith("expected: ")]
+        assert len(lines) == 3 and all(": new (≈ " in ln and ln.endswith(f" - {why}") for ln in lines), lines
 
 
 def test_done_folder_must_be_a_compact_folder(sessions, capsys, tmp_path):

@@ -23,6 +23,8 @@ from ..io.hdf5.info import duration
 from .point import read_json
 
 MARGIN = 1.25  # the load of the machine changes between sessions
+#: how a point left for later begins its (pending) index row's error: see :func:`is_deferred`
+NOT_STARTED = "not started: "
 
 
 def parse_when(text: str, now: float | None = None) -> float:
@@ -94,12 +96,17 @@ def may_start(task: dict[str, Any], now: float | None = None) -> tuple[bool, str
     now = time.time() if now is None else now
     when = time.strftime("%H:%M", time.localtime(float(end_by)))
     if now >= float(end_by):
-        return False, f"not started: past --end-by {when}"
+        return False, f"{NOT_STARTED}past --end-by {when}"
     est, how = estimate_seconds(task)
     if est is not None and now + est > float(end_by):
-        return False, (f"not started: expected ≈ {duration(est)} ({how}), {duration(float(end_by) - now)} "
+        return False, (f"{NOT_STARTED}expected ≈ {duration(est)} ({how}), {duration(float(end_by) - now)} "
                        f"left before --end-by {when}")
     return True, ""
+
+
+def is_deferred(row: dict[str, Any]) -> bool:
+    """An index row of a point that ``--end-by`` left for a later session."""
+    return row.get("status") == "pending" and str(row.get("error", "")).startswith(NOT_STARTED)
 
 
 def _positive(x) -> bool:

@@ -89,8 +89,9 @@ def _main(args) -> int:
                 if wps is None:
                     unknown += 1
                 else:
-                    total += wps * (pt.strain - (strain if action == "resume" else 0.0))
-                    expect = f" (≈ {duration(wps * (pt.strain - (strain if action == 'resume' else 0.0)))})"
+                    secs = wps * (pt.strain - (strain if action == "resume" else 0.0))
+                    total += secs
+                    expect = f" (≈ {duration(secs)})"
             print(f"{pt.id}: " + (f"done (committed in {done})" if action == "committed" else action)
                   + (f" (strain {strain:.3g})" if action == "resume" else "") + expect
                   + (f" - {pt.error}" if pt.error else "") + (f" - {note}" if note else ""))

@@ -23,6 +23,7 @@ import numpy as np
 
 from ..io.hdf5.layout import COMMITTED
 from ..analysis.run import averaging_start
+from .budget import is_deferred
 from .driver import read_index
 from .point import paths, read_json, write_json
 
@@ -162,10 +163,7 @@ def commit_folder(dest: str | Path) -> list[str] | None:
 def sweep_settled(src: str | Path) -> bool:
     """No point of the sweep folder is still to run in this session: every row done or failed,
     or left for later by ``--end-by``."""
-    rows = read_index(src)["points"]
-    return all(r.get("status") in ("done", "failed")
-               or (r.get("status") == "pending" and str(r.get("error", "")).startswith("not started"))
-               for r in rows)
+    return all(r.get("status") in ("done", "failed") or is_deferred(r) for r in read_index(src)["points"])
 
 
 def main(argv: list[str]) -> int:

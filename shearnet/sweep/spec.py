@@ -191,7 +191,7 @@ def expand(raw: dict[str, Any], base_dir: str | Path = ".", source: str = "sweep
                 raise ConfigError(f"{where}: stage must be an integer >= 0 (parts of stage 1 run after those "
                                   f"of stage 0), got {stage!r}")
             stages.append(stage)
-            merged = {**{k: v for k, v in sw.items() if k not in ("part", "stage")},
+            merged = {**{k: v for k, v in sw.items() if k != "part"},
                       **{k: v for k, v in part.items() if k not in ("config", "stage")}}
             groups.append(_part_points(merged, merge(base, over, source=f"{where} config"), label, where, order))
     points = []

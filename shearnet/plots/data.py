@@ -17,7 +17,7 @@ from ..analysis.rigidity.run import core_overlap
 from ..analysis.run import DISCARD_STRAIN, RunStatistics, block_sem
 from ..analysis.sweep_measures import RunSummary, first_core_rate, stress_susceptibility, z_conditioned
 from ..errors import ConfigError
-from ..sweep.averages import PointData, averages_of, load_point, pool_runs
+from ..sweep.averages import PointData, averages_of, load_point, pool_runs, state_key
 from ..sweep.compact import snapshot_frame
 from ..sweep.driver import read_index
 
@@ -61,7 +61,7 @@ class SweepData:
         if self._state is None:
             groups: dict[tuple[float, float], list] = {}
             for p, r, a in zip(self.points, self.rows, self.averages):
-                groups.setdefault((key(p.phi), round(float(p.rate), 9)), []).append((p, r, a))
+                groups.setdefault(state_key(p), []).append((p, r, a))
             out = []
             for (phi, rate), g in sorted(groups.items()):
                 if len(g) == 1:
@@ -355,10 +355,14 @@ def core_stress_series(p: PointData, bins: int = 30) -> dict[str, Any]:
     Σ_i σ_i^xz = V σ_xz. P(σ̄^k) integrates to the fraction of time group k exists.
     A pooled state point (several seeds): P over all its frames, the traces of its first run.
     """
-    net, f = p.net, p.fsel
-    cs = net.core_stress[f]
-    total = net.sigma_xz[f] * net.volume
-    series = {k: cs[:, k] for k in range(cs.shape[1])}
+    def traces(q):
+        f = q.fsel
+        cs = q.net.core_stress[f]
+        return q.net.strain[f], {k: cs[:, k] for k in range(cs.shape[1])}, q.net.sigma_xz[f] * q.net.volume
+
+    full = traces(p)
+    trace = traces(p.members[0]) if len(p.members) > 1 else full  # over strain: one run (the first seed)
+    _, series, total = full
     allv = np.concatenate([v[np.isfinite(v) & (v > 0)] for v in list(series.values()) + [total]])
     if len(allv) == 0:
         allv = np.array([1.0, 10.0])
@@ -370,12 +374,7 @@ def core_stress_series(p: PointData, bins: int = 30) -> dict[str, Any]:
         dist[k] = h
     ok = np.isfinite(total) & (total > 0)
     dist["total"] = np.histogram(total[ok], bins=edges)[0] / max(len(total), 1) / np.diff(np.log10(edges))
-    # the traces over strain are of one run (a pooled state point's first seed), the P(σ̄^k) of all
-    tr = p.members[0]
-    tf = tr.fsel
-    tcs = tr.net.core_stress[tf]
-    return {"strain": tr.net.strain[tf], "series": {k: tcs[:, k] for k in range(tcs.shape[1])},
-            "total": tr.net.sigma_xz[tf] * tr.net.volume, "edges": edges, "P": dist,
+    return {"strain": trace[0], "series": trace[1], "total": trace[2], "edges": edges, "P": dist,
             "phi": p.phi, "rate": p.rate, "runs": len(p.members)}
 
 

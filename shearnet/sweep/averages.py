@@ -60,6 +60,11 @@ class PointData:
         return self.runs or (self,)
 
 
+def state_key(p) -> tuple[float, float]:
+    """The state point (φ, γ̇) a run belongs to, rounded so that runs of one grid point agree."""
+    return round(float(p.phi), 6), round(float(p.rate), 9)
+
+
 def pool_runs(runs: list[PointData]) -> PointData:
     """One state point (φ, γ̇, N) from several runs of it, e.g. packing seeds (docs/analysis.md,
     "Averaging"): their samples and frames joined, each run cut by its own averaging window, so
@@ -71,8 +76,7 @@ def pool_runs(runs: list[PointData]) -> PointData:
     if len(runs) == 1:
         return runs[0]
     p0 = runs[0]
-    state = (round(p0.phi, 6), round(p0.rate, 9), p0.N)
-    other = [p.path for p in runs if (round(p.phi, 6), round(p.rate, 9), p.N) != state]
+    other = [p.path for p in runs if (state_key(p), p.N) != (state_key(p0), p0.N)]
     if other:
         raise ConfigError(f"pool_runs: {other[0]} is another state point than {p0.path} "
                           f"(φ = {p0.phi:g}, γ̇ = {p0.rate:g}, N = {p0.N})")

@@ -65,32 +65,42 @@ def core_stress_ratio(p) -> float:
     return stress_ratio(p).value
 
 
-def main() -> int:
+def load_parts(out: Path, min_frames: int = 20) -> dict:
+    """label → the part's loaded points (``plots.data.SweepData``), parts without data left out."""
     from shearnet.errors import ConfigError
     from shearnet.plots import data as D
-    from shearnet.sweep.averages import averages_of
     from shearnet.sweep.driver import read_index
 
+    parts = {}
+    for label in sorted({r.get("label", "") for r in read_index(out)["points"]}):
+        try:
+            parts[label] = D.load_sweep_dir(out, min_frames=min_frames, part=label)
+        except ConfigError:  # a part with no data yet
+            continue
+    return parts
+
+
+def main() -> int:
+    from shearnet.plots import data as D
+
     out = Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "runs" / "calibration"
-    labels = sorted({r.get("label", "") for r in read_index(out)["points"]})
+    parts = load_parts(out)
     print("| part | φ | γ̇ | strain | η_r | ⟨Z⟩ | ⟨n⟩ | ⟨Z_net⟩ | ⟨f_3⟩ | max Z_i | max overlap |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     markers = []
-    for label in labels:
-        try:
-            sd = D.load_sweep_dir(out, min_frames=20, part=label)
-        except ConfigError:
-            continue
-        for phi, items in sd.by_phi().items():
+    for label, sd in parts.items():
+        by_phi = sd.by_phi()
+        # one row per run (seed-to-seed spread), in index order within a rate; the markers pool seeds
+        for run, r, a in sorted(zip(sd.points, sd.rows, sd.averages), key=lambda t: (D.key(t[0].phi), t[0].rate)):
+            phi = D.key(run.phi)
+            several = any(len(q.members) > 1 for q, _, _ in by_phi[phi])
+            who = f"{label} (seed {r.get('seed', 1)})" if several else label
+            print(f"| {who} | {phi:g} | {run.rate:g} | {run.strain.max():.2f}"
+                  f"{'' if run.complete else ' (running)'} | "
+                  f"{a['viscosity']:.3g} ± {a['viscosity_err']:.2g} | {a['Z']:.3g} | {a['n']:.3g} | "
+                  f"{a['Z_net']:.3g} | {a['core3']:.3g} | {a['max_degree']} | {max_overlap(run):.3f} |")
+        for phi, items in by_phi.items():
             seeds = sorted({int(x) for _, r, _ in items for x in r.get("seeds", [r.get("seed", 1)])})
-            for q, r, _ in items:  # one row per run (seed-to-seed spread); the markers below pool seeds
-                for run, seed in zip(q.members, r.get("seeds", [r.get("seed", 1)])):
-                    a = averages_of(run)
-                    who = f"{label} (seed {seed})" if len(seeds) > 1 else label
-                    print(f"| {who} | {phi:g} | {run.rate:g} | {run.strain.max():.2f}"
-                          f"{'' if run.complete else ' (running)'} | "
-                          f"{a['viscosity']:.3g} ± {a['viscosity_err']:.2g} | {a['Z']:.3g} | {a['n']:.3g} | "
-                          f"{a['Z_net']:.3g} | {a['core3']:.3g} | {a['max_degree']} | {max_overlap(run):.3f} |")
             rate = np.array([p.rate for p, _, _ in items])
             eta = np.array([a["viscosity"] for _, _, a in items])
             Z = np.array([a["Z"] for _, _, a in items])
@@ -116,7 +126,7 @@ def main() -> int:
     print("| paper | | | " + " | ".join(PAPER[k] for k in ("DST window (0.56)", "Z after jump (0.56)", "n(0.54, 0.03)",
                                                         "Z_net = 1 at", "max_degree", "σ̄³/σ̄² (DST)")) + " |")
     print()
-    variants(out)
+    variants(out, parts=parts)
     return 0
 
 
@@ -124,22 +134,16 @@ def main() -> int:
 BASE_PART = "kn2e5"
 
 
-def variants(out: Path, min_frames: int = 20) -> None:
+def variants(out: Path, min_frames: int = 20, parts: dict | None = None) -> None:
     """Every run at a (φ, γ̇) where the variants ran, beside the base part's seed-1 run there:
     η_r and ⟨Z⟩ with block errors and their distance from the base in combined errors
-    (z = Δ / √(δ² + δ_base²); block errors of 10 blocks, correlations within a block ignored)."""
-    from shearnet.errors import ConfigError
+    (z = Δ / √(δ² + δ_base²); block errors of 10 blocks, correlations within a block ignored).
+    ``parts``: the folder's parts already loaded by :func:`load_parts`."""
     from shearnet.plots import data as D
-    from shearnet.sweep.averages import averages_of
-    from shearnet.sweep.driver import read_index
 
-    runs = []
-    for label in sorted({r.get("label", "") for r in read_index(out)["points"]}):
-        try:
-            sd = D.load_sweep_dir(out, min_frames=min_frames, part=label)
-        except ConfigError:  # a part with no data yet
-            continue
-        runs += [(label, r.get("seed", 1), p, averages_of(p)) for p, r in zip(sd.points, sd.rows)]
+    parts = load_parts(out, min_frames) if parts is None else parts
+    runs = [(label, r.get("seed", 1), p, a) for label, sd in parts.items()
+            for p, r, a in zip(sd.points, sd.rows, sd.averages)]
     states = sorted({(D.key(p.phi), p.rate) for lab, _, p, _ in runs if lab != BASE_PART})
     print(f"| φ | γ̇ | run | η_r | z(η_r) vs {BASE_PART} seed 1 | ⟨Z⟩ | z(⟨Z⟩) | ⟨n⟩ | max Z_i | σ̄³/σ̄² | largest overlap |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")

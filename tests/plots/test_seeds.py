@@ -4,8 +4,6 @@ each rate once — the production study has seeds 2 and 3 at the rates that deci
 and χ_σ, Figs. 16-19 and study/findings16.py failed on it with "shear rates must be distinct"."""
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -15,9 +13,7 @@ from shearnet.errors import ConfigError
 from shearnet.plots import data as D
 from shearnet.sweep.averages import averages_of, pool_runs
 
-from test_findings16 import clique, point
-
-ROOT = Path(__file__).resolve().parents[2]
+from test_findings16 import F, clique, point  # F: study/findings16.py, loaded there
 
 
 def seeded_sweep(points_and_seeds) -> D.SweepData:
@@ -93,10 +89,6 @@ def test_points_csv_holds_one_row_per_state_point(sd, tmp_path):
 
 
 def test_findings16_rows_run_on_seeded_rates(sd):
-    spec = importlib.util.spec_from_file_location("findings16", ROOT / "study" / "findings16.py")
-    F = importlib.util.module_from_spec(spec)
-    sys.modules["findings16"] = F
-    spec.loader.exec_module(F)
     rows = F.table(sd)
     assert len(rows) == 16
     chi = next(r for r in rows if r.finding.startswith("χ_σ"))

@@ -71,7 +71,7 @@ def num(x: float) -> str:
 def label(p, frames: bool = True) -> str:
     """"φ=… γ̇=… (K frames)"; a state point pooled from several seeds says how many."""
     s = f"φ={D.key(p.phi):g} γ̇={p.rate:g}"
-    seeds = f"{len(p.runs)} seeds" if getattr(p, "runs", ()) else ""
+    seeds = f"{len(p.runs)} seeds" if p.runs else ""
     what = ", ".join(x for x in (seeds, f"{int(p.fsel.sum())} frames" if frames else "") if x)
     return s + (f" ({what})" if what else "")
 

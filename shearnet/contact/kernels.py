@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from ..hydro.resistance import gather_add
+from ..hydro.resistance import pair_rows
 from ..threads import kernel
 
 LAW_NONE, LAW_COULOMB, LAW_CRITICAL_LOAD, LAW_CRITICAL_LOAD_INF, LAW_LIMIT = 0, 1, 2, 3, 4
@@ -195,9 +195,33 @@ def repulsion_forces(pi, pj, nvec, r, radius, amplitude, length, max_length):
     return f
 
 
-def scatter(pi, pj, force_i, torque_i, torque_j, out):
-    """Add pair forces to the per-particle (N, 6) force/torque vector: F_j = −F_i."""
-    gather_add(pi, pj, None, np.hstack((force_i, torque_i)), np.hstack((-force_i, torque_j)), out)
+def _scatter_rows(pi, rstart, rpair, force_i, torque_i, torque_j, out):
+    for k in prange(out.shape[0]):
+        for e in range(rstart[k], rstart[k + 1]):
+            p = rpair[e]
+            if pi[p] == k:
+                for a in range(3):
+                    out[k, a] += force_i[p, a]
+                for a in range(3):
+                    out[k, 3 + a] += torque_i[p, a]
+            else:
+                for a in range(3):
+                    out[k, a] += -force_i[p, a]
+                for a in range(3):
+                    out[k, 3 + a] += torque_j[p, a]
+
+
+_scatter_rows_k = kernel(_scatter_rows)
+
+
+def scatter(pi, pj, force_i, torque_i, torque_j, out, rows=None):
+    """Add pair forces to the per-particle (N, 6) force/torque vector: F_j = −F_i; each
+    particle's terms in pair order (as :func:`~shearnet.hydro.resistance.gather_add`, without
+    copying the pairs' arrays into (P, 6) rows). ``rows``: ``pair_rows(N, pi, pj)``, if the
+    caller has it (it is the same for every force model of a step)."""
+    rstart, _, rpair = pair_rows(out.shape[0], pi, pj) if rows is None else rows
+    _scatter_rows_k(pi, rstart, rpair, np.ascontiguousarray(force_i, np.float64),
+                    np.ascontiguousarray(torque_i, np.float64), np.ascontiguousarray(torque_j, np.float64), out)
 
 
 @njit(cache=True)

@@ -72,13 +72,14 @@ class HydroSystem:
         pl = self.sim.pairs
         return HR.pair_kinds(pl.xi, pl.active, self.sim.hydro.lub_max_gap, self.lub, True)
 
-    def assemble(self, kind: np.ndarray | None = None, translational: bool = False):
-        """(kind, diag, offd) of R; of its translational 3N block R_UU when ``translational``."""
+    def assemble(self, kind: np.ndarray | None = None, translational: bool = False, rows=None):
+        """(kind, diag, offd) of R; of its translational 3N block R_UU when ``translational``;
+        ``rows``: ``HR.block_rows`` of these kinds, if known."""
         sim = self.sim
         st, pl, hp = sim.state, sim.pairs, sim.hydro
         kind = self.pair_kinds() if kind is None else kind
         return kind, *HR.assemble(pl.i, pl.j, pl.n, pl.xi, kind, st.radius, hp.sd_coeff, self.lub,
-                                  hp.delta, sim.contact.cn, sim.contact.ct, translational)
+                                  hp.delta, sim.contact.cn, sim.contact.ct, translational, rows)
 
     def solve(self, diag: np.ndarray, offd: np.ndarray, kind: np.ndarray, rhs: np.ndarray,
               x0: np.ndarray | None) -> np.ndarray:
@@ -92,25 +93,29 @@ class HydroSystem:
         out[..., :3] = u
         return out
 
-    def rhs(self, kind: np.ndarray) -> dict[str, np.ndarray]:
-        """Right-hand side by force group (spec §4.9)."""
+    def rhs(self, kind: np.ndarray, rows=None) -> dict[str, np.ndarray]:
+        """Right-hand side by force group (spec §4.9); ``rows``: ``HR.block_rows`` of ``kind``."""
         sim = self.sim
         st, pl, hp = sim.state, sim.pairs, sim.hydro
         N = st.n
         comps: dict[str, np.ndarray] = {}
         h = np.zeros((N, 6))
-        HR.rhs_strain(pl.i, pl.j, pl.n, pl.xi, kind, st.radius, self.lub, hp.delta, st.rate, h)
+        HR.rhs_strain(pl.i, pl.j, pl.n, pl.xi, kind, st.radius, self.lub, hp.delta, st.rate, h, rows)
         comps["hydro"] = h
         dsh = np.zeros((N, 6))
-        HR.rhs_dashpot(pl.i, pl.j, pl.n, pl.d, kind, st.radius, sim.contact.cn, sim.contact.ct, st.rate, dsh,
-                       hp.dashpot_torque == "lever")
+        cn, ct = sim.contact.cn, sim.contact.ct
+        if cn != 0.0 or ct != 0.0:  # without a dashpot its every term is zero (skipped: 1 % of a step)
+            HR.rhs_dashpot(pl.i, pl.j, pl.n, pl.d, kind, st.radius, cn, ct, st.rate, dsh, hp.dashpot_torque == "lever")
         comps["dashpot"] = dsh
         self.pair_forces = {}
+        every = None  # the block rows of every pair, shared by the force models' scatters
         for m in sim.models:
             pf = m.forces(st, pl)
             self.pair_forces[id(m)] = pf
             out = comps.setdefault(m.group, np.zeros((N, 6)))
-            CK.scatter(pl.i, pl.j, pf.force, pf.torque_i, pf.torque_j, out)
+            if every is None:
+                every = HR.pair_rows(N, pl.i, pl.j)
+            CK.scatter(pl.i, pl.j, pf.force, pf.torque_i, pf.torque_j, out, every)
         return comps
 
     def velocities(self, components: bool = False):
@@ -131,10 +136,11 @@ class HydroSystem:
         st.rate = 1.0 if stress_control else sim.boundary.shear_rate(st.time) * sim.protocol.rate(st.time)
         t0 = _time.perf_counter()
         kind = self.pair_kinds()
-        rhs = self.rhs(kind)
+        rows = HR.block_rows(st.n, sim.pairs.i, sim.pairs.j, kind)  # once for the RHS and R
+        rhs = self.rhs(kind, rows)
         # the 3N system is exact only without torques on the right (R is block diagonal, so ω = 0)
         reduce = sim.translational and not any(v[:, 3:].any() for v in rhs.values())
-        _, diag, offd = self.assemble(kind, reduce)
+        _, diag, offd = self.assemble(kind, reduce, rows)
         self.kind = kind
         t1 = _time.perf_counter()
         timers["assembly"] += t1 - t0

@@ -110,6 +110,35 @@ def prefactors_into(ai: float, aj: float, t: np.ndarray) -> None:
     t[YM, JJ] = (10.0 / 9.0) * aj3 * gj[11]
 
 
+#: ordered radius pairs a pair loop remembers (a bidisperse suspension has four)
+PREFACTOR_SLOTS = 4
+
+
+@njit(cache=True, inline="always")
+def prefactors_cached(ai: float, aj: float, keys: np.ndarray, tabs: np.ndarray, used: np.ndarray,
+                      t: np.ndarray) -> None:
+    """:func:`prefactors_into` through a table of the radius pairs already seen by this loop
+    (``keys`` (S, 2), ``tabs`` (S, 9, 4), ``used`` (1,) slots filled): the prefactors depend on the
+    two radii alone, so a bidisperse pair loop computes four tables instead of one per pair.
+    The same arithmetic produces each table, so results are bit-identical; a radius pair beyond
+    the S slots (polydisperse) is computed as before."""
+    for c in range(used[0]):
+        if keys[c, 0] == ai and keys[c, 1] == aj:
+            for f in range(9):
+                for e in range(4):
+                    t[f, e] = tabs[c, f, e]
+            return
+    prefactors_into(ai, aj, t)
+    c = used[0]
+    if c < keys.shape[0]:
+        keys[c, 0] = ai
+        keys[c, 1] = aj
+        for f in range(9):
+            for e in range(4):
+                tabs[c, f, e] = t[f, e]
+        used[0] = c + 1
+
+
 @njit(cache=True, inline="always")
 def singular_factors(xi: float, delta: float):
     """(L_X, L_Y) of spec §4.3."""

@@ -21,7 +21,8 @@ import numpy as np
 from numba import njit, prange
 
 from ..threads import kernel
-from .lubrication import II, IJ, JI, JJ, XA, XG, XM, YA, YB, YC, YG, YH, YM, prefactors_into, singular_factors
+from .lubrication import (II, IJ, JI, JJ, PREFACTOR_SLOTS, XA, XG, XM, YA, YB, YC, YG, YH, YM, prefactors_cached,
+                          prefactors_into, singular_factors)
 
 LUB_NONE, LUB_NORMAL, LUB_TANGENTIAL = 0, 1, 2
 KIND_NONE, KIND_LUB, KIND_DASHPOT = 0, 1, 2
@@ -55,6 +56,26 @@ def pair_scalars(ai, aj, xi, kind, lub_model, delta, cn, ct):
 def pair_scalars_into(ai, aj, xi, kind, lub_model, delta, cn, ct, t):
     """:func:`pair_scalars` written into ``t`` (no allocation per pair in the hot loops)."""
     prefactors_into(ai, aj, t)
+    _apply_factors(xi, kind, lub_model, delta, cn, ct, t)
+
+
+@njit(cache=True, inline="always")
+def pair_scalars_cached(ai, aj, xi, kind, lub_model, delta, cn, ct, keys, tabs, used, t):
+    """:func:`pair_scalars_into` with the prefactors through a loop's radius-pair table
+    (:func:`~shearnet.hydro.lubrication.prefactors_cached`; bit-identical)."""
+    prefactors_cached(ai, aj, keys, tabs, used, t)
+    _apply_factors(xi, kind, lub_model, delta, cn, ct, t)
+
+
+@njit(cache=True, inline="always")
+def _prefactor_table():
+    """Empty radius-pair table of one pair loop (keys, tables, slots used)."""
+    return (np.empty((PREFACTOR_SLOTS, 2)), np.empty((PREFACTOR_SLOTS, 9, 4)), np.zeros(1, np.int64))
+
+
+@njit(cache=True, inline="always")
+def _apply_factors(xi, kind, lub_model, delta, cn, ct, t):
+    """The L_X / L_Y factors of a lubricated pair, the dashpot constants of a contact (spec §4.3, §4.7)."""
     if kind == KIND_LUB:
         lx, ly = singular_factors(xi, delta)
         if lub_model != LUB_TANGENTIAL:
@@ -115,11 +136,12 @@ def _assemble_pairs(pi, pj, nvec, xi, kind, radius, lub_model, delta, cn, ct, tr
     m = pi.shape[0]
     for ch in prange((m + CHUNK - 1) // CHUNK):
         t = np.empty((9, 4))
+        keys, tabs, used = _prefactor_table()
         for p in range(ch * CHUNK, min(m, (ch + 1) * CHUNK)):
             if kind[p] == KIND_NONE:
                 continue
-            pair_scalars_into(radius[pi[p]], radius[pj[p]], xi[p], kind[p], lub_model, delta, cn,
-                              0.0 if translational else ct, t)
+            pair_scalars_cached(radius[pi[p]], radius[pj[p]], xi[p], kind[p], lub_model, delta, cn,
+                                0.0 if translational else ct, keys, tabs, used, t)
             n = nvec[p]
             if translational:
                 xii, xjj, xji = t[XA, II], t[XA, JJ], t[XA, JI]
@@ -160,13 +182,14 @@ _assemble_pairs_k = kernel(_assemble_pairs)
 _assemble_diag_k = kernel(_assemble_diag)
 
 
-def assemble(pi, pj, nvec, xi, kind, radius, sd_coeff, lub_model, delta, cn, ct, translational=False):
+def assemble(pi, pj, nvec, xi, kind, radius, sd_coeff, lub_model, delta, cn, ct, translational=False, rows=None):
     """Resistance matrix in pair-block format: (diag (N,6,6), offd (P,6,6)).
 
     With ``translational``, R_UU alone with 3×3 blocks (diag (N,3,3), offd (P,3,3)), entry by
     entry the same sums as the translational corner of the full matrix; valid when R decouples
     (module docstring: ``lub_model`` none or normal and no tangential dashpot, ``ct`` unused).
     Pair blocks in parallel, then each diagonal block summed over its pairs in pair order.
+    ``rows``: :func:`block_rows` of these pairs and kinds, if the caller has it already.
     """
     nb = 3 if translational else 6
     m = pi.shape[0]
@@ -175,7 +198,7 @@ def assemble(pi, pj, nvec, xi, kind, radius, sd_coeff, lub_model, delta, cn, ct,
     sjj = np.zeros((m, nb, nb))
     _assemble_pairs_k(pi, pj, nvec, xi, kind, radius, lub_model, float(delta), float(cn), float(ct),
                       bool(translational), offd, sii, sjj)
-    rstart, _, rpair = block_rows(radius.shape[0], pi, pj, kind)
+    rstart, _, rpair = block_rows(radius.shape[0], pi, pj, kind) if rows is None else rows
     diag = np.empty((radius.shape[0], nb, nb))
     _assemble_diag_k(pi, radius, float(sd_coeff), rstart, rpair, sii, sjj, diag)
     return diag, offd
@@ -274,11 +297,12 @@ def _rhs_strain_pairs(pi, pj, nvec, xi, kind, radius, lub_model, delta, rate, ci
     m = pi.shape[0]
     for ch in prange((m + CHUNK - 1) // CHUNK):
         t = np.empty((9, 4))
+        keys, tabs, used = _prefactor_table()
         for p in range(ch * CHUNK, min(m, (ch + 1) * CHUNK)):
             if kind[p] != KIND_LUB:
                 continue
             i, j = pi[p], pj[p]
-            pair_scalars_into(radius[i], radius[j], xi[p], kind[p], lub_model, delta, 0.0, 0.0, t)
+            pair_scalars_cached(radius[i], radius[j], xi[p], kind[p], lub_model, delta, 0.0, 0.0, keys, tabs, used, t)
             n = nvec[p]
             en0, en1, en2, e = _strain_vectors(n, rate)
             xgi = t[XG, II] + t[XG, JI]
@@ -304,12 +328,13 @@ def _rhs_strain_pairs(pi, pj, nvec, xi, kind, radius, lub_model, delta, rate, ci
 _rhs_strain_pairs_k = kernel(_rhs_strain_pairs)
 
 
-def rhs_strain(pi, pj, nvec, xi, kind, radius, lub_model, delta, rate, out):
-    """Add F^E = R_FE : E∞ of every lubricated pair to ``out`` (N, 6) (spec §4.5)."""
+def rhs_strain(pi, pj, nvec, xi, kind, radius, lub_model, delta, rate, out, rows=None):
+    """Add F^E = R_FE : E∞ of every lubricated pair to ``out`` (N, 6) (spec §4.5); ``rows`` as
+    in :func:`assemble`."""
     m = pi.shape[0]
     ci, cj = np.zeros((m, 6)), np.zeros((m, 6))
     _rhs_strain_pairs_k(pi, pj, nvec, xi, kind, radius, lub_model, float(delta), float(rate), ci, cj)
-    gather_add(pi, pj, kind, ci, cj, out)
+    gather_add(pi, pj, kind, ci, cj, out, rows)
 
 
 def _gather_rows(pi, rstart, rpair, ci, cj, out):
@@ -324,13 +349,17 @@ def _gather_rows(pi, rstart, rpair, ci, cj, out):
 _gather_rows_k = kernel(_gather_rows)
 
 
-def gather_add(pi, pj, kind, ci, cj, out):
+def gather_add(pi, pj, kind, ci, cj, out, rows=None):
     """out[i] += ci[p], out[j] += cj[p] for every pair p with kind[p] ≠ 0 (all pairs if
     ``kind`` is None); each particle's terms in pair order, the order of a sequential pair
-    loop, whatever the thread count."""
-    n = out.shape[0]
-    rstart, _, rpair = block_rows(n, pi, pj, np.ones(pi.shape[0], np.int8) if kind is None else kind)
+    loop, whatever the thread count. ``rows``: :func:`block_rows` of these pairs and kinds."""
+    rstart, _, rpair = pair_rows(out.shape[0], pi, pj, kind) if rows is None else rows
     _gather_rows_k(pi, rstart, rpair, ci, cj, out)
+
+
+def pair_rows(n_part, pi, pj, kind=None):
+    """:func:`block_rows` of the pairs with kind ≠ 0, of every pair if ``kind`` is None."""
+    return block_rows(n_part, pi, pj, np.ones(pi.shape[0], np.int8) if kind is None else kind)
 
 
 @njit(cache=True)

@@ -101,7 +101,7 @@ def test_full_system_whenever_rotations_couple(scene, case):
     kind = sim.hydrosystem.pair_kinds()
     rhs = sim.hydrosystem.rhs(kind)
     rhs["contact"][0, 3] = 1.0  # a torque on particle 0
-    sim.hydrosystem.rhs = lambda kind, _r=rhs: _r
+    sim.hydrosystem.rhs = lambda kind, rows=None, _r=rhs: _r
     sim.hydrosystem.invalidate()
     vel = sim.velocities()
     assert abs(vel[0, 3]) > 0  # solved in the full system: the torque turns the particle

@@ -110,3 +110,23 @@ def test_cg_tolerance(benchmark, rtol_reference, rtol):
         reference_rtol=1e-10, reference_cpu=ref["cpu"], reference_iterations=ref["iterations"],
         reference_steps=ref["steps"], default=math.isclose(rtol, 1e-6), loadavg=S.provenance()["loadavg_1min"])
     assert np.isfinite(res["viscosity"])
+
+
+def test_system_build(benchmark):
+    """Right-hand side and resistance matrix of the thickened N = 500 state, one call (two per
+    step; docs/benchmarks.md §7 note 9): the part of a step that does not depend on the CG
+    tolerance."""
+    from shearnet.hydro import resistance as HR
+
+    sim, _ = S.thickened_sim("0.1cl", solver={"name": "cg", "rtol": 1e-5})
+    sim.run(0.001)
+    hs, st = sim.hydrosystem, sim.state
+
+    def build():
+        kind = hs.pair_kinds()
+        rows = HR.block_rows(st.n, sim.pairs.i, sim.pairs.j, kind)
+        return hs.rhs(kind, rows), hs.assemble(kind, False, rows)
+
+    rhs, (_, diag, _) = benchmark.pedantic(build, rounds=200 if not S.QUICK else 20, iterations=1, warmup_rounds=5)
+    benchmark.extra_info.update(pairs=len(sim.pairs.i), loadavg=S.provenance()["loadavg_1min"])
+    assert np.isfinite(diag).all() and np.abs(sum(rhs.values())).max() > 0

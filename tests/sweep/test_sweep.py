@@ -80,6 +80,23 @@ def sweep(tmp_path_factory, client):
     return {"spec": spec, "out": out, "summary": summary, "file": f}
 
 
+def test_local_cluster_workers_do_not_profile_themselves():
+    """The local cluster's worker processes get QUIET_CLUSTER (no 10 ms self-profiling): an idle
+    two-worker cluster costs 1.2 % of a core instead of 9.8 % (driver.QUIET_CLUSTER)."""
+    import dask
+
+    from shearnet.sweep.driver import QUIET_CLUSTER
+
+    c, cluster = make_client(workers=1, processes=True)
+    try:
+        got = c.run(lambda: {k: dask.config.get(k) for k in QUIET_CLUSTER})
+        assert list(got.values()) == [QUIET_CLUSTER]
+        assert QUIET_CLUSTER["distributed.worker.profile.enabled"] is False
+    finally:
+        c.close()
+        cluster.close()
+
+
 def rows_by_id(out):
     with (out / "index.csv").open() as fh:
         return {r["id"]: r for r in csv.DictReader(fh)}

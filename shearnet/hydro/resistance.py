@@ -373,37 +373,40 @@ def rhs_dashpot(pi, pj, nvec, dvec, kind, radius, cn, ct, rate, out, lever_rule=
     """
     w = 0.5 * rate
     t = np.empty((9, 4))
+    keys, tabs, used = _prefactor_table()
     for p in range(pi.shape[0]):
         if kind[p] != KIND_DASHPOT:
             continue
         i, j = pi[p], pj[p]
-        pair_scalars_into(radius[i], radius[j], 0.0, kind[p], LUB_TANGENTIAL, 1.0, cn, ct, t)
+        pair_scalars_cached(radius[i], radius[j], 0.0, kind[p], LUB_TANGENTIAL, 1.0, cn, ct, keys, tabs, used, t)
         n = nvec[p]
         # velocities: u_i = 0, u_j = (rate*dz, 0, 0), ω_i = ω_j = (0, w, 0)
         uj0 = rate * dvec[p, 2]
-        # A^{ij} u_j
+        # A^{ij} u_j (the force in three locals: no array per pair)
         pn = n[0] * uj0  # n·u_j
-        f = np.zeros(3)
         xa_ij = t[XA, IJ]
         ya_ij = t[YA, IJ]
-        for a in range(3):
-            uj = uj0 if a == 0 else 0.0
-            f[a] -= xa_ij * pn * n[a] + ya_ij * (uj - pn * n[a])
+        f0 = 0.0 - (xa_ij * pn * n[0] + ya_ij * (uj0 - pn * n[0]))
+        f1 = 0.0 - (xa_ij * pn * n[1] + ya_ij * (0.0 - pn * n[1]))
+        f2 = 0.0 - (xa_ij * pn * n[2] + ya_ij * (0.0 - pn * n[2]))
         # B̃^{ii} ω_i + B̃^{ij} ω_j = (YB_ii + YB_ji) n × Ω∞
         yb = t[YB, II] + t[YB, JI]
         nxw0 = n[1] * 0.0 - n[2] * w
         nxw1 = n[2] * 0.0 - n[0] * 0.0
         nxw2 = n[0] * w - n[1] * 0.0
-        f[0] -= yb * nxw0
-        f[1] -= yb * nxw1
-        f[2] -= yb * nxw2
-        tx = n[1] * f[2] - n[2] * f[1]
-        ty = n[2] * f[0] - n[0] * f[2]
-        tz = n[0] * f[1] - n[1] * f[0]
+        f0 -= yb * nxw0
+        f1 -= yb * nxw1
+        f2 -= yb * nxw2
+        tx = n[1] * f2 - n[2] * f1
+        ty = n[2] * f0 - n[0] * f2
+        tz = n[0] * f1 - n[1] * f0
         ai, aj = radius[i], radius[j]
-        for a in range(3):
-            out[i, a] += f[a]
-            out[j, a] -= f[a]
+        out[i, 0] += f0
+        out[i, 1] += f1
+        out[i, 2] += f2
+        out[j, 0] -= f0
+        out[j, 1] -= f1
+        out[j, 2] -= f2
         if ct > 0.0 and not lever_rule:
             # T_α = YB_αj n × u_j − (YC_αi + YC_αj) Q Ω∞
             cu = np.array([0.0, n[2] * uj0, -n[1] * uj0])  # n × (uj0 e_x)

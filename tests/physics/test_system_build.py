@@ -84,3 +84,26 @@ def test_assembled_blocks_equal_the_pairwise_scalars():
         t = HR.pair_scalars(radius[pi[p]], radius[pj[p]], xi[p], kind[p], HR.LUB_TANGENTIAL, 1e-3, 0.5, 0.3)
         q = np.outer(nv[p], nv[p])
         np.testing.assert_allclose(offd[p, :3, :3], t[XA, JI] * q + t[YA, JI] * (np.eye(3) - q), rtol=1e-13, atol=1e-13)
+
+
+@pytest.mark.parametrize("lever", [True, False])
+def test_dashpot_rhs_is_the_dashpot_force_of_the_affine_flow(lever):
+    """F^{d,∞} of ``rhs_dashpot`` (spec §4.7) against ``dashpot_forces`` with zero non-affine
+    velocities, an independent loop over the same blocks: F_i = f, F_j = −f for every contact,
+    and with the lever rule T = a n × f on both particles."""
+    rng, n, pi, pj, nv, xi, radius, kind = _pairs()
+    dvec = rng.normal(size=(len(pi), 3))
+    cn, ct, rate = 1000.0, 6.9, 0.37
+    out = np.zeros((n, 6))
+    HR.rhs_dashpot(pi, pj, nv, dvec, kind, radius, cn, ct, rate, out, lever)
+    f = HR.dashpot_forces(pi, pj, nv, dvec, kind, radius, cn, ct, rate, np.zeros((n, 6)))
+    ref = np.zeros((n, 6))
+    np.add.at(ref[:, :3], pi, f)
+    np.add.at(ref[:, :3], pj, -f)
+    assert (kind == HR.KIND_DASHPOT).sum() > 50
+    np.testing.assert_allclose(out[:, :3], ref[:, :3], rtol=1e-12, atol=1e-9)
+    if lever:
+        tq = np.cross(nv, f)
+        np.add.at(ref[:, 3:], pi, radius[pi][:, None] * tq)
+        np.add.at(ref[:, 3:], pj, radius[pj][:, None] * tq)
+        np.testing.assert_allclose(out[:, 3:], ref[:, 3:], rtol=1e-12, atol=1e-9)

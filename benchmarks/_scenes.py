@@ -117,6 +117,40 @@ def thickened_sim(rate: str = "0.1cl", **sections):
     return sim, meta
 
 
+#: the production study's point whose lubricated, unthickened state the CG benchmark uses
+PRODUCTION_POINT = "paper_phi0.5500_rate0.025_s1"
+LUBRICATED_STRAIN = 0.5
+
+
+def production_config(point: str = PRODUCTION_POINT) -> dict:
+    """One point of the production study (``study/paper.toml``: kn = 2·10⁵ h, CG rtol 1e-5),
+    its configuration as the sweep builds it, on one thread."""
+    from shearnet.sweep.spec import load_sweep, point_config
+
+    spec = load_sweep(HERE.parent / "study" / "paper.toml")
+    pt = next(p for p in spec.points if p.id == point)
+    return merge(pt.config, {"run": {"threads": 1}}, source="benchmark")
+
+
+def lubricated_path() -> Path:
+    return DATA / f"lubricated_{PRODUCTION_POINT}_g{LUBRICATED_STRAIN}.npz"
+
+
+def lubricated_sim():
+    """The production's unthickened state (docs/benchmarks.md §7 note 10): the point
+    ``PRODUCTION_POINT`` sheared from its packing to γ = ``LUBRICATED_STRAIN`` (created once, ≈ 1 min),
+    where near-contact lubrication makes the CG take ≈ 80–100 iterations per solve."""
+    path = lubricated_path()
+    sim = build_simulation(production_config())
+    if not path.exists():
+        t0 = time.perf_counter()
+        sim.run(LUBRICATED_STRAIN)
+        save_checkpoint(sim, path, strain=LUBRICATED_STRAIN, point=PRODUCTION_POINT,
+                        wall=time.perf_counter() - t0, steps=sim.steps)
+        return sim, {"strain": LUBRICATED_STRAIN, "point": PRODUCTION_POINT}
+    return sim, load_checkpoint(sim, path)
+
+
 def tiled_sim(reps: tuple[int, int, int], rate: str = "0.1cl", **sections):
     """The thickened N = 500 state tiled ``nx × ny × nz`` times: a thickened state of
     N = 500·nx·ny·nz particles (every particle has its environment and contact history).

@@ -130,3 +130,25 @@ def test_system_build(benchmark):
     rhs, (_, diag, _) = benchmark.pedantic(build, rounds=200 if not S.QUICK else 20, iterations=1, warmup_rounds=5)
     benchmark.extra_info.update(pairs=len(sim.pairs.i), loadavg=S.provenance()["loadavg_1min"])
     assert np.isfinite(diag).all() and np.abs(sum(rhs.values())).max() > 0
+
+
+@pytest.mark.parametrize("state", ["thickened", "lubricated"])
+def test_cg_iterations_by_state(benchmark, state):
+    """Per step of the two states (one thread): CPU ms, CG iterations per solve and the solve's
+    share. ``lubricated`` is the production study's unthickened point (§7 note 10), where the
+    block-Jacobi CG needs several times the thickened state's iterations."""
+    if state == "thickened":
+        sim, _ = S.thickened_sim("0.1cl", solver={"name": "cg", "rtol": 1e-5})
+    else:
+        sim, _ = S.lubricated_sim()
+    counter = S.use_counting_solver(sim)
+    S.measure_window(sim, 0.0, steps=2)
+    it0, c0 = counter.iterations, counter.calls
+    res: dict = {}
+    benchmark.pedantic(lambda: res.update(S.measure_window(sim, 0.0, steps=40 if S.QUICK else 200)),
+                       rounds=1, iterations=1)
+    res.update(state=state, cg_iterations_per_solve=(counter.iterations - it0) / max(counter.calls - c0, 1),
+               solve_share=res["timers"].get("solve", 0.0) / max(res["wall"], 1e-12),
+               loadavg=S.provenance()["loadavg_1min"])
+    benchmark.extra_info.update(res)
+    assert res["steps"] > 0 and sim.solver.fallbacks == 0

@@ -909,3 +909,32 @@ def test_calibration_variants_table(sweep, tmp_path, capsys):
     want = 0.1 * b["viscosity"] / (b["viscosity_err"] * math.hypot(1.1, 1.0))
     assert a["viscosity"] == pytest.approx(1.1 * b["viscosity"]) and float(cells[5]) == pytest.approx(want, abs=0.051)
     assert cells[4].startswith(f"{a['viscosity']:.3g} ± ")
+
+
+def test_study_cost_sums_the_finished_points(tmp_path):
+    """study/cost.py: per point steps and wall per unit strain, totals split at ⟨Z⟩ = 2 (two
+    unthickened points and one thickened here, a failed one left out), and a clear error on a
+    folder without points."""
+    import importlib.util
+
+    root = Path(__file__).resolve().parents[2]
+    spec = importlib.util.spec_from_file_location("study_cost", root / "study" / "cost.py")
+    cost = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(cost)
+    pts = tmp_path / "points"
+    pts.mkdir()
+    recs = [("a", "done", 5.0, 25000, 1500.0, 30.0, 0.3), ("b", "done", 5.5, 33000, 2200.0, 40.0, 1.0),
+            ("c", "done", 5.0, 175000, 7000.0, 600.0, 3.2), ("d", "failed", 1.0, 100, 10.0, 1.0, 0.1)]
+    for pid, status, strain, steps, wall, eta, z in recs:
+        (pts / f"{pid}.result.json").write_text(json.dumps(
+            {"id": pid, "status": status, "strain_reached": strain, "steps": steps, "wall": wall,
+             "averages": {"viscosity": eta, "Z": z}}))
+    rows = cost.point_costs(tmp_path)
+    assert [r["id"] for r in rows] == ["a", "b", "c"]
+    t = cost.totals(rows)
+    assert t["unthickened"] == {"points": 2, "strain": 10.5, "steps": 58000, "wall": 3700.0}
+    assert t["thickened"] == {"points": 1, "strain": 5.0, "steps": 175000, "wall": 7000.0}
+    assert t["all"]["steps"] == 233000
+    md = cost.markdown(rows)
+    assert "| c | 5 | 175000 | 35000 | 1400 | 600 | 3.2 |" in md
+    assert cost.main([str(tmp_path / "nothing")]) == 2

@@ -125,7 +125,7 @@ LUBRICATED_STRAIN = 0.5
 def production_config(point: str = PRODUCTION_POINT) -> dict:
     """One point of the production study (``study/paper.toml``: kn = 2·10⁵ h, CG rtol 1e-5),
     its configuration as the sweep builds it, on one thread."""
-    from shearnet.sweep.spec import load_sweep, point_config
+    from shearnet.sweep.spec import load_sweep
 
     spec = load_sweep(HERE.parent / "study" / "paper.toml")
     pt = next(p for p in spec.points if p.id == point)
@@ -140,14 +140,14 @@ def lubricated_sim():
     """The production's unthickened state (docs/benchmarks.md §7 note 10): the point
     ``PRODUCTION_POINT`` sheared from its packing to γ = ``LUBRICATED_STRAIN`` (created once, ≈ 1 min),
     where near-contact lubrication makes the CG take ≈ 80–100 iterations per solve."""
-    path = lubricated_path()
-    sim = build_simulation(production_config())
+    path, cfg = lubricated_path(), production_config()
     if not path.exists():
+        sim = build_simulation(cfg)
         t0 = time.perf_counter()
         sim.run(LUBRICATED_STRAIN)
         save_checkpoint(sim, path, strain=LUBRICATED_STRAIN, point=PRODUCTION_POINT,
                         wall=time.perf_counter() - t0, steps=sim.steps)
-        return sim, {"strain": LUBRICATED_STRAIN, "point": PRODUCTION_POINT}
+    sim = build_simulation(cfg)
     return sim, load_checkpoint(sim, path)
 
 

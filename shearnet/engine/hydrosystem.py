@@ -103,18 +103,15 @@ class HydroSystem:
         HR.rhs_strain(pl.i, pl.j, pl.n, pl.xi, kind, st.radius, self.lub, hp.delta, st.rate, h, rows)
         comps["hydro"] = h
         dsh = np.zeros((N, 6))
-        cn, ct = sim.contact.cn, sim.contact.ct
-        if cn != 0.0 or ct != 0.0:  # without a dashpot its every term is zero (skipped: 1 % of a step)
-            HR.rhs_dashpot(pl.i, pl.j, pl.n, pl.d, kind, st.radius, cn, ct, st.rate, dsh, hp.dashpot_torque == "lever")
+        HR.rhs_dashpot(pl.i, pl.j, pl.n, pl.d, kind, st.radius, sim.contact.cn, sim.contact.ct, st.rate, dsh,
+                       hp.dashpot_torque == "lever")
         comps["dashpot"] = dsh
         self.pair_forces = {}
-        every = None  # the block rows of every pair, shared by the force models' scatters
+        every = HR.pair_rows(N, pl.i, pl.j) if sim.models else None  # shared by the models' scatters
         for m in sim.models:
             pf = m.forces(st, pl)
             self.pair_forces[id(m)] = pf
             out = comps.setdefault(m.group, np.zeros((N, 6)))
-            if every is None:
-                every = HR.pair_rows(N, pl.i, pl.j)
             CK.scatter(pl.i, pl.j, pf.force, pf.torque_i, pf.torque_j, out, every)
         return comps
 

@@ -115,6 +115,13 @@ PREFACTOR_SLOTS = 4
 
 
 @njit(cache=True, inline="always")
+def prefactor_table():
+    """An empty radius-pair table for :func:`prefactors_cached`, one per pair loop: (keys, tables,
+    slots used)."""
+    return (np.empty((PREFACTOR_SLOTS, 2)), np.empty((PREFACTOR_SLOTS, 9, 4)), np.zeros(1, np.int64))
+
+
+@njit(cache=True, inline="always")
 def prefactors_cached(ai: float, aj: float, keys: np.ndarray, tabs: np.ndarray, used: np.ndarray,
                       t: np.ndarray) -> None:
     """:func:`prefactors_into` through a table of the radius pairs already seen by this loop

@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..threads import kernel
-from .lubrication import (II, IJ, JI, JJ, PREFACTOR_SLOTS, XA, XG, XM, YA, YB, YC, YG, YH, YM, prefactors_cached,
+from .lubrication import (II, IJ, JI, JJ, XA, XG, XM, YA, YB, YC, YG, YH, YM, prefactor_table, prefactors_cached,
                           prefactors_into, singular_factors)
 
 LUB_NONE, LUB_NORMAL, LUB_TANGENTIAL = 0, 1, 2
@@ -65,12 +65,6 @@ def pair_scalars_cached(ai, aj, xi, kind, lub_model, delta, cn, ct, keys, tabs, 
     (:func:`~shearnet.hydro.lubrication.prefactors_cached`; bit-identical)."""
     prefactors_cached(ai, aj, keys, tabs, used, t)
     _apply_factors(xi, kind, lub_model, delta, cn, ct, t)
-
-
-@njit(cache=True, inline="always")
-def _prefactor_table():
-    """Empty radius-pair table of one pair loop (keys, tables, slots used)."""
-    return (np.empty((PREFACTOR_SLOTS, 2)), np.empty((PREFACTOR_SLOTS, 9, 4)), np.zeros(1, np.int64))
 
 
 @njit(cache=True, inline="always")
@@ -136,7 +130,7 @@ def _assemble_pairs(pi, pj, nvec, xi, kind, radius, lub_model, delta, cn, ct, tr
     m = pi.shape[0]
     for ch in prange((m + CHUNK - 1) // CHUNK):
         t = np.empty((9, 4))
-        keys, tabs, used = _prefactor_table()
+        keys, tabs, used = prefactor_table()
         for p in range(ch * CHUNK, min(m, (ch + 1) * CHUNK)):
             if kind[p] == KIND_NONE:
                 continue
@@ -297,7 +291,7 @@ def _rhs_strain_pairs(pi, pj, nvec, xi, kind, radius, lub_model, delta, rate, ci
     m = pi.shape[0]
     for ch in prange((m + CHUNK - 1) // CHUNK):
         t = np.empty((9, 4))
-        keys, tabs, used = _prefactor_table()
+        keys, tabs, used = prefactor_table()
         for p in range(ch * CHUNK, min(m, (ch + 1) * CHUNK)):
             if kind[p] != KIND_LUB:
                 continue
@@ -371,9 +365,11 @@ def rhs_dashpot(pi, pj, nvec, dvec, kind, radius, cn, ct, rate, out, lever_rule=
     T_i = a_i n × F_i, T_j = a_j n × F_i (``lever_rule``, LF_DEM) or from the same block
     product (``lever_rule=False``, consistent with the matrix).
     """
+    if cn == 0.0 and ct == 0.0:
+        return  # no dashpot: every term is zero
     w = 0.5 * rate
     t = np.empty((9, 4))
-    keys, tabs, used = _prefactor_table()
+    keys, tabs, used = prefactor_table()
     for p in range(pi.shape[0]):
         if kind[p] != KIND_DASHPOT:
             continue

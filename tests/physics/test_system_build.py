@@ -8,7 +8,7 @@ import pytest
 
 from shearnet.contact import kernels as CK
 from shearnet.hydro import resistance as HR
-from shearnet.hydro.lubrication import PREFACTOR_SLOTS, prefactors, prefactors_cached
+from shearnet.hydro.lubrication import PREFACTOR_SLOTS, prefactor_table, prefactors, prefactors_cached
 
 
 @pytest.mark.parametrize("radii", [np.array([1.0, 1.4]), np.linspace(1.0, 1.4, 7)])
@@ -17,7 +17,7 @@ def test_prefactor_table_is_bit_identical(radii):
     more pairs than the table's slots, the rest computed directly. Every table equals
     ``prefactors`` exactly."""
     rng = np.random.default_rng(3)
-    keys, tabs, used = np.empty((PREFACTOR_SLOTS, 2)), np.empty((PREFACTOR_SLOTS, 9, 4)), np.zeros(1, np.int64)
+    keys, tabs, used = prefactor_table()
     t = np.empty((9, 4))
     for _ in range(200):
         ai, aj = rng.choice(radii, 2)

@@ -46,6 +46,11 @@ class HydroSystem:
         self.velocity_guess: np.ndarray | None = None
         #: (velocity, dt) of the last :meth:`extrapolate_guess` (the previous predictor)
         self.extrapolation: tuple[np.ndarray, float] | None = None
+        #: the last two solutions of the summed system (oldest first): the one two solves back
+        #: is the other warm start :meth:`warm_start` may choose
+        self.history: list[np.ndarray] = []
+        #: whether the next solve starts from the solution two solves back (see :meth:`warm_start`)
+        self.same_phase = False
         #: velocities by group at the current state (None: not solved since the last move)
         self.components: dict[str, np.ndarray] | None = None
         #: the last component solve (rate-proportional parts at γ̇ = 1 under stress control)
@@ -67,6 +72,33 @@ class HydroSystem:
         if prev is not None and prev[1] > 0 and prev[0].shape == vel.shape:
             self.velocity_guess = vel + (vel - prev[0]) * (dt / prev[1])
         self.extrapolation = (vel.copy(), float(dt))
+
+    def warm_start(self, shape: tuple) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """(the start of the next solve of the summed system, the candidate not taken).
+
+        Two candidates: the last solution (or its extrapolation, :meth:`extrapolate_guess`), and
+        the solution two solves back — in a predictor–corrector step the same phase of the
+        previous step. Where stiff contact springs chatter, the predictor's and the corrector's
+        velocities differ by O(1) every step (a period-2 cycle bounded by the Coulomb limit; the
+        production's lubricated state at φ = 0.55, γ̇ = 0.025: the extrapolated start has a
+        relative residual of 0.28 and the CG takes 104 iterations, from the same phase 75),
+        while in smooth flow the extrapolation is far better (thickened: 20 against 38). The
+        candidate that was closer to the previous solution is taken (:meth:`record_solution`):
+        no extra product with R, and it follows the flow as it changes."""
+        first = self.velocity_guess if self.velocity_guess is not None and self.velocity_guess.shape == shape else None
+        second = self.history[0] if len(self.history) == 2 and self.history[0].shape == shape else None
+        if self.same_phase and second is not None:
+            return second, first
+        return first, second
+
+    def record_solution(self, vel: np.ndarray, guess: np.ndarray | None, other: np.ndarray | None) -> None:
+        """Keep ``vel`` for the next warm starts; choose the next start by which candidate of
+        this solve (``guess`` taken, ``other`` not) was closer to ``vel``."""
+        # switch only for a clear gain (half the distance): where both are close, one solve's
+        # noise would otherwise flip the choice back and forth (thickened: 1.6 % of the solves)
+        if guess is not None and other is not None and 4.0 * np.sum((vel - other) ** 2) < np.sum((vel - guess) ** 2):
+            self.same_phase = not self.same_phase  # the candidate not taken was closer: take it next time
+        self.history = [*self.history[-1:], vel.copy()]
 
     def pair_kinds(self) -> np.ndarray:
         pl = self.sim.pairs
@@ -166,10 +198,10 @@ class HydroSystem:
             vel = sum(comp.values())
         else:
             total = sum(rhs.values())
-            guess = self.velocity_guess
-            guess = guess if guess is not None and guess.shape == total.shape else None
+            guess, other = self.warm_start(total.shape)
             vel = self.solve(diag, offd, kind, total, guess)
             timers["solve"] += _time.perf_counter() - t1
+            self.record_solution(vel, guess, other)
         if not np.isfinite(vel).all():
             raise InstabilityError(f"non-finite velocities at strain {st.strain:.6g}")
         self.velocity = vel

@@ -295,6 +295,8 @@ class Simulation:
             arrays["velocity"] = hs.velocity.copy()
         if hs.extrapolation is not None:
             arrays["velocity_extrapolation"] = hs.extrapolation[0].copy()
+        for k, v in enumerate(hs.history):  # the warm starts' candidates (HydroSystem.warm_start)
+            arrays[f"velocity_history{k}"] = v.copy()
         for k, v in (hs.last_components or {}).items():  # warm start of the next component solve
             arrays[f"components_{k}"] = v.copy()
         scalars = {
@@ -305,6 +307,7 @@ class Simulation:
             "fired_upto": self._fired_upto,
             "steps": self.steps, "max_slip": self.max_slip,
             "extrapolation_dt": hs.extrapolation[1] if hs.extrapolation is not None else 0.0,
+            "guess_same_phase": hs.same_phase,
             "dt_sum": self._dt_sum, "dt_count": self._dt_count, "initialized": self._initialized,
         }
         for role, m in self._stateful_models():
@@ -341,6 +344,8 @@ class Simulation:
         hs.velocity = np.array(arrays["velocity"]) if "velocity" in arrays else None
         hs.extrapolation = ((np.array(arrays["velocity_extrapolation"]), float(scalars["extrapolation_dt"]))
                             if "velocity_extrapolation" in arrays else None)
+        hs.history = [np.array(arrays[f"velocity_history{k}"]) for k in range(2) if f"velocity_history{k}" in arrays]
+        hs.same_phase = bool(scalars.get("guess_same_phase", False))
         self.neighbours.invalidate()
         self._last_move = None
         comps = {k[11:]: np.array(v) for k, v in arrays.items() if k.startswith("components_")}

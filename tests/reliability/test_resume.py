@@ -122,10 +122,11 @@ def test_checkpoint_holds_the_complete_dynamical_state(scene, tmp_path):
         cfg = merge(default_config(), rd.config)
         cp = rd.checkpoint()
     names = set(cp.arrays)
-    for need in ("positions", "radius", "box", "velocity_guess", "pairs_xt", "pairs_xt_old", "pairs_state",
-                 "pairs_fn", "pairs_active", "pairs_i", "pairs_j"):
+    for need in ("positions", "radius", "box", "velocity_guess", "velocity_history0", "velocity_history1",
+                 "pairs_xt", "pairs_xt_old", "pairs_state", "pairs_fn", "pairs_active", "pairs_i", "pairs_j"):
         assert need in names, need
-    for need in ("strain", "time", "offset", "dt", "rate", "steps", "max_slip", "dt_sum", "dt_count"):
+    for need in ("strain", "time", "offset", "dt", "rate", "steps", "max_slip", "dt_sum", "dt_count",
+                 "guess_same_phase"):
         assert need in cp.scalars, need
     n = round(STRAIN / 0.01) + 1
     assert cp.scalars["strain"] == cp.strain == STRAIN and cp.n_rheology == n and cp.n_frames == n

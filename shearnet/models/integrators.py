@@ -37,6 +37,9 @@ class _Stepper(Integrator):
         self.dt = float(dt)
         self.dt_min = float(dt_min)
         self.dt_max = float(dt_max)
+        #: factor on the rule's step, set by a stability control (PredictorCorrector's
+        #: ``error_tol``); 1 is LF_DEM's rule
+        self.dt_factor = 1.0
 
     def choose_dt(self, sim: "Simulation", vel: np.ndarray, strain_cap: float) -> float:
         # the time to the next instant on the run clock (the protocol's: strain, accumulated
@@ -51,6 +54,7 @@ class _Stepper(Integrator):
             dt = self.disp_max / v if v > 0 else math.inf
             if rate > 0:
                 dt = min(dt, self.disp_max / rate)
+            dt *= self.dt_factor
             if self.dt_max > 0:
                 dt = min(dt, self.dt_max)
             if self.dt_min > 0:
@@ -83,10 +87,42 @@ class Euler(_Stepper):
         return dt
 
 
+#: stability control of PredictorCorrector: the step factor grows by this much per step
+#: while the discrepancy is within tolerance — slowly, because each return above the stability
+#: limit costs a burst of chatter and CG iterations (lubricated production state, CPU per unit
+#: strain: 284 s at 1 % per step, 236 s at 0.3 %, 197 s at 0.1 %, the same η_r and sticking
+#: contacts; from 0.2 back to 1 takes 1 600 steps, ≈ 0.05 of strain there) ...
+DT_FACTOR_GROWTH = 1.001
+#: ... is cut by at least this much (and at most 5×) when it is not, and stays above this floor
+DT_FACTOR_CUT, DT_FACTOR_MIN = 0.9, 1e-3
+
+
 class PredictorCorrector(_Stepper):
-    """Heun's method on positions; stretches re-integrated from ξ_t^old in the corrector."""
+    """Heun's method on positions; stretches re-integrated from ξ_t^old in the corrector.
+
+    ``error_tol`` > 0 adds a stability control to LF_DEM's rule (0, the default: the rule
+    alone). The discrepancy of the step, e = (dt/2) max_i (|u_p − u_m|_i + a_i |ω_p − ω_m|_i)
+    between the corrector's and the predictor's velocities (Heun's local error estimate
+    against the embedded Euler step), is kept below ``error_tol`` × disp_max by a factor on
+    the rule's step: cut by 0.9/√(e/tol) (at most 5×) when above, grown by 0.1 % per step
+    back toward 1 otherwise. What it catches: stiff tangential springs whose sliding contacts
+    chatter between the predictor and the corrector — a period-2 cycle bounded by the Coulomb
+    limit that the rule's slip bound allows when the Coulomb stretch μF_n/kt is below disp_max
+    (docs/physics.md, "Time-step convergence"). Where nothing chatters (e ≪ tol) the step
+    is the rule's, bit for bit.
+    """
 
     name = "predictor_corrector"
+    param_names = (*_Stepper.param_names, "error_tol")
+
+    def __init__(self, disp_max: float = 1e-3, fixed_dt: bool = False, dt: float = 1e-4,
+                 dt_min: float = -1.0, dt_max: float = -1.0, error_tol: float = 0.0) -> None:
+        super().__init__(disp_max, fixed_dt, dt, dt_min, dt_max)
+        if not (isinstance(error_tol, (int, float)) and math.isfinite(error_tol) and error_tol >= 0):
+            raise ConfigError(f"integrator parameter error_tol must be a number >= 0 (0: off), got {error_tol!r}")
+        self.error_tol = float(error_tol)
+        #: e / disp_max of the last step (the discrepancy above), for diagnostics
+        self.last_error = 0.0
 
     def step(self, sim: "Simulation", strain_cap: float) -> float:
         vel_m, dt, x0 = self.euler_move(sim, strain_cap)
@@ -96,4 +132,22 @@ class PredictorCorrector(_Stepper):
         sim.displace(x0, vel, dt, predictor_vel=vel_m)
         sim.update_interactions(vel, dt, save_old=False)
         sim.search_pairs()
+        if self.error_tol > 0 and not self.fixed_dt:
+            self.control(vel_p - vel_m, sim.state.radius, dt)
         return dt
+
+    def control(self, dvel: np.ndarray, radius: np.ndarray, dt: float) -> None:
+        """Set the next step's factor from this step's velocity discrepancy ``dvel`` (N, 6)."""
+        du = np.sqrt((dvel[:, :3] ** 2).sum(axis=1)) + radius * np.sqrt((dvel[:, 3:] ** 2).sum(axis=1))
+        self.last_error = 0.5 * dt * float(du.max(initial=0.0)) / self.disp_max
+        q = self.last_error / self.error_tol
+        if q > 1.0:
+            self.dt_factor = max(DT_FACTOR_MIN, self.dt_factor * max(0.2, DT_FACTOR_CUT / math.sqrt(q)))
+        else:
+            self.dt_factor = min(1.0, self.dt_factor * DT_FACTOR_GROWTH)
+
+    def checkpoint_scalars(self) -> dict[str, float]:
+        return {"dt_factor": self.dt_factor} if self.error_tol > 0 else {}
+
+    def restore_scalars(self, scalars) -> None:
+        self.dt_factor = float(scalars.get("dt_factor", 1.0))

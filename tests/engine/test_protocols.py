@@ -318,9 +318,11 @@ def _reversal(path, n: int, reverse: float, end: float) -> dict[str, np.ndarray]
 def test_reversal_viscosity_drops_then_recovers_short(tmp_path):
     """N = 30, φ = 0.5, frictionless, reversal at accumulated strain 0.5: the clock keeps
     counting (the strain goes back to 0 at clock 1), the rate changes sign exactly at the
-    reversal, and the viscosity drops at once (the contact stress unloads: 3.4 against 8.9
-    before) and dips over the next few tenths of strain before it recovers (N = 100 version
-    below, slow)."""
+    reversal, the viscosity drops at once and dips over the next few tenths of strain before it
+    recovers (N = 100 version below, slow), because the contacts open: the contact stress
+    vanishes within 0.01 of strain after the reversal. (The value at the reversal sample itself
+    depends on the trajectory's contact stress at that instant: 3.4 or 6.2 against 8.2–8.3 before,
+    in two trajectories that differ at the CG tolerance.)"""
     r = _reversal(tmp_path / "rev.h5", 30, 0.5, 1.0)
     c, eta = r["strain"], r["viscosity"]
     assert c == pytest.approx(np.arange(101) * 0.01, abs=1e-12)
@@ -329,8 +331,11 @@ def test_reversal_viscosity_drops_then_recovers_short(tmp_path):
     before = eta[(c >= 0.3) & (c < 0.5 - 1e-9)].mean()
     at = eta[np.argmin(np.abs(c - 0.5))]
     after = eta[(c > 0.5 + 1e-9) & (c <= 0.9)]
-    assert at < 0.5 * before
+    assert at < 0.8 * before
     assert after.min() < 0.8 * before
+    contact = np.abs(r["stress_contact"]).sum(axis=1)
+    loaded = contact[(c >= 0.3) & (c < 0.5 - 1e-9)]
+    assert loaded.min() > 0 and np.all(contact[(c > 0.5 + 1e-9) & (c <= 0.53)] < 0.05 * loaded.mean())
 
 
 @pytest.mark.slow

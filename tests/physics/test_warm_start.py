@@ -4,26 +4,11 @@ the extrapolated last solution. State: the production's lubricated point (φ = 0
 γ̇ = 0.025, kn = 2·10⁵ h; tests/data/states/README.md)."""
 from __future__ import annotations
 
-import json
-from pathlib import Path
-
 import numpy as np
 import pytest
 
-from shearnet.config import build_simulation
 from shearnet.engine.hydrosystem import HydroSystem
-
-STATE = Path(__file__).resolve().parents[1] / "data" / "states" / "lubricated_phi0.55_rate0.025_g0.5.npz"
-
-
-def lubricated():
-    with np.load(STATE, allow_pickle=False) as z:
-        arrays = {k: z[k] for k in z.files if not k.startswith("__")}
-        scalars = json.loads(str(z["__scalars__"]))
-        cfg = json.loads(str(z["__meta__"]))["config"]
-    sim = build_simulation(cfg, initial=(arrays["positions"], arrays["radius"], arrays["box"], scalars["offset"]))
-    sim.restore_state(arrays, scalars)
-    return sim
+from tests.data import load_state as lubricated
 
 
 def record_solves(sim, sliding=None):

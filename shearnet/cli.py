@@ -166,6 +166,10 @@ def _execute(cfg, out: Path, args, resume: bool = False, end_strain=None) -> int
         if "largest_rigid_fraction" in nw:
             print(f"  rigidity: largest rigid cluster {nw['largest_rigid_fraction']:.3g} of N, "
                   f"floppy modes {nw['floppy_per_particle']:.3g} per particle (same window)")
+    if summ["unconverged_share"] > 0.1:
+        print(f"  warning: in {100 * summ['unconverged_share']:.0f} % of the averaged samples a step was not converged "
+              "(sliding contacts chatter: /rheology/step_error > 1); the averages above depend on the step — "
+              "rerun with [integrator] error_tol = 0.1 (docs/physics.md, \"Time-step convergence\")")
     created = f" (created the folder {missing})" if missing is not None and missing.exists() else ""
     print(f"  output: {Path(out).resolve()}{created}")
     return 130 if res["interrupted"] else 0

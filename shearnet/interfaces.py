@@ -324,6 +324,12 @@ class Boundary(Configurable, ABC):
 class Integrator(Configurable, ABC):
     """Advances a :class:`~shearnet.engine.Simulation` by one time step (spec §7)."""
 
+    #: the last step's error estimate in units of its displacement bound (PredictorCorrector:
+    #: the predictor–corrector discrepancy e/disp_max, docs/physics.md "Time-step
+    #: convergence"); NaN for an integrator without one. Read after every step: the engine
+    #: records its maximum between samples as ``/rheology/step_error``.
+    step_error: float = float("nan")
+
     @abstractmethod
     def step(self, sim: "Simulation", strain_cap: float) -> float:
         """Take one step that advances the strain by at most ``strain_cap`` (a strain, not a

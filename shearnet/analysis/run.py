@@ -194,6 +194,11 @@ class RunStatistics:
         g.create_dataset("degree_distribution", data=self.degree_distribution)
 
 
+#: /rheology/step_error above which a sample interval had a step that was not converged: the
+#: lubricated production state's chatter gives 3.2–5.6, converged steps < 0.02
+UNCONVERGED_STEP_ERROR = 1.0
+
+
 def run_summary(path: str | Path, discard: float | None = None) -> dict[str, Any]:
     """What ``shearnet run`` prints: mean relative viscosity and frictional contacts per
     particle from ``/rheology``, and the network averages of ``/analysis`` if present, each
@@ -202,6 +207,9 @@ def run_summary(path: str | Path, discard: float | None = None) -> dict[str, Any
         strain = np.asarray(rd.rheology("strain"), float)
         eta = np.asarray(rd.rheology("viscosity"), float)
         zf = np.asarray(rd.rheology("frictional_contacts_per_particle"), float)
+        # a file of an older version has no step_error column (NaN: not recorded)
+        err = (np.asarray(rd.rheology("step_error"), float) if "step_error" in rd.file["rheology"]
+               else np.full(len(strain), np.nan))
         net = NetworkResult.read(rd.file) if "analysis" in rd.file else None
     keep, start = averaging_mask(strain, discard)
     out: dict[str, Any] = {"strain_end": float(strain.max()) if len(strain) else 0.0, "averaged_from": start,
@@ -209,6 +217,11 @@ def run_summary(path: str | Path, discard: float | None = None) -> dict[str, Any
     for name, x in (("viscosity", eta[keep]), ("frictional_Z", zf[keep])):
         out[name] = float(np.mean(x)) if len(x) else math.nan
         out[name + "_err"] = block_sem(x)
+    # the share of the window's samples after a step whose error estimate exceeded 1 (sliding
+    # contacts chattering, docs/physics.md "Time-step convergence"); NaN where not recorded
+    e = err[keep]
+    e = e[np.isfinite(e)]
+    out["unconverged_share"] = float(np.mean(e > UNCONVERGED_STEP_ERROR)) if len(e) else math.nan
     if net is not None and net.T:
         st = RunStatistics(discard).compute(net)
         m = st.mean

@@ -136,6 +136,8 @@ class Simulation:
         self._fired_upto = -math.inf
         self._dt_sum = 0.0
         self._dt_count = 0
+        #: the largest Integrator.step_error since the last sample (/rheology/step_error)
+        self._step_error_max = 0.0
 
     @property
     def models(self) -> list[ForceModel]:
@@ -274,6 +276,7 @@ class Simulation:
             "frictional_contacts_per_particle": 2.0 * nf / st.n,
             "n_interactions": float(len(pl)),
             "dt_mean": self._dt_sum / self._dt_count if self._dt_count else st.dt,
+            "step_error": math.nan if math.isnan(self.integrator.step_error) else self._step_error_max,
         }
 
     def max_overlap_fraction(self) -> float:
@@ -309,6 +312,7 @@ class Simulation:
             "extrapolation_dt": hs.extrapolation[1] if hs.extrapolation is not None else 0.0,
             "guess_same_phase": hs.same_phase,
             "dt_sum": self._dt_sum, "dt_count": self._dt_count, "initialized": self._initialized,
+            "step_error_max": self._step_error_max,
         }
         for role, m in self._stateful_models():
             for k, v in m.checkpoint_scalars().items():
@@ -332,6 +336,7 @@ class Simulation:
         self.protocol.update(st.strain)
         self.steps, self.max_slip = int(scalars["steps"]), scalars["max_slip"]
         self._dt_sum, self._dt_count = scalars["dt_sum"], int(scalars["dt_count"])
+        self._step_error_max = float(scalars.get("step_error_max", 0.0))
         stored = {k[6:]: np.array(v) for k, v in arrays.items() if k.startswith("pairs_")}
         m = len(stored["i"])
         template = PairList()
@@ -403,6 +408,9 @@ class Simulation:
             nxt = min(ops.next_instant(st.strain, end), protocol.next_change(st.strain))
             self.integrator.step(self, nxt - st.strain)
             self.steps += 1
+            err = self.integrator.step_error
+            if err > self._step_error_max:  # False for NaN (no estimate)
+                self._step_error_max = err
             # outputs fire once per instant, even if the strain (steady stress control) runs back and forth
             due = abs(st.strain - nxt) < 1e-8 and nxt > self._fired_upto + 1e-10
             if due:
@@ -436,6 +444,8 @@ class Simulation:
         t0 = _time.perf_counter()
         for w in due_w:
             w.write(self, smp)
+        if due_w:
+            self._step_error_max = 0.0  # a maximum between samples
         for a in due_a:
             a.on_frame(self, smp)
         self.timers["output"] += _time.perf_counter() - t0

@@ -27,7 +27,7 @@ def rheology_record(sim: "Simulation", smp: "Sample") -> RheologySample:
         min_gap=diag["min_gap"], max_tangential_stretch=diag["max_tangential_stretch"],
         contacts_per_particle=diag["contacts_per_particle"],
         frictional_contacts_per_particle=diag["frictional_contacts_per_particle"],
-        n_interactions=int(diag["n_interactions"]), dt_mean=diag["dt_mean"],
+        n_interactions=int(diag["n_interactions"]), dt_mean=diag["dt_mean"], step_error=diag["step_error"],
         kn=sim.contact.kn_i * sim.units.force_factor, kt=sim.contact.kt_i * sim.units.force_factor,
     )
 

@@ -41,6 +41,8 @@ class RheologySample:
     frictional_contacts_per_particle: float = 0.0
     n_interactions: int = 0
     dt_mean: float = float("nan")
+    #: largest step error estimate since the previous sample (Integrator.step_error; NaN: none)
+    step_error: float = float("nan")
     #: contact stiffnesses k_n, k_t at the sample (run force units; they change with kn = "auto")
     kn: float = float("nan")
     kt: float = float("nan")

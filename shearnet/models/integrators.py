@@ -121,8 +121,8 @@ class PredictorCorrector(_Stepper):
         if not (isinstance(error_tol, (int, float)) and math.isfinite(error_tol) and error_tol >= 0):
             raise ConfigError(f"integrator parameter error_tol must be a number >= 0 (0: off), got {error_tol!r}")
         self.error_tol = float(error_tol)
-        #: e / disp_max of the last step (the discrepancy above), for diagnostics
-        self.last_error = 0.0
+        #: e / disp_max of the last step (the discrepancy above; Integrator.step_error)
+        self.step_error = 0.0
 
     def step(self, sim: "Simulation", strain_cap: float) -> float:
         vel_m, dt, x0 = self.euler_move(sim, strain_cap)
@@ -132,15 +132,18 @@ class PredictorCorrector(_Stepper):
         sim.displace(x0, vel, dt, predictor_vel=vel_m)
         sim.update_interactions(vel, dt, save_old=False)
         sim.search_pairs()
-        if self.error_tol > 0 and not self.fixed_dt:
-            self.control(vel_p - vel_m, sim.state.radius, dt)
+        self.control(vel_p - vel_m, sim.state.radius, dt)
         return dt
 
     def control(self, dvel: np.ndarray, radius: np.ndarray, dt: float) -> None:
-        """Set the next step's factor from this step's velocity discrepancy ``dvel`` (N, 6)."""
+        """Measure this step's discrepancy from the velocity difference ``dvel`` (N, 6) and, with
+        the control on, set the next step's factor (the rule alone still records the
+        discrepancy: /rheology/step_error shows where it chatters)."""
         du = np.sqrt((dvel[:, :3] ** 2).sum(axis=1)) + radius * np.sqrt((dvel[:, 3:] ** 2).sum(axis=1))
-        self.last_error = 0.5 * dt * float(du.max(initial=0.0)) / self.disp_max
-        q = self.last_error / self.error_tol
+        self.step_error = 0.5 * dt * float(du.max(initial=0.0)) / self.disp_max
+        if not self.error_tol > 0 or self.fixed_dt:
+            return
+        q = self.step_error / self.error_tol
         if q > 1.0:
             self.dt_factor = max(DT_FACTOR_MIN, self.dt_factor * max(0.2, DT_FACTOR_CUT / math.sqrt(q)))
         else:

@@ -195,3 +195,22 @@ def test_run_summary_counts_the_samples_it_averages(tmp_path):
         res.write(h5)
     nw = run_summary(path)["network"]
     assert nw["frames"] == 4 and nw["Z"] == pytest.approx(res.Z[3:].mean(), rel=1e-15)
+
+
+def test_run_summary_counts_the_samples_after_unconverged_steps(tmp_path):
+    """``unconverged_share``: the share of the averaged samples whose interval had a step with
+    /rheology/step_error > 1 (docs/physics.md "Time-step convergence"); NaN where not
+    recorded (Euler, or a file written before the column existed)."""
+    import h5py
+
+    from shearnet.analysis.run import run_summary
+
+    path = tmp_path / "run.h5"
+    write_run_h5(path, random_frames(n=60, T=7, seed=9), rate=0.1)
+    assert np.isnan(run_summary(path)["unconverged_share"])  # no column: an older file
+    with h5py.File(path, "a") as h5:
+        h5["rheology/step_error"] = [9.0, 9.0, 0.0, 3.2, 0.01, 1.0, 5.5]  # averaged: the last 4
+    assert run_summary(path)["unconverged_share"] == pytest.approx(2 / 4)  # 1.0 is not above 1
+    with h5py.File(path, "a") as h5:
+        h5["rheology/step_error"][:] = np.nan  # an integrator without an estimate
+    assert np.isnan(run_summary(path)["unconverged_share"])

@@ -101,9 +101,9 @@ def test_run_file_describes_itself(scene):
         r = {k: f["rheology"][k][:] for k in ("stress", "shear_rate", "viscosity", "N1", "N2")}
         assert "xz" in f["rheology/stress"].attrs["description"]
         assert f["rheology/stress"].attrs["units"] == "F_cl / (6 pi a^2)"
-    # radius; rheology scalars (kn, kt, shear_strain included), stress and 4 groups; frame scalars, positions,
+    # radius; rheology scalars (kn, kt, shear_strain, step_error included), stress and 4 groups; frame scalars, positions,
     # 5 stresslets, 4 contact arrays
-    assert len(seen) == 1 + (17 + 1 + 4) + (4 + 1 + 5 + 4)
+    assert len(seen) == 1 + (18 + 1 + 4) + (4 + 1 + 5 + 4)
     s, rate = r["stress"], r["shear_rate"]
     assert r["viscosity"] == pytest.approx(s[:, 2] / rate, rel=1e-12)
     assert r["N1"] == pytest.approx((s[:, 0] - s[:, 5]) / rate, rel=1e-9, abs=1e-9)

@@ -50,19 +50,19 @@ def test_the_rule_is_not_converged_where_contacts_chatter_and_the_control_is():
     # half the sticking contacts
     assert rule[-1][2] < 0.85 * fine[-1][2] and rule[-1][1] < 0.7 * fine[-1][1]
     assert n_rule < n_ctl < 1.05 * n_fine
-    assert sim.integrator.dt_factor < 0.5 and sim.integrator.last_error < 0.1
+    assert sim.integrator.dt_factor < 0.5 and sim.integrator.step_error < 0.1
 
 
 def test_the_discrepancy_tells_chatter_from_smooth_flow():
     """e/disp_max: ≈ 3.3–3.8 while the contacts chatter, < 0.01 once the step resolves them."""
-    chatter = load_state(integrator={"error_tol": 1e9})  # measured, never acted on
-    smooth = load_state(integrator={"error_tol": 1e9, "disp_max": 1.25e-4})
+    chatter = load_state()  # the rule alone measures the discrepancy too
+    smooth = load_state(integrator={"disp_max": 1.25e-4})
     for sim, lo, hi in ((chatter, 1.0, 10.0), (smooth, 0.0, 0.05)):
         err = []
         for _ in range(20):
             sim.integrator.step(sim, 1.0)
             sim.steps += 1
-            err.append(sim.integrator.last_error)
+            err.append(sim.integrator.step_error)
         assert lo < np.median(err[5:]) < hi and sim.integrator.dt_factor == 1.0
 
 
@@ -76,7 +76,7 @@ def test_without_chatter_the_controlled_steps_are_the_rules_bit_for_bit():
         sim = build_simulation(cfg)
         sim.run(0.05)
         runs.append(sim)
-    assert runs[1].integrator.dt_factor == 1.0 and runs[1].integrator.last_error < 0.1
+    assert runs[1].integrator.dt_factor == 1.0 and runs[1].integrator.step_error < 0.1
     assert runs[0].steps == runs[1].steps
     assert runs[0].state.pos.tobytes() == runs[1].state.pos.tobytes()
 
@@ -106,10 +106,35 @@ def test_the_control_cuts_at_most_fivefold_and_grows_a_tenth_of_a_percent_per_st
     mild = np.zeros((4, 6))
     mild[1, 3] = 2 * 4 * 0.1 * 1e-3  # rotation counts with its radius: e = dt/2 · a|Δω| = 4 tol · disp_max
     pc.control(mild, r, 1.0)
-    assert pc.last_error == pytest.approx(0.4) and pc.dt_factor == pytest.approx(0.2002 * 0.45)
+    assert pc.step_error == pytest.approx(0.4) and pc.dt_factor == pytest.approx(0.2002 * 0.45)
 
 
 @pytest.mark.parametrize("bad", [-0.1, float("nan"), "x"])
 def test_a_bad_error_tol_names_the_key(bad):
     with pytest.raises(ConfigError, match="error_tol"):
         PredictorCorrector(error_tol=bad)
+
+
+def test_the_rheology_records_the_largest_discrepancy_between_samples():
+    """``/rheology/step_error``: the chatter shows in a run with the rule alone (> 1 at every
+    sample), not in the controlled run once the factor has settled; NaN for Euler, which has
+    no estimate."""
+    from shearnet.io.output import rheology_record
+
+    def record(sim, strain):
+        rows = []
+
+        class Rec:
+            def write(self, s, smp):
+                rows.append(rheology_record(s, smp).step_error)
+
+        sim.add_writer(Rec(), 0.002)
+        sim.run(strain)
+        return rows
+
+    rule = record(load_state(), 0.008)
+    ctl = record(load_state(integrator={"error_tol": 0.1}), 0.008)
+    euler = record(load_state(integrator={"method": "euler"}), 0.002)
+    assert len(rule) == len(ctl) == 4 and all(e > 1.0 for e in rule)  # measured: 3.2–3.8
+    assert ctl[0] > 1.0 and max(ctl[1:]) < 0.1  # the first cut, then below the chatter (measured ≤ 0.003)
+    assert all(np.isnan(e) for e in euler)

@@ -29,6 +29,7 @@ RHEOLOGY_SCALARS: tuple[tuple[str, str], ...] = (
     ("frictional_contacts_per_particle", "f8"),
     ("n_interactions", "i8"),
     ("dt_mean", "f8"),
+    ("step_error", "f8"),
     ("kn", "f8"),
     ("kt", "f8"),
 )
@@ -81,7 +82,12 @@ DATASET_DOCS: dict[str, tuple[str, str]] = {
     "rheology/contacts_per_particle": ("1", "contacts per particle (2 x contacts / N)"),
     "rheology/frictional_contacts_per_particle": ("1", "frictional (sticking or sliding) contacts per particle"),
     "rheology/n_interactions": ("1", "number of interacting pairs (contacts and lubrication)"),
-    "rheology/dt_mean": ("internal time (= strain at unit rate)", "mean time step since the previous sample"),
+    "rheology/dt_mean": ("internal time (= strain at unit rate)", "mean time step of the run so far (of this "
+                                                                 "segment and those before it)"),
+    "rheology/step_error": ("disp_max", "largest step error estimate since the previous sample: the "
+                                        "predictor-corrector discrepancy (dt/2) max_i(|du_i| + a_i |dw_i|) / disp_max; "
+                                        "above ~1 sliding contacts chatter and the step is not converged "
+                                        "([integrator] error_tol); NaN for integrators without an estimate"),
     "rheology/kn": ("{F} / a", "normal spring stiffness k_n at the sample (f_n = k_n x overlap); it rises "
                               "during the run with [contact] kn = \"auto\""),
     "rheology/kt": ("{F} / a", "tangential spring stiffness k_t at the sample; it rises during the run with "

@@ -231,6 +231,38 @@ _TYPE_WORDS = {"float": "a number", "int": "an integer", "bool": "true or false"
                "str": "a string (e.g. a number with a unit suffix, '2000cl')"}
 
 
+#: (section, registry kind, selector key) of the configuration's model sections
+MODEL_SECTIONS = (("contact", "force_model", "model"), ("integrator", "integrator", "method"),
+                  ("solver", "solver", "name"), ("boundary", "boundary", "name"))
+
+
+def with_model_defaults(cfg: dict[str, Any], registry=None) -> dict[str, Any]:
+    """A copy of ``cfg`` whose model sections ([contact], each [[forces]] entry, [integrator],
+    [solver], [boundary]) also hold every constructor default of their model, so that two
+    configurations that differ only in spelling out a default compare equal — e.g. a run file
+    written before a parameter existed against a sweep file that names its default. A model
+    not in the registry is left as it is."""
+    reg = registry or get_registry()
+    out = copy.deepcopy(cfg)
+
+    def fill(section, kind: str, selector: str) -> None:
+        if not isinstance(section, dict) or selector not in section:
+            return
+        try:
+            cls = reg.get(kind, section[selector])
+        except (ConfigError, PluginError, KeyError):
+            return
+        for k, (default, _) in model_parameters(cls).items():
+            if k not in section and default is not inspect.Parameter.empty:
+                section[k] = default
+
+    for name, kind, selector in MODEL_SECTIONS:
+        fill(out.get(name), kind, selector)
+    for f in out.get("forces", []) or []:
+        fill(f, "force_model", "model")
+    return out
+
+
 def model_parameters(cls) -> dict[str, tuple[Any, str | None]]:
     """``{name: (default, annotation)}`` of the constructor(s) of ``cls`` along its MRO
     (``inspect.Parameter.empty`` for a parameter without default or annotation)."""

@@ -44,7 +44,7 @@ RESUME_MUST_MATCH = ["system", "flow", "hydro", "contact", "forces", "integrator
 #: cure an instability, and the output clocks. The change is recorded in the file
 #: (``resume_changes``); the run stays valid but is no longer bit-identical to one run
 #: without the change (the output instants cap the time steps).
-RESUME_MAY_CHANGE = ["contact.kn", "contact.kt", "run.max_overlap", "integrator.disp_max",
+RESUME_MAY_CHANGE = ["contact.kn", "contact.kt", "run.max_overlap", "integrator.disp_max", "integrator.error_tol",
                      "run.sample_interval", "run.frame_interval", "run.sample_phase", "run.frame_phase",
                      "run.checkpoint_interval"]
 
@@ -59,9 +59,13 @@ class _Stop(Exception):
 def check_resume_config(stored: dict[str, Any], cfg: dict[str, Any], path: Path) -> None:
     """Raise :class:`OutputError` naming the first key of ``RESUME_MUST_MATCH`` that differs
     (other than the ``RESUME_MAY_CHANGE`` keys)."""
-    # compare through JSON, as the file stores it (tuples become lists, etc.)
-    diff, _ = resume_difference(stored, json.loads(json.dumps(cfg, default=str)), RESUME_MUST_MATCH,
-                                RESUME_MAY_CHANGE, "<absent>")
+    # compare through JSON, as the file stores it (tuples become lists, etc.); a model parameter
+    # one side leaves at its default equals the other side's default spelled out
+    from .config import with_model_defaults
+
+    stored = json.loads(json.dumps(with_model_defaults(stored), default=str))
+    diff, _ = resume_difference(stored, json.loads(json.dumps(with_model_defaults(cfg), default=str)),
+                                RESUME_MUST_MATCH, RESUME_MAY_CHANGE, "<absent>")
     if diff is not None:
         where, old_v, new_v = diff
         raise OutputError(

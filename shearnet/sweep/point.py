@@ -109,7 +109,7 @@ def inspect_committed(done_dir: Path, pt) -> tuple[dict | None, str]:
     rigidity measures. Otherwise ``(None, why)`` (``""``: no copy)."""
     import h5py
 
-    from ..config import default_config, merge
+    from ..config import default_config, merge, with_model_defaults
     from ..errors import ShearnetError
     from ..io.hdf5.stored_config import config_difference
     from ..runner import RESUME_MUST_MATCH
@@ -133,8 +133,9 @@ def inspect_committed(done_dir: Path, pt) -> tuple[dict | None, str]:
         stored = merge(default_config(), stored, source=f"{p['h5']} (stored config)")
     except ShearnetError as exc:
         return None, f"the committed copy's configuration is not one of this version: {exc}"
-    new = json.loads(json.dumps(merge(default_config(), pt.config, source=pt.id), default=str))
-    diff = config_difference(json.loads(json.dumps(stored, default=str)), new, RESUME_MUST_MATCH, "<absent>")
+    new = json.loads(json.dumps(with_model_defaults(merge(default_config(), pt.config, source=pt.id)), default=str))
+    diff = config_difference(json.loads(json.dumps(with_model_defaults(stored), default=str)), new, RESUME_MUST_MATCH,
+                             "<absent>")
     if diff is not None:
         key, old_v, new_v = diff
         return None, f"the committed copy's configuration differs in {key!r} (file: {old_v!r}, now: {new_v!r})"

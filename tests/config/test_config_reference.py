@@ -187,3 +187,27 @@ def test_sweep_rates_take_the_base_unit_suffix():
         expand({"sweep": {"phi": [0.5], "rate": ["0.1r"], "N": 30}}, source="s.toml")
     assert str(ei.value) == ("s.toml: [sweep] rate = '0.1r': unit 'r' (repulsion amplitude F_R) is not defined; "
                              "the base configuration's force unit is cl (critical load F_CL)")
+
+
+def test_a_default_spelled_out_equals_one_left_out():
+    """with_model_defaults: a configuration written before a model parameter existed (here the
+    predictor–corrector's error_tol) compares equal to one that names its default, not to one
+    that changes it — in the committed-copy check of a sweep and in a resume's check."""
+    from shearnet.config import default_config, merge, with_model_defaults
+    from shearnet.io.hdf5.stored_config import config_difference
+    from shearnet.runner import RESUME_MUST_MATCH
+
+    old = merge(default_config(), {})
+    old["integrator"].pop("error_tol", None)  # as an older version stored it
+    named = merge(default_config(), {"integrator": {"error_tol": 0.0}})
+    changed = merge(default_config(), {"integrator": {"error_tol": 0.1}})
+    full = with_model_defaults(old)
+    assert full["integrator"]["error_tol"] == 0.0 and full["integrator"]["disp_max"] == 1e-3
+    assert "error_tol" not in old["integrator"]  # a copy: the input is left alone
+    assert config_difference(old, named, RESUME_MUST_MATCH) is not None  # the plain comparison differs
+    assert config_difference(with_model_defaults(old), with_model_defaults(named), RESUME_MUST_MATCH) is None
+    assert config_difference(with_model_defaults(old), with_model_defaults(changed), RESUME_MUST_MATCH)[0] == \
+        "integrator.error_tol"
+    unknown = merge(default_config(), {})
+    unknown["integrator"] = {"method": "no_such_method"}
+    assert with_model_defaults(unknown)["integrator"] == {"method": "no_such_method"}

@@ -938,3 +938,33 @@ def test_study_cost_sums_the_finished_points(tmp_path):
     md = cost.markdown(rows)
     assert "| c | 5 | 175000 | 35000 | 1400 | 600 | 3.2 |" in md
     assert cost.main([str(tmp_path / "nothing")]) == 2
+
+
+def test_study_step_rule_compares_the_shared_points(tmp_path):
+    """study/step_rule.py: the points both folders finished, side by side, with the difference
+    in combined block errors; a point in one folder only or unfinished is left out."""
+    import importlib.util
+
+    root = Path(__file__).resolve().parents[2]
+    spec = importlib.util.spec_from_file_location("study_step_rule", root / "study" / "step_rule.py")
+    sr = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(sr)
+
+    def folder(name, recs):
+        pts = tmp_path / name / "points"
+        pts.mkdir(parents=True)
+        for pid, status, eta, eta_err, z, z_err, steps in recs:
+            (pts / f"{pid}.result.json").write_text(json.dumps(
+                {"id": pid, "status": status, "strain_reached": 5.0, "steps": steps,
+                 "averages": {"viscosity": eta, "viscosity_err": eta_err, "Z": z, "Z_err": z_err, "n": 0.2, "f3": 0.0}}))
+        return tmp_path / name
+
+    rule = folder("rule", [("p1", "done", 40.0, 3.0, 0.3, 0.03, 30000), ("p2", "done", 50.0, 1.0, 1.0, 0.1, 30000),
+                           ("only_rule", "done", 1.0, 1.0, 1.0, 1.0, 1)])
+    ctl = folder("ctl", [("p1", "done", 66.0, 4.0, 0.7, 0.04, 150000), ("p2", "failed", 0, 0, 0, 0, 0)])
+    rows = sr.compare(sr.finished(rule), sr.finished(ctl))
+    assert [r["id"] for r in rows] == ["p1"]
+    assert rows[0]["viscosity_z"] == pytest.approx(26.0 / 5.0) and rows[0]["Z_z"] == pytest.approx(0.4 / 0.05)
+    assert rows[0]["steps"] == (6000.0, 30000.0)
+    assert "| p1 | 40 → 66 (+5.2) | 0.3 → 0.7 (+8.0) | 0.2 → 0.2 | 0 → 0 | 6000 → 30000 |" in sr.markdown(rows)
+    assert sr.main([str(rule), str(tmp_path / "none")]) == 2

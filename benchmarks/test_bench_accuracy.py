@@ -9,7 +9,8 @@ benchmarks/data, created once if missing), i.e. a state with a frictional contac
 (a) short trajectory: positions (RMS minimum-image distance to the reference, in units of a)
     and the bulk stress (relative error of η_r and of the stress tensor) after strain 0.05;
 (b) time-averaged η_r over strain 0.5 → 0.5 + LONG with its block-average standard error
-    (10 blocks), for a subset of settings; the reference is the smallest step of the subset.
+    (10 blocks), for a subset of settings; the reference is the smallest step of the subset;
+(c) in both, the predictor–corrector with its stability control (``error_tol = 0.1``).
 The cost axis is CPU seconds of the run (robust to other jobs on the machine), wall also kept.
 """
 from __future__ import annotations
@@ -33,8 +34,18 @@ def start_path():
     return S.DATA / f"accuracy_N{N}_start.npz"
 
 
+#: the predictor–corrector with its stability control (docs/physics.md "Time-step convergence")
+CONTROL = "pc_control"
+CONTROL_TOL = 0.1
+
+
 def _cfg(method: str, disp_max: float = 1e-3, dt: float | None = None):
-    integ = {"method": method, "tol": disp_max} if method == "adaptive_heun" else {"method": method, "disp_max": disp_max}
+    if method == "adaptive_heun":
+        integ = {"method": method, "tol": disp_max}
+    elif method == CONTROL:
+        integ = {"method": "predictor_corrector", "disp_max": disp_max, "error_tol": CONTROL_TOL}
+    else:
+        integ = {"method": method, "disp_max": disp_max}
     if dt is not None:
         integ.update(fixed_dt=True, dt=dt)
     return S.packing_config(N, 0.56, rate=0.1, seed=1, integrator=integ)
@@ -85,13 +96,16 @@ SETTINGS = ([("euler", 1e-3, None), ("euler", 1e-4, None), ("predictor_corrector
             [("euler", d, None) for d in (3e-3, 1e-3, 3e-4, 1e-4)]
             + [("predictor_corrector", d, None) for d in (1e-2, 3e-3, 1.5e-3, 1e-3, 3e-4, 1e-4)]
             + [(m, 1e-3, dt) for m in ("euler", "predictor_corrector") for dt in (1e-4, 3e-5)]
-            + [("adaptive_heun", tol, None) for tol in (1e-3, 1e-4, 1e-5)])
+            + [("adaptive_heun", tol, None) for tol in (1e-3, 1e-4, 1e-5)]
+            + [(CONTROL, d, None) for d in (3e-3, 1e-3)])
 
 
 def _id(s):
     m, d, dt = s
     if m == "adaptive_heun":
         return f"adaptive-tol{d:g}"
+    if m == CONTROL:
+        return f"pc-control-disp{d:g}"
     return f"{'pc' if m.startswith('pred') else 'euler'}-" + (f"dt{dt:g}" if dt else f"disp{d:g}")
 
 
@@ -108,7 +122,7 @@ def _have(method):
 @pytest.mark.parametrize("setting", SETTINGS, ids=[_id(s) for s in SETTINGS])
 def test_short_trajectory_error(benchmark, reference, setting):
     method, disp, dt = setting
-    if not _have(method):
+    if method != CONTROL and not _have(method):
         pytest.skip(f"integrator {method!r} not installed (plugins/shearnet-adaptive)")
     res: dict = {}
 
@@ -137,7 +151,7 @@ def test_short_trajectory_error(benchmark, reference, setting):
 LONG_SETTINGS = ([("euler", 1e-3), ("predictor_corrector", 1e-3)] if S.QUICK else
                  [("euler", 3e-3), ("euler", 1e-3),
                   ("predictor_corrector", 1e-2), ("predictor_corrector", 3e-3), ("predictor_corrector", 1e-3),
-                  ("predictor_corrector", 3e-4)])
+                  ("predictor_corrector", 3e-4), (CONTROL, 1e-3)])
 
 
 @pytest.mark.parametrize("setting", LONG_SETTINGS, ids=[_id((m, d, None)) for m, d in LONG_SETTINGS])

@@ -9,9 +9,10 @@ the totals, split at ⟨Z⟩ = THICK_Z into unthickened and thickened points (do
 """
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
+
+from shearnet.sweep.point import finished_results
 
 #: ⟨Z⟩ above which a point counts as thickened in the totals (the paper's ⟨Z⟩ ≈ 3 after the jump)
 THICK_Z = 2.0
@@ -20,10 +21,7 @@ THICK_Z = 2.0
 def point_costs(folder: Path) -> list[dict]:
     """One row per point whose result says done: id, strain, steps, wall (s), viscosity, Z."""
     rows = []
-    for f in sorted((Path(folder) / "points").glob("*.result.json")):
-        r = json.loads(f.read_text())
-        if r.get("status") != "done" or not r.get("strain_reached"):
-            continue
+    for r in finished_results(folder).values():
         a = r.get("averages", {})
         rows.append({"id": r["id"], "strain": float(r["strain_reached"]), "steps": int(r.get("steps", 0)),
                      "wall": float(r.get("wall", 0.0)), "eta": a.get("viscosity"), "Z": a.get("Z")})

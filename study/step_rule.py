@@ -9,23 +9,14 @@ unit strain, and the difference in units of the combined error, z = (b − a)/�
 """
 from __future__ import annotations
 
-import json
 import math
 import sys
 from pathlib import Path
 
+from shearnet.sweep.point import finished_results
+
 #: (key in the result's averages, column title, error key or None)
 COLUMNS = (("viscosity", "η_r", "viscosity_err"), ("Z", "⟨Z⟩", "Z_err"), ("n", "⟨n⟩", None), ("f3", "⟨f_3⟩", None))
-
-
-def finished(folder: Path) -> dict[str, dict]:
-    """``{point id: result record}`` of the finished points of a sweep folder."""
-    out = {}
-    for f in sorted((Path(folder) / "points").glob("*.result.json")):
-        r = json.loads(f.read_text())
-        if r.get("status") == "done" and r.get("strain_reached"):
-            out[r["id"]] = r
-    return out
 
 
 def compare(rule: dict[str, dict], control: dict[str, dict]) -> list[dict]:
@@ -59,15 +50,18 @@ def markdown(rows: list[dict]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    if len(argv) != 2 or not all((Path(a) / "points").is_dir() for a in argv):
-        print("usage: study/step_rule.py RULE_DIR CONTROL_DIR (sweep folders or compact copies, with points/)",
-              file=sys.stderr)
-        return 2
-    rows = compare(finished(Path(argv[0])), finished(Path(argv[1])))
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("rule", type=Path, help="sweep folder (or compact copy) run with the rule alone")
+    ap.add_argument("control", type=Path, help="sweep folder (or compact copy) run with the stability control")
+    args = ap.parse_args(argv)
+    for folder in (args.rule, args.control):
+        if not (folder / "points").is_dir():
+            ap.error(f"{folder} has no points/ folder: give a sweep folder or its compact copy")
+    rows = compare(finished_results(args.rule), finished_results(args.control))
     if not rows:
-        print(f"error: no finished point in both {argv[0]} and {argv[1]}", file=sys.stderr)
-        return 1
+        ap.exit(1, f"error: no point finished in both {args.rule} and {args.control}\n")
     print(markdown(rows))
     return 0
 

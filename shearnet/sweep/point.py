@@ -57,6 +57,17 @@ def read_json(path: Path) -> Any | None:
         return None
 
 
+def finished_results(out_dir: str | Path) -> dict[str, dict]:
+    """``{point id: result record}`` of every point of a sweep folder (or of its compact copy)
+    whose result says done and names the strain it reached, in id order."""
+    out = {}
+    for f in sorted((Path(out_dir) / "points").glob("*.result.json")):
+        r = read_json(f)
+        if isinstance(r, dict) and r.get("status") == "done" and r.get("strain_reached"):
+            out[r["id"]] = r
+    return out
+
+
 def _jsonable(x):
     import numpy as np
 

@@ -962,9 +962,11 @@ def test_study_step_rule_compares_the_shared_points(tmp_path):
     rule = folder("rule", [("p1", "done", 40.0, 3.0, 0.3, 0.03, 30000), ("p2", "done", 50.0, 1.0, 1.0, 0.1, 30000),
                            ("only_rule", "done", 1.0, 1.0, 1.0, 1.0, 1)])
     ctl = folder("ctl", [("p1", "done", 66.0, 4.0, 0.7, 0.04, 150000), ("p2", "failed", 0, 0, 0, 0, 0)])
-    rows = sr.compare(sr.finished(rule), sr.finished(ctl))
+    rows = sr.compare(sr.finished_results(rule), sr.finished_results(ctl))
     assert [r["id"] for r in rows] == ["p1"]
     assert rows[0]["viscosity_z"] == pytest.approx(26.0 / 5.0) and rows[0]["Z_z"] == pytest.approx(0.4 / 0.05)
     assert rows[0]["steps"] == (6000.0, 30000.0)
     assert "| p1 | 40 → 66 (+5.2) | 0.3 → 0.7 (+8.0) | 0.2 → 0.2 | 0 → 0 | 6000 → 30000 |" in sr.markdown(rows)
-    assert sr.main([str(rule), str(tmp_path / "none")]) == 2
+    with pytest.raises(SystemExit) as exc:
+        sr.main([str(rule), str(tmp_path / "none")])
+    assert exc.value.code == 2

@@ -93,8 +93,9 @@ class Euler(_Stepper):
 #: strain: 284 s at 1 % per step, 236 s at 0.3 %, 197 s at 0.1 %, the same η_r and sticking
 #: contacts; from 0.2 back to 1 takes 1 600 steps, ≈ 0.05 of strain there) ...
 DT_FACTOR_GROWTH = 1.001
-#: ... is cut by at least this much (and at most 5×) when it is not, and stays above this floor
-DT_FACTOR_CUT, DT_FACTOR_MIN = 0.9, 1e-3
+#: ... is cut by DT_FACTOR_CUT/√(e/tol), but to no less than DT_FACTOR_DEEPEST of itself, when it is
+#: not, and stays above DT_FACTOR_MIN
+DT_FACTOR_CUT, DT_FACTOR_DEEPEST, DT_FACTOR_MIN = 0.9, 0.2, 1e-3
 
 
 class PredictorCorrector(_Stepper):
@@ -145,7 +146,7 @@ class PredictorCorrector(_Stepper):
             return
         q = self.step_error / self.error_tol
         if q > 1.0:
-            self.dt_factor = max(DT_FACTOR_MIN, self.dt_factor * max(0.2, DT_FACTOR_CUT / math.sqrt(q)))
+            self.dt_factor = max(DT_FACTOR_MIN, self.dt_factor * max(DT_FACTOR_DEEPEST, DT_FACTOR_CUT / math.sqrt(q)))
         else:
             self.dt_factor = min(1.0, self.dt_factor * DT_FACTOR_GROWTH)
 

@@ -105,7 +105,9 @@ class SpringContact(ContactModel):
         #: kt/kn when kt is given relative to kn (it then follows an adapted kn)
         self.kt_ratio: float | None = None
         if self.auto_kt:
-            self.kt_i = 0.5 * self.kn_i
+            # from kn_min/2 also beside a fixed kn (docs/physics.md): a kt that starts at kn/2 and
+            # only stiffens could never be softer than the fixed spring it replaces
+            self.kt_i = 0.5 * k_lo
         else:
             v, s = parse_quantity(self.kt, "kt")
             self.kt_ratio = v if s == "kn" else None

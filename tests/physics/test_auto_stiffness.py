@@ -204,3 +204,21 @@ def test_the_controller_state_goes_through_a_checkpoint():
     b.run(0.03)
     assert a.steps == b.steps and state(b) == state(a)
     np.testing.assert_array_equal(a.state.pos, b.state.pos)
+
+
+def test_an_auto_kt_beside_a_fixed_kn_starts_at_kn_min_over_two():
+    """kt = "auto" with a fixed kn starts at kn_min/2, as with kn = "auto" (a kt that started at
+    kn/2 and only stiffened could never be softer than the fixed spring it replaces), and
+    stiffens once the largest tangential stretch passes stretch_target. Measured (N = 50,
+    φ = 0.56, 0.1 cl, kn = 2·10⁵ h, kn_min = 50 cl): unchanged to γ = 0.2 (largest stretch
+    0.049), ×2.87 by 0.3 with the stretch back at 0.023."""
+    sim = build_simulation(_cfg({"model": "critical_load", "kn": "200000h", "kt": "auto", "kn_min": 50.0}, N=50))
+    c = sim.contact
+    kn0, kt0 = c.kn_i, c.kt_i
+    assert kt0 == pytest.approx(0.5 * 50.0 / sim.units.force_factor) and kn0 / kt0 == pytest.approx(800.0)
+    sim.run(0.1)
+    assert c.kt_i == kt0  # the stretches are still below the target
+    sim.run(0.2)
+    stretch = np.sqrt((sim.pairs.xt ** 2).sum(axis=1)) / np.minimum(sim.state.radius[sim.pairs.i],
+                                                                     sim.state.radius[sim.pairs.j])
+    assert c.kn_i == kn0 and 2.0 < c.kt_i / kt0 < 4.0 and stretch.max() < c.stretch_target

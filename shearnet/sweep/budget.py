@@ -20,7 +20,7 @@ from typing import Any
 
 from ..errors import ConfigError
 from ..io.hdf5.info import duration
-from .point import read_json
+from .point import finished_results, paths, read_json
 
 MARGIN = 1.25  # the load of the machine changes between sessions
 #: how a point left for later begins its (pending) index row's error: see :func:`is_deferred`
@@ -118,9 +118,23 @@ def _positive(x) -> bool:
 
 def known_costs(out: str | Path, done: str | Path | None = None) -> list[dict[str, Any]]:
     """The index rows of the sweep folder ``out`` and of the committed folder ``done`` (either may
-    not exist yet): what :func:`cost_per_strain` measures by."""
+    not exist yet), and a row for every point of ``out`` whose result file says done but whose
+    index row does not yet: what :func:`cost_per_strain` measures by. The result files matter
+    because a worker starts its next point as soon as the last one has written its result, before
+    the driver has put it in the index (seen: 0.6 s earlier; the next point then started with no
+    cost known and ran past --end-by)."""
     rows: list[dict[str, Any]] = []
     for folder in (out, done):
         if folder:
             rows += list((read_json(Path(folder) / "index.json") or {}).get("points", []))
+    indexed = {r.get("id") for r in rows if r.get("status") == "done"}
+    for pid, res in finished_results(out).items():
+        if pid in indexed:
+            continue
+        task = read_json(paths(out, pid)["task"]) or {}
+        prm = task.get("params") or res.get("averages", {})
+        wall, strain = res.get("wall"), res.get("strain_reached")
+        if "phi" in prm and "rate" in prm and _positive(wall) and _positive(strain):
+            rows.append({"id": pid, "label": prm.get("label", ""), "phi": prm["phi"], "rate": prm["rate"],
+                         "status": "done", "wall_per_strain": float(wall) / float(strain)})
     return rows

@@ -800,6 +800,36 @@ def test_end_by_defers_a_point_that_would_not_finish(tmp_path):
     assert not may_start({**task, "end_by": now + 3600, "done": str(done)}, now)[0]
 
 
+def test_end_by_counts_a_point_that_finished_before_the_index_knew(tmp_path):
+    """The race seen in the production (2026-12-23): a worker starts its next point as soon as
+    the last one has written its result file, 0.6 s before the driver puts it in the index. The
+    cost then comes from the result file (and the point's task for its φ and rate): with 600 s
+    per unit strain known only there, a point of strain 1 is deferred with 10 min left."""
+    import time as _time
+
+    from shearnet.sweep.budget import known_costs, may_start
+    from shearnet.sweep.point import paths, write_json
+
+    out = tmp_path / "out"
+    (out / "points").mkdir(parents=True)
+    write_json(out / "index.json", {"points": [{**_row("", 0.55, 0.05, 600.0), "id": "phi0.5500_rate0.05_s1",
+                                                "status": "running", "wall_per_strain": None}]})
+    fin = paths(out, "phi0.5500_rate0.05_s1")
+    write_json(fin["task"], {"params": {"label": "", "phi": 0.55, "rate": 0.05}})
+    write_json(fin["result"], {"id": "phi0.5500_rate0.05_s1", "status": "done", "strain_reached": 2.0, "wall": 1200.0})
+    rows = known_costs(out)
+    assert [r["wall_per_strain"] for r in rows if r.get("status") == "done"] == [600.0]
+    p = paths(out, "phi0.5500_rate0.06_s1")
+    task = {"id": "phi0.5500_rate0.06_s1", "strain": 1.0, "paths": {k: str(v) for k, v in p.items()},
+            "params": {"label": "", "phi": 0.55, "rate": 0.06}, "done": None}
+    now = _time.time()
+    ok, why = may_start({**task, "end_by": now + 600}, now)
+    assert not ok and "600 s per unit strain" in why
+    # once the index has it, it is counted once
+    write_json(out / "index.json", {"points": [{**_row("", 0.55, 0.05, 600.0), "id": "phi0.5500_rate0.05_s1"}]})
+    assert len([r for r in known_costs(out) if r.get("status") == "done"]) == 1
+
+
 def test_end_by_times():
     from datetime import datetime
 

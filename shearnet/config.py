@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import copy
 import inspect
+import json
 import re
 import tomllib
 from dataclasses import asdict, fields
@@ -236,14 +237,20 @@ MODEL_SECTIONS = (("contact", "force_model", "model"), ("integrator", "integrato
                   ("solver", "solver", "name"), ("boundary", "boundary", "name"))
 
 
+def _stored_form(value: Any) -> Any:
+    """``value`` as a run file stores it (through JSON: tuples become lists, others strings)."""
+    return json.loads(json.dumps(value, default=str))
+
+
 def with_model_defaults(cfg: dict[str, Any], registry=None) -> dict[str, Any]:
-    """A copy of ``cfg`` whose model sections ([contact], each [[forces]] entry, [integrator],
-    [solver], [boundary]) also hold every constructor default of their model, so that two
-    configurations that differ only in spelling out a default compare equal — e.g. a run file
-    written before a parameter existed against a sweep file that names its default. A model
-    not in the registry is left as it is."""
+    """A copy of ``cfg`` in the form a run file stores it (JSON), whose model sections
+    ([contact], each [[forces]] entry, [integrator], [solver], [boundary]) also hold every
+    constructor default of their model, so that two configurations that differ only in spelling
+    out a default compare equal — e.g. a run file written before a parameter existed against a
+    sweep file that names its default. A model not in the registry is left as it is. What the
+    resume check and the sweep's committed-copy check compare."""
     reg = registry or get_registry()
-    out = copy.deepcopy(cfg)
+    out = _stored_form(cfg)
 
     def fill(section, kind: str, selector: str) -> None:
         if not isinstance(section, dict) or selector not in section:
@@ -254,7 +261,7 @@ def with_model_defaults(cfg: dict[str, Any], registry=None) -> dict[str, Any]:
             return
         for k, (default, _) in model_parameters(cls).items():
             if k not in section and default is not inspect.Parameter.empty:
-                section[k] = default
+                section[k] = _stored_form(default)
 
     for name, kind, selector in MODEL_SECTIONS:
         fill(out.get(name), kind, selector)

@@ -17,7 +17,6 @@ cleanly; :func:`run_config` then reports ``interrupted`` (the CLI exits with 130
 """
 from __future__ import annotations
 
-import json
 import math
 import signal
 import time
@@ -27,7 +26,7 @@ from typing import Any, Callable
 from .analysis.backends import get_backend
 from .analysis.online import OnlineNetworkAnalysis
 from .analysis.rigidity.frame import rigidity_options
-from .config import build_simulation
+from .config import build_simulation, with_model_defaults
 from .errors import ConfigError, InstabilityError, OutputError
 from .io.hdf5 import RunLock, open_run
 from .io.hdf5.stored_config import resume_difference
@@ -59,13 +58,10 @@ class _Stop(Exception):
 def check_resume_config(stored: dict[str, Any], cfg: dict[str, Any], path: Path) -> None:
     """Raise :class:`OutputError` naming the first key of ``RESUME_MUST_MATCH`` that differs
     (other than the ``RESUME_MAY_CHANGE`` keys)."""
-    # compare through JSON, as the file stores it (tuples become lists, etc.); a model parameter
-    # one side leaves at its default equals the other side's default spelled out
-    from .config import with_model_defaults
-
-    stored = json.loads(json.dumps(with_model_defaults(stored), default=str))
-    diff, _ = resume_difference(stored, json.loads(json.dumps(with_model_defaults(cfg), default=str)),
-                                RESUME_MUST_MATCH, RESUME_MAY_CHANGE, "<absent>")
+    # both in the stored (JSON) form, a model parameter one side leaves at its default equal to
+    # the other side's default spelled out
+    diff, _ = resume_difference(with_model_defaults(stored), with_model_defaults(cfg), RESUME_MUST_MATCH,
+                                RESUME_MAY_CHANGE, "<absent>")
     if diff is not None:
         where, old_v, new_v = diff
         raise OutputError(

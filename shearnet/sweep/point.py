@@ -144,9 +144,8 @@ def inspect_committed(done_dir: Path, pt) -> tuple[dict | None, str]:
         stored = merge(default_config(), stored, source=f"{p['h5']} (stored config)")
     except ShearnetError as exc:
         return None, f"the committed copy's configuration is not one of this version: {exc}"
-    new = json.loads(json.dumps(with_model_defaults(merge(default_config(), pt.config, source=pt.id)), default=str))
-    diff = config_difference(json.loads(json.dumps(with_model_defaults(stored), default=str)), new, RESUME_MUST_MATCH,
-                             "<absent>")
+    new = with_model_defaults(merge(default_config(), pt.config, source=pt.id))
+    diff = config_difference(with_model_defaults(stored), new, RESUME_MUST_MATCH, "<absent>")
     if diff is not None:
         key, old_v, new_v = diff
         return None, f"the committed copy's configuration differs in {key!r} (file: {old_v!r}, now: {new_v!r})"

@@ -131,8 +131,7 @@ def known_costs(out: str | Path, done: str | Path | None = None) -> list[dict[st
     for pid, res in finished_results(out).items():
         if pid in indexed:
             continue
-        task = read_json(paths(out, pid)["task"]) or {}
-        prm = task.get("params") or res.get("averages", {})
+        prm = (read_json(paths(out, pid)["task"]) or {}).get("params", {})  # written before the point ran
         wall, strain = res.get("wall"), res.get("strain_reached")
         if "phi" in prm and "rate" in prm and _positive(wall) and _positive(strain):
             rows.append({"id": pid, "label": prm.get("label", ""), "phi": prm["phi"], "rate": prm["rate"],

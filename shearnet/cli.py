@@ -132,7 +132,7 @@ def _progress(target: float, quiet: bool):
 
 
 def _execute(cfg, out: Path, args, resume: bool = False, end_strain=None) -> int:
-    from .analysis.run import run_summary, window_text
+    from .analysis.run import UNCONVERGED_WARN_SHARE, run_summary, window_text
     from .runner import run_config, target_strain
 
     if args.threads is not None:
@@ -166,7 +166,7 @@ def _execute(cfg, out: Path, args, resume: bool = False, end_strain=None) -> int
         if "largest_rigid_fraction" in nw:
             print(f"  rigidity: largest rigid cluster {nw['largest_rigid_fraction']:.3g} of N, "
                   f"floppy modes {nw['floppy_per_particle']:.3g} per particle (same window)")
-    if summ["unconverged_share"] > 0.1:
+    if summ["unconverged_share"] > UNCONVERGED_WARN_SHARE:
         print(f"  warning: in {100 * summ['unconverged_share']:.0f} % of the averaged samples a step was not converged "
               "(sliding contacts chatter: /rheology/step_error > 1); the averages above depend on the step — "
               "rerun with [integrator] error_tol = 0.1 (docs/physics.md, \"Time-step convergence\")")

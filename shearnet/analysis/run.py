@@ -197,6 +197,8 @@ class RunStatistics:
 #: /rheology/step_error above which a sample interval had a step that was not converged: the
 #: lubricated production state's chatter gives 3.2–5.6, converged steps < 0.02
 UNCONVERGED_STEP_ERROR = 1.0
+#: the share of such samples in the averaging window above which ``shearnet run`` warns
+UNCONVERGED_WARN_SHARE = 0.1
 
 
 def run_summary(path: str | Path, discard: float | None = None) -> dict[str, Any]:

@@ -133,22 +133,17 @@ def production_config(point: str = PRODUCTION_POINT) -> dict:
 
 
 def lubricated_path() -> Path:
-    return DATA / f"lubricated_{PRODUCTION_POINT}_g{LUBRICATED_STRAIN}.npz"
+    """The state, shared with the tests (tests/data/states/README.md: how it was made)."""
+    return LFDEM_REFERENCE.parent / "states" / f"lubricated_phi0.55_rate0.025_g{LUBRICATED_STRAIN}.npz"
 
 
 def lubricated_sim():
     """The production's unthickened state (docs/benchmarks.md §7 note 10): the point
-    ``PRODUCTION_POINT`` sheared from its packing to γ = ``LUBRICATED_STRAIN`` (created once, ≈ 1 min),
-    where near-contact lubrication makes the CG take ≈ 80–100 iterations per solve."""
-    path, cfg = lubricated_path(), production_config()
-    if not path.exists():
-        sim = build_simulation(cfg)
-        t0 = time.perf_counter()
-        sim.run(LUBRICATED_STRAIN)
-        save_checkpoint(sim, path, strain=LUBRICATED_STRAIN, point=PRODUCTION_POINT,
-                        wall=time.perf_counter() - t0, steps=sim.steps)
-    sim = build_simulation(cfg)
-    return sim, load_checkpoint(sim, path)
+    ``PRODUCTION_POINT`` sheared from its packing to γ = ``LUBRICATED_STRAIN``, restored into
+    that point's configuration as ``study/paper.toml`` gives it now; near-contact lubrication
+    and chattering sliding contacts make the block-Jacobi CG take ≈ 75–100 iterations there."""
+    sim = build_simulation(production_config())
+    return sim, load_checkpoint(sim, lubricated_path())
 
 
 def tiled_sim(reps: tuple[int, int, int], rate: str = "0.1cl", **sections):

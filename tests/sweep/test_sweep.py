@@ -970,33 +970,40 @@ def test_study_cost_sums_the_finished_points(tmp_path):
     assert cost.main([str(tmp_path / "nothing")]) == 2
 
 
-def test_study_step_rule_compares_the_shared_points(tmp_path):
-    """study/step_rule.py: the points both folders finished, side by side, with the difference
-    in combined block errors; a point in one folder only or unfinished is left out."""
+def test_study_compare_matches_state_points_across_labels(tmp_path):
+    """study/compare.py: the state points both folders finished, matched by (φ, γ̇, seed) whatever
+    their part labels, side by side with the difference in combined block errors; a point in one
+    folder only, another seed, or an unfinished one is left out."""
     import importlib.util
 
     root = Path(__file__).resolve().parents[2]
-    spec = importlib.util.spec_from_file_location("study_step_rule", root / "study" / "step_rule.py")
-    sr = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(sr)
+    spec = importlib.util.spec_from_file_location("study_compare", root / "study" / "compare.py")
+    sc = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(sc)
 
     def folder(name, recs):
         pts = tmp_path / name / "points"
         pts.mkdir(parents=True)
         for pid, status, eta, eta_err, z, z_err, steps in recs:
             (pts / f"{pid}.result.json").write_text(json.dumps(
-                {"id": pid, "status": status, "strain_reached": 5.0, "steps": steps,
+                {"id": pid, "status": status, "strain_reached": 5.0, "steps": steps, "wall": 2500.0,
                  "averages": {"viscosity": eta, "viscosity_err": eta_err, "Z": z, "Z_err": z_err, "n": 0.2, "f3": 0.0}}))
         return tmp_path / name
 
-    rule = folder("rule", [("p1", "done", 40.0, 3.0, 0.3, 0.03, 30000), ("p2", "done", 50.0, 1.0, 1.0, 0.1, 30000),
-                           ("only_rule", "done", 1.0, 1.0, 1.0, 1.0, 1)])
-    ctl = folder("ctl", [("p1", "done", 66.0, 4.0, 0.7, 0.04, 150000), ("p2", "failed", 0, 0, 0, 0, 0)])
-    rows = sr.compare(sr.finished_results(rule), sr.finished_results(ctl))
-    assert [r["id"] for r in rows] == ["p1"]
+    a = folder("a", [("paper_phi0.5600_rate0.025_s1", "done", 40.0, 3.0, 0.3, 0.03, 30000),
+                     ("paper_phi0.5600_rate0.025_s2", "done", 1.0, 1.0, 1.0, 1.0, 1),
+                     ("paper_phi0.5500_rate0.05_s1", "done", 50.0, 1.0, 1.0, 0.1, 30000),
+                     ("paper_phi0.5400_rate0.01_s1", "done", 1.0, 1.0, 1.0, 1.0, 1)])
+    b = folder("b", [("ktauto_phi0.5600_rate0.025_s1", "done", 66.0, 4.0, 0.7, 0.04, 150000),
+                     ("ktauto_phi0.5500_rate0.05_s1", "failed", 0, 0, 0, 0, 0)])
+    rows = sc.compare(sc.finished_results(a), sc.finished_results(b))
+    assert [r["id"] for r in rows] == ["phi0.5600_rate0.025_s1"]
     assert rows[0]["viscosity_z"] == pytest.approx(26.0 / 5.0) and rows[0]["Z_z"] == pytest.approx(0.4 / 0.05)
-    assert rows[0]["steps"] == (6000.0, 30000.0)
-    assert "| p1 | 40 → 66 (+5.2) | 0.3 → 0.7 (+8.0) | 0.2 → 0.2 | 0 → 0 | 6000 → 30000 |" in sr.markdown(rows)
+    assert rows[0]["steps"] == (6000.0, 30000.0) and rows[0]["wall"] == (500.0, 500.0)
+    assert ("| phi0.5600_rate0.025_s1 | 40 → 66 (+5.2) | 0.3 → 0.7 (+8.0) | 0.2 → 0.2 | 0 → 0 | 6000 → 30000 | 500 → 500 |"
+            in sc.markdown(rows))
+    assert sc.state_point("phi0.5400_rate1e-05_s3") == "phi0.5400_rate1e-05_s3"
+    assert sc.state_point("no_state_point") == "no_state_point"
     with pytest.raises(SystemExit) as exc:
-        sr.main([str(rule), str(tmp_path / "none")])
+        sc.main([str(a), str(tmp_path / "none")])
     assert exc.value.code == 2

@@ -1,0 +1,89 @@
+"""Two studies side by side at the state points they share: what one numerical choice changes.
+
+    .venv/bin/python study/compare.py study/data/paper_lfdem_rule study/data/paper   # the step rule
+    .venv/bin/python study/compare.py study/data/paper study/data/kt_pilot           # kt = kn/2 → "auto"
+
+Both are sweep folders or their compact copies. Points are matched by (φ, γ̇, seed), the id
+without its part label (``ktauto_phi0.5600_rate0.025_s1`` matches ``paper_phi0.5600_rate0.025_s1``;
+``shearnet.sweep.spec.point_id``). For every shared point: η_r and ⟨Z⟩ with their block errors,
+⟨n⟩, ⟨f_3⟩, steps and wall seconds per unit strain, and the difference in units of the combined
+error, z = (b − a)/√(σ_a² + σ_b²).
+"""
+from __future__ import annotations
+
+import math
+import re
+import sys
+from pathlib import Path
+
+from shearnet.sweep.point import finished_results
+
+#: (key in the result's averages, column title, error key or None)
+COLUMNS = (("viscosity", "η_r", "viscosity_err"), ("Z", "⟨Z⟩", "Z_err"), ("n", "⟨n⟩", None), ("f3", "⟨f_3⟩", None))
+#: the state-point part of a point id (shearnet.sweep.spec.point_id), after an optional label
+STATE_POINT = re.compile(r"(?:^|_)(phi[0-9.]+_rate[0-9.e+-]+_s[0-9]+)$")
+
+
+def state_point(pid: str) -> str:
+    """``phi…_rate…_s…`` of a point id, the id itself when it has no such ending."""
+    m = STATE_POINT.search(pid)
+    return m.group(1) if m else pid
+
+
+def _per_strain(r: dict, key: str) -> float:
+    return r.get(key, math.nan) / r["strain_reached"]
+
+
+def compare(a_results: dict[str, dict], b_results: dict[str, dict]) -> list[dict]:
+    """One row per shared state point: for each column its two values (a, b), and z where
+    errors exist."""
+    a_by, b_by = ({state_point(p): r for p, r in res.items()} for res in (a_results, b_results))
+    rows = []
+    for sp in sorted(set(a_by) & set(b_by)):
+        a, b = a_by[sp], b_by[sp]
+        row = {"id": sp, "steps": (_per_strain(a, "steps"), _per_strain(b, "steps")),
+               "wall": (_per_strain(a, "wall"), _per_strain(b, "wall"))}
+        for key, _, err in COLUMNS:
+            va, vb = a["averages"].get(key, math.nan), b["averages"].get(key, math.nan)
+            row[key] = (va, vb)
+            if err is not None:
+                ea, eb = a["averages"].get(err, math.nan), b["averages"].get(err, math.nan)
+                s = math.hypot(ea, eb)
+                row[key + "_z"] = (vb - va) / s if s > 0 else math.nan
+        rows.append(row)
+    return rows
+
+
+def markdown(rows: list[dict]) -> str:
+    head = ["point"] + [f"{t} a → b (z)" if e else f"{t} a → b" for _, t, e in COLUMNS]
+    head += ["steps / strain a → b", "wall s / strain a → b"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        cells = [r["id"]]
+        for key, _, err in COLUMNS:
+            va, vb = r[key]
+            cells.append(f"{va:.3g} → {vb:.3g}" + (f" ({r[key + '_z']:+.1f})" if err else ""))
+        cells += [f"{r['steps'][0]:.0f} → {r['steps'][1]:.0f}", f"{r['wall'][0]:.0f} → {r['wall'][1]:.0f}"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("a", type=Path, help="sweep folder (or compact copy): the reference study")
+    ap.add_argument("b", type=Path, help="sweep folder (or compact copy): the study with one choice changed")
+    args = ap.parse_args(argv)
+    for folder in (args.a, args.b):
+        if not (folder / "points").is_dir():
+            ap.error(f"{folder} has no points/ folder: give a sweep folder or its compact copy")
+    rows = compare(finished_results(args.a), finished_results(args.b))
+    if not rows:
+        ap.exit(1, f"error: no state point finished in both {args.a} and {args.b}\n")
+    print(markdown(rows))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

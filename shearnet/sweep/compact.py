@@ -177,11 +177,13 @@ def main(argv: list[str]) -> int:
     ap.add_argument("dest", metavar="DEST")
     ap.add_argument("--commit", action="store_true", help="git-commit DEST (DEST alone) when it changed")
     ap.add_argument("--watch", type=float, metavar="MINUTES",
-                    help="repeat every MINUTES until no point is left to run in this session (a study "
-                         "beside a running sweep: each finished point is kept as soon as it is compacted)")
+                    help="repeat every MINUTES until no point is left to run in this session, seen twice one "
+                         "interval apart (a study beside a running sweep: each finished point is kept as "
+                         "soon as it is compacted)")
     a = ap.parse_args(argv)
     if a.watch is not None and not a.watch > 0:
         ap.error(f"--watch must be > 0 minutes, got {a.watch}")
+    settled_rounds = 0
     while True:
         compact_sweep(a.src, a.dest)
         if a.commit:
@@ -190,7 +192,11 @@ def main(argv: list[str]) -> int:
                 print("nothing new to commit" if ids is None else f"committed {', '.join(ids) or 'the index'}")
             except Exception as exc:  # noqa: BLE001 - a busy index.lock, say: try again next round
                 print(f"commit failed ({exc}); the next round tries again")
-        if a.watch is None or sweep_settled(a.src):
+        # settled twice, one interval apart: a watcher started beside a sweep that is just
+        # starting reads the previous session's index (all done or deferred) until the sweep
+        # rewrites it, and would otherwise stop before the session's first point
+        settled_rounds = settled_rounds + 1 if sweep_settled(a.src) else 0
+        if a.watch is None or settled_rounds >= 2:
             return 0
         time.sleep(60 * a.watch)
 

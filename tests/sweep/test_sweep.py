@@ -868,10 +868,12 @@ def test_part_stages_run_the_main_grid_before_the_extra_seeds():
             expand({"sweep": {"N": 20, "strain": 0.1, "part": [{**seeds, "stage": bad}]}})
 
 
-def test_compact_commit_keeps_each_finished_point_in_git(sweep, tmp_path, capsys):
+def test_compact_commit_keeps_each_finished_point_in_git(sweep, tmp_path, capsys, monkeypatch):
     """``python -m shearnet.sweep.compact OUT DEST --commit``: DEST alone is committed when it changed
     (another file staged in the repository stays out of the commit), nothing when it did not;
-    ``--watch`` returns once no point is left to run (this sweep: every row done or failed)."""
+    ``--watch`` returns once no point is left to run (this sweep: every row done or failed) on
+    two rounds one interval apart, so that a sweep started just after the watcher, whose folder
+    still holds the previous session's settled index, is not missed."""
     import subprocess
 
     from shearnet.sweep.compact import main as compact_main, sweep_settled
@@ -889,7 +891,10 @@ def test_compact_commit_keeps_each_finished_point_in_git(sweep, tmp_path, capsys
     (repo / "other.txt").write_text("staged, not part of the study\n")
     git("add", "other.txt")
     assert sweep_settled(sweep["out"])
+    sleeps = []
+    monkeypatch.setattr("time.sleep", sleeps.append)
     assert compact_main([str(sweep["out"]), str(dest), "--commit", "--watch", "0.01"]) == 0
+    assert sleeps == [0.6]  # settled on the first round, and again one interval later
     assert "committed phi0.5500_rate0.05_s3, phi0.5500_rate0.2_s3" in capsys.readouterr().out
     log = git("log", "--format=%s", "--name-only")
     assert log.startswith("tiny: 2 points (phi0.5500_rate0.05_s3, phi0.5500_rate0.2_s3), compacted by")

@@ -1,7 +1,7 @@
 """Two studies side by side at the state points they share: what one numerical choice changes.
 
-    .venv/bin/python study/compare.py study/data/paper_lfdem_rule study/data/paper   # the step rule
-    .venv/bin/python study/compare.py study/data/paper study/data/kt_pilot           # kt = kn/2 → "auto"
+    .venv/bin/python study/compare.py study/data/paper_lfdem_rule study/data/paper_kt_half   # the step rule
+    .venv/bin/python study/compare.py study/data/paper_kt_half study/data/kt_pilot           # kt = kn/2 → "auto"
 
 Both are sweep folders or their compact copies. Points are matched by (φ, γ̇, seed), the id
 without its part label (``ktauto_phi0.5600_rate0.025_s1`` matches ``paper_phi0.5600_rate0.025_s1``;

@@ -3,41 +3,40 @@
     .venv/bin/python study/compare.py study/data/paper_lfdem_rule study/data/paper_kt_half   # the step rule
     .venv/bin/python study/compare.py study/data/paper_kt_half study/data/kt_pilot           # kt = kn/2 → "auto"
 
-Both are sweep folders or their compact copies. Points are matched by (φ, γ̇, seed), the id
-without its part label (``ktauto_phi0.5600_rate0.025_s1`` matches ``paper_phi0.5600_rate0.025_s1``;
-``shearnet.sweep.spec.point_id``). For every shared point: η_r and ⟨Z⟩ with their block errors,
+Both are sweep folders or their compact copies. Points are matched by their index rows' (φ, γ̇,
+seed), whatever their part labels (``ktauto_phi0.5600_rate0.025_s1`` matches
+``paper_phi0.5600_rate0.025_s1``; shown as ``shearnet.sweep.spec.point_id`` without the label).
+For every shared point: η_r and ⟨Z⟩ with their block errors,
 ⟨n⟩, ⟨f_3⟩, steps and wall seconds per unit strain, and the difference in units of the combined
 error, z = (b − a)/√(σ_a² + σ_b²).
 """
 from __future__ import annotations
 
 import math
-import re
 import sys
 from pathlib import Path
 
-from shearnet.sweep.point import finished_results
+from shearnet.errors import ConfigError
+from shearnet.sweep.driver import read_index
+from shearnet.sweep.spec import point_id
 
 #: (key in the result's averages, column title, error key or None)
 COLUMNS = (("viscosity", "η_r", "viscosity_err"), ("Z", "⟨Z⟩", "Z_err"), ("n", "⟨n⟩", None), ("f3", "⟨f_3⟩", None))
-#: the state-point part of a point id (shearnet.sweep.spec.point_id), after an optional label
-STATE_POINT = re.compile(r"(?:^|_)(phi[0-9.]+_rate[0-9.e+-]+_s[0-9]+)$")
 
 
-def state_point(pid: str) -> str:
-    """``phi…_rate…_s…`` of a point id, the id itself when it has no such ending."""
-    m = STATE_POINT.search(pid)
-    return m.group(1) if m else pid
+def finished_by_state_point(folder: str | Path) -> dict[str, dict]:
+    """``{point_id(φ, γ̇, seed): index row}`` of the folder's finished points (label dropped)."""
+    return {point_id(r["phi"], r["rate"], r["seed"]): r for r in read_index(folder)["points"]
+            if r.get("status") == "done" and r.get("strain_reached")}
 
 
 def _per_strain(r: dict, key: str) -> float:
     return r.get(key, math.nan) / r["strain_reached"]
 
 
-def compare(a_results: dict[str, dict], b_results: dict[str, dict]) -> list[dict]:
-    """One row per shared state point: for each column its two values (a, b), and z where
-    errors exist."""
-    a_by, b_by = ({state_point(p): r for p, r in res.items()} for res in (a_results, b_results))
+def compare(a_by: dict[str, dict], b_by: dict[str, dict]) -> list[dict]:
+    """One row per shared state point (:func:`finished_by_state_point` of each folder): for each
+    column its two values (a, b), and z where errors exist."""
     rows = []
     for sp in sorted(set(a_by) & set(b_by)):
         a, b = a_by[sp], b_by[sp]
@@ -75,10 +74,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("a", type=Path, help="sweep folder (or compact copy): the reference study")
     ap.add_argument("b", type=Path, help="sweep folder (or compact copy): the study with one choice changed")
     args = ap.parse_args(argv)
-    for folder in (args.a, args.b):
-        if not (folder / "points").is_dir():
-            ap.error(f"{folder} has no points/ folder: give a sweep folder or its compact copy")
-    rows = compare(finished_results(args.a), finished_results(args.b))
+    try:
+        rows = compare(finished_by_state_point(args.a), finished_by_state_point(args.b))
+    except ConfigError as exc:
+        ap.error(str(exc))
     if not rows:
         ap.exit(1, f"error: no state point finished in both {args.a} and {args.b}\n")
     print(markdown(rows))

@@ -20,7 +20,7 @@ pytest.importorskip("distributed")
 
 from shearnet.sweep import load_sweep, point_averages, run_sweep  # noqa: E402
 from shearnet.sweep.driver import make_client, read_index  # noqa: E402
-from shearnet.sweep.spec import expand, spread_order  # noqa: E402
+from shearnet.sweep.spec import expand, point_id, spread_order  # noqa: E402
 
 BASE = """
 [system]
@@ -986,29 +986,27 @@ def test_study_compare_matches_state_points_across_labels(tmp_path):
     sc = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(sc)
 
-    def folder(name, recs):
-        pts = tmp_path / name / "points"
-        pts.mkdir(parents=True)
-        for pid, status, eta, eta_err, z, z_err, steps in recs:
-            (pts / f"{pid}.result.json").write_text(json.dumps(
-                {"id": pid, "status": status, "strain_reached": 5.0, "steps": steps, "wall": 2500.0,
-                 "averages": {"viscosity": eta, "viscosity_err": eta_err, "Z": z, "Z_err": z_err, "n": 0.2, "f3": 0.0}}))
+    def folder(name, label, recs):
+        (tmp_path / name).mkdir()
+        rows = [{"id": point_id(phi, rate, seed, label), "label": label, "phi": phi, "rate": rate, "seed": seed,
+                 "status": status, "strain_reached": 5.0, "steps": steps, "wall": 2500.0,
+                 "averages": {"viscosity": eta, "viscosity_err": eta_err, "Z": z, "Z_err": z_err, "n": 0.2, "f3": 0.0}}
+                for phi, rate, seed, status, eta, eta_err, z, z_err, steps in recs]
+        (tmp_path / name / "index.json").write_text(json.dumps({"points": rows}))
         return tmp_path / name
 
-    a = folder("a", [("paper_phi0.5600_rate0.025_s1", "done", 40.0, 3.0, 0.3, 0.03, 30000),
-                     ("paper_phi0.5600_rate0.025_s2", "done", 1.0, 1.0, 1.0, 1.0, 1),
-                     ("paper_phi0.5500_rate0.05_s1", "done", 50.0, 1.0, 1.0, 0.1, 30000),
-                     ("paper_phi0.5400_rate0.01_s1", "done", 1.0, 1.0, 1.0, 1.0, 1)])
-    b = folder("b", [("ktauto_phi0.5600_rate0.025_s1", "done", 66.0, 4.0, 0.7, 0.04, 150000),
-                     ("ktauto_phi0.5500_rate0.05_s1", "failed", 0, 0, 0, 0, 0)])
-    rows = sc.compare(sc.finished_results(a), sc.finished_results(b))
+    a = folder("a", "paper", [(0.56, 0.025, 1, "done", 40.0, 3.0, 0.3, 0.03, 30000),
+                              (0.56, 0.025, 2, "done", 1.0, 1.0, 1.0, 1.0, 1),
+                              (0.55, 0.05, 1, "done", 50.0, 1.0, 1.0, 0.1, 30000),
+                              (0.54, 0.01, 1, "done", 1.0, 1.0, 1.0, 1.0, 1)])
+    b = folder("b", "ktauto", [(0.56, 0.025, 1, "done", 66.0, 4.0, 0.7, 0.04, 150000),
+                               (0.55, 0.05, 1, "failed", 0, 0, 0, 0, 0)])
+    rows = sc.compare(sc.finished_by_state_point(a), sc.finished_by_state_point(b))
     assert [r["id"] for r in rows] == ["phi0.5600_rate0.025_s1"]
     assert rows[0]["viscosity_z"] == pytest.approx(26.0 / 5.0) and rows[0]["Z_z"] == pytest.approx(0.4 / 0.05)
     assert rows[0]["steps"] == (6000.0, 30000.0) and rows[0]["wall"] == (500.0, 500.0)
     assert ("| phi0.5600_rate0.025_s1 | 40 → 66 (+5.2) | 0.3 → 0.7 (+8.0) | 0.2 → 0.2 | 0 → 0 | 6000 → 30000 | 500 → 500 |"
             in sc.markdown(rows))
-    assert sc.state_point("phi0.5400_rate1e-05_s3") == "phi0.5400_rate1e-05_s3"
-    assert sc.state_point("no_state_point") == "no_state_point"
     with pytest.raises(SystemExit) as exc:
         sc.main([str(a), str(tmp_path / "none")])
     assert exc.value.code == 2

@@ -64,7 +64,7 @@ def intervals(sd) -> None:
     from shearnet.errors import ConfigError
     from shearnet.plots import data as D
 
-    print("| point | frames | γ_corr(n) | ⟨n⟩ [95 %] | ⟨Z⟩ [95 %] | P(n): ΔBIC, Ashman D, verdict |")
+    print("| point | frames | γ_corr(n) | ⟨n⟩ [95 %] | ⟨Z⟩ [95 %] | P(n): ΔBIC, Ashman D, dip p, verdict |")
     print("|---|---|---|---|---|---|")
     for phi, items in sd.by_phi().items():
         for p, _, _ in items:
@@ -73,7 +73,7 @@ def intervals(sd) -> None:
             ds = float(np.median(np.diff(p.net.strain[p.fsel]))) if p.fsel.sum() > 1 else math.nan
             try:
                 bm = bimodality(n)
-                verdict = f"{bm.delta_bic:.3g}, {bm.ashman_d:.2g}, {'bimodal' if bm.bimodal else 'unimodal'} ({bm.samples} samples)"
+                verdict = f"{bm.delta_bic:.3g}, {bm.ashman_d:.2g}, {bm.dip_p:.2g}, {'bimodal' if bm.bimodal else 'unimodal'} ({bm.samples} samples)"
             except ConfigError as exc:
                 verdict = f"undecided: {exc}"
             print(f"| φ={phi:g} γ̇={p.rate:g} | {len(n)} | {correlation_strain(n, ds):.3g} | {block_bootstrap(n)} | "

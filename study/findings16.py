@@ -11,8 +11,8 @@ shearnet.plots.data, shearnet.analysis.statistics and shearnet.analysis.sweep_me
 
 Common rules (docs/study.md §4b):
 * intervals: moving-block bootstrap, 95 % percentile (``block_bootstrap``; several runs at once:
-  ``joint_block_bootstrap``); bimodal = the stated test of ``bimodality`` (ΔBIC > 10 and
-  Ashman's D > 2 on decorrelated samples; fewer than 10 of them: undecided);
+  ``joint_block_bootstrap``); bimodal = the stated test of ``bimodality`` (ΔBIC > 10,
+  Ashman's D > 2 and Hartigan's dip test p < 0.05 on decorrelated samples; fewer than 10 of them: undecided);
 * "≈ x" (a value the paper reads off a figure) agrees when our interval meets
   [x / APPROX, x · APPROX], APPROX = 1.25;
 * a φ or rate the paper quotes and the sweep lacks: the nearest one is taken and named in the
@@ -144,7 +144,7 @@ def bimodal_verdict(x: np.ndarray) -> tuple[bool | None, str]:
         bm = bimodality(x)
     except ConfigError as exc:
         return None, f"undecided ({str(exc).split(';')[0]})"
-    return bm.bimodal, f"{'bimodal' if bm.bimodal else 'unimodal'} (ΔBIC {bm.delta_bic:.3g}, D {bm.ashman_d:.2g})"
+    return bm.bimodal, f"{'bimodal' if bm.bimodal else 'unimodal'} (ΔBIC {bm.delta_bic:.3g}, D {bm.ashman_d:.2g}, dip p {bm.dip_p:.2g})"
 
 
 def ln_stress(p) -> np.ndarray:
@@ -388,7 +388,7 @@ def row_pn_bimodal(sd) -> Row:
     region 0.02 < γ̇ < 0.033, as seen at γ̇ = 0.024 and 0.026"."""
     r = Row("P(n) bimodal in the DST window (φ = 0.56), unimodal at φ = 0.54 (§III A, Fig. 3)",
             "bimodal at 0.024, 0.026 (φ = 0.56); one maximum at every γ̇ (φ = 0.54)",
-            "stated test (bimodality: ΔBIC > 10 and D > 2 on samples one per 2 τ, ≥ 10 of them); φ = 0.56: agrees if "
+            "stated test (bimodality: ΔBIC > 10, D > 2 and dip p < 0.05 on samples one per 2 τ, ≥ 10 of them); φ = 0.56: agrees if "
             "some rate within the window 0.02–0.033 widened by ×1.5 is bimodal, differs if none is and a rate inside "
             "0.02–0.033 is decided unimodal; φ = 0.54: no rate bimodal")
     ours, parts = [], []

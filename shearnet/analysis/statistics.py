@@ -12,9 +12,16 @@ neither the frame count nor a plain bootstrap gives honest errors. Here:
   of 5 γ_corr (so that block means are nearly independent), percentile interval.
 * :func:`bimodality` — a 1- against a 2-component Gaussian mixture (scikit-learn's
   ``GaussianMixture``) by BIC on samples thinned to one per 2 γ_corr, *and* Ashman's separation
-  D = √2 |μ₁ − μ₂| / √(s₁² + s₂²) > 2: BIC alone prefers two components for any skewed
-  unimodal law once there are enough samples; D > 2 is the condition for a mixture of two
-  normals to be clearly bimodal (Ashman, Bird & Zepf 1994).
+  D = √2 |μ₁ − μ₂| / √(s₁² + s₂²) > 2, *and* Hartigan's dip test rejecting unimodality
+  (p < 0.05, the ``diptest`` package) on the samples dequantised over their lattice: BIC alone
+  prefers two components for any skewed unimodal law once there are enough samples; D > 2 is
+  the condition for a mixture of two normals to be clearly bimodal (Ashman, Bird & Zepf 1994);
+  and both are fooled by a count with a point mass at zero (n and Z of a nearly empty network
+  take the values 0, 4/N, 6/N, … with most frames at 0): a mixture component collapses onto the
+  repeated value (the Gaussian-mixture likelihood is unbounded there), which gives ΔBIC ≈ 40–60
+  and D ≈ 2–4 for a distribution whose only mode is 0. The dip test (Hartigan & Hartigan 1985)
+  asks the nonparametric question — does the empirical distribution depart from the closest
+  unimodal one — and is not fooled by an atom at the boundary once the lattice gaps are smoothed.
 """
 from __future__ import annotations
 
@@ -30,6 +37,9 @@ from ..errors import ConfigError
 SOKAL_C = 5.0
 #: the thinning of the bimodality test keeps one sample per this many τ
 DECORRELATION = 2.0
+#: the dip test's level, and how many dequantising jitters its p-value is the median over
+DIP_ALPHA = 0.05
+DIP_JITTERS = 11
 #: bootstrap blocks span this many τ: the variance of block means of length b underestimates the
 #: variance of the mean by ≈ 2τ/b (AR(1): 43 % at b = 2τ, 20 % at 5τ), so intervals from short
 #: blocks are too narrow (measured coverage of nominal 95 % on AR(1), n = 1000: 85 % at 2τ)
@@ -156,8 +166,9 @@ def block_bootstrap(x, stat: Callable[[np.ndarray], float] = np.mean, *, block: 
 @dataclass(frozen=True)
 class Bimodality:
     """Result of :func:`bimodality`: ``bimodal`` when BIC prefers two components by more than
-    ``min_delta_bic`` and Ashman's D exceeds 2; the fitted means, s.d.s and weights of the two
-    components (ascending means), the samples used (one per ``stride``)."""
+    ``min_delta_bic``, Ashman's D exceeds 2 and the dip test rejects unimodality (``dip_p`` <
+    ``DIP_ALPHA``); the fitted means, s.d.s and weights of the two components (ascending
+    means), Hartigan's dip and its p-value, the samples used (one per ``stride``)."""
 
     bimodal: bool
     delta_bic: float  # BIC(1) − BIC(2): > 0 favours two components
@@ -167,6 +178,30 @@ class Bimodality:
     weights: tuple[float, float]
     samples: int
     stride: int
+    dip: float = 0.0
+    dip_p: float = 1.0
+
+
+def dip_test(y, *, seed: int = 0) -> tuple[float, float]:
+    """Hartigan's dip and its p-value (``diptest``), each the median over ``DIP_JITTERS``
+    dequantisations of ``y``.
+
+    A lattice-valued sample (a count over N particles: n and Z move in steps of 1/N, most often
+    2/N as contacts come in pairs) has gaps the physics does not: the empirical CDF is flat
+    between occupied values, which the dip reads as a departure from unimodality. Each value is
+    spread uniformly over ±h, h the smallest spacing between distinct values (a continuous
+    series has h ≈ 0 and is left as it is), which also fills the gaps of the pair lattice; the
+    median over seeded jitters makes the p-value a property of the sample, not of one draw."""
+    try:
+        import diptest  # optional extra "stats"
+    except ImportError as exc:
+        raise ConfigError("bimodality needs the diptest package: pip install 'shearnet[stats]'") from exc
+    y = np.asarray(y, float).ravel()
+    u = np.unique(y)
+    h = float(np.diff(u).min()) if len(u) > 1 else 0.0
+    rng = np.random.default_rng(seed)
+    res = np.array([diptest.diptest(y + rng.uniform(-h, h, len(y))) for _ in range(DIP_JITTERS)])
+    return float(np.median(res[:, 0])), float(np.median(res[:, 1]))
 
 
 def bimodality(x, *, stride: int | None = None, min_delta_bic: float = 10.0, seed: int = 0) -> Bimodality:
@@ -174,7 +209,10 @@ def bimodality(x, *, stride: int | None = None, min_delta_bic: float = 10.0, see
 
     The series is thinned to every ``stride``-th sample (default DECORRELATION × τ), then a 1-
     and a 2-component Gaussian mixture are fitted; bimodal = ΔBIC > ``min_delta_bic`` (10:
-    "very strong" evidence on Kass & Raftery's scale) and D > 2."""
+    "very strong" evidence on Kass & Raftery's scale), D > 2 and the dip test's p < DIP_ALPHA
+    (:func:`dip_test`). The conjunction is conservative: on 20 samples of two equally weighted,
+    equally wide states the dip test detects D = 4.3 in ≈ 40 % of draws and D = 7 in ≈ 99 %
+    (docs/study.md §4b), so "unimodal" on a short run means "not shown to be bimodal"."""
     try:
         from sklearn.mixture import GaussianMixture  # optional extra "stats"
     except ImportError as exc:
@@ -198,8 +236,10 @@ def bimodality(x, *, stride: int | None = None, min_delta_bic: float = 10.0, see
     sd = np.sqrt(g2.covariances_.ravel()[order])
     w = g2.weights_[order]
     d = float(math.sqrt(2.0) * abs(mu[1] - mu[0]) / math.sqrt(sd[0] ** 2 + sd[1] ** 2))
-    return Bimodality(bool(dbic > min_delta_bic and d > 2.0), dbic, d, (float(mu[0]), float(mu[1])),
-                      (float(sd[0]), float(sd[1])), (float(w[0]), float(w[1])), len(y), s)
+    dip, dip_p = dip_test(y, seed=seed)
+    return Bimodality(bool(dbic > min_delta_bic and d > 2.0 and dip_p < DIP_ALPHA), dbic, d,
+                      (float(mu[0]), float(mu[1])), (float(sd[0]), float(sd[1])), (float(w[0]), float(w[1])),
+                      len(y), s, dip, dip_p)
 
 
 def joint_block_bootstrap(series: list, stat: Callable[[list], float], *, n_boot: int = 1000,

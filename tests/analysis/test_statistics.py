@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from shearnet.analysis.statistics import (Interval, autocorrelation_time, bimodality, block_bootstrap,
+from shearnet.analysis.statistics import (Interval, autocorrelation_time, bimodality, block_bootstrap, dip_test,
                                           correlation_strain)
 from shearnet.analysis.sweep_measures import core_onset, stress_susceptibility, stress_susceptibility_err
 from shearnet.errors import ConfigError
@@ -71,6 +71,29 @@ def test_bimodality_separates_two_modes_from_one_and_from_skew():
     assert skew.delta_bic > 10 and not skew.bimodal
     close = np.where(rng.random(4000) < 0.5, rng.normal(0, 1, 4000), rng.normal(1.5, 1, 4000))
     assert not bimodality(close, stride=1).bimodal  # D ≈ 1.5: unimodal by Ashman's criterion
+
+
+@pytest.mark.parametrize("seed", [0, 3])
+def test_bimodality_is_not_fooled_by_a_count_with_an_atom_at_zero(seed):
+    """n of a nearly empty network (N = 500): 65 % of the frames at 0, the rest 2 + a geometric
+    number of particles, over N. Its only mode is 0, but a Gaussian component collapses onto the
+    atom: ΔBIC ≈ 90–110 and D ≈ 2.4–2.6 pass the mixture's test (the production's φ = 0.56,
+    γ̇ = 0.005 was called "two states" this way). The dip test on the dequantised samples is not
+    fooled (p ≈ 0.5–0.8)."""
+    rng = np.random.default_rng(seed)
+    k = np.where(rng.random(60) < 0.65, 0, 2 + rng.geometric(0.25, 60))
+    res = bimodality(k / 500, stride=1)
+    assert res.delta_bic > 10 and res.ashman_d > 2  # the mixture alone would say bimodal
+    assert res.dip_p > 0.3 and not res.bimodal
+
+
+def test_dip_test_reads_two_separated_states_and_not_one_on_a_lattice():
+    rng = np.random.default_rng(4)
+    two = np.round(np.r_[rng.normal(0.2, 0.03, 30), rng.normal(0.7, 0.03, 30)] * 250) / 250  # steps of 2/N
+    one = np.round(rng.normal(0.4, 0.05, 60) * 250) / 250
+    assert dip_test(two)[1] < 0.01
+    assert dip_test(one)[1] > 0.2
+    assert dip_test(two, seed=1)[1] < 0.01  # not a property of one jitter
 
 
 def test_bimodality_thins_a_correlated_telegraph_signal():

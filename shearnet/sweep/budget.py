@@ -20,7 +20,7 @@ from typing import Any
 
 from ..errors import ConfigError
 from ..io.hdf5.info import duration
-from .point import finished_results, paths, read_json
+from .point import finished_results, paths, read_json, wall_per_strain
 
 MARGIN = 1.25  # the load of the machine changes between sessions
 #: how a point left for later begins its (pending) index row's error: see :func:`is_deferred`
@@ -132,8 +132,8 @@ def known_costs(out: str | Path, done: str | Path | None = None) -> list[dict[st
         if pid in indexed:
             continue
         prm = (read_json(paths(out, pid)["task"]) or {}).get("params", {})  # written before the point ran
-        wall, strain = res.get("wall"), res.get("strain_reached")
-        if "phi" in prm and "rate" in prm and _positive(wall) and _positive(strain):
+        wps = wall_per_strain(res)
+        if "phi" in prm and "rate" in prm and _positive(wps):
             rows.append({"id": pid, "label": prm.get("label", ""), "phi": prm["phi"], "rate": prm["rate"],
-                         "status": "done", "wall_per_strain": float(wall) / float(strain)})
+                         "status": "done", "wall_per_strain": wps})
     return rows

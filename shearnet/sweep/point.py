@@ -68,6 +68,22 @@ def finished_results(out_dir: str | Path) -> dict[str, dict]:
     return out
 
 
+def simulated_strain(rec: dict) -> float:
+    """The strain a point's recorded runs simulated (``strain_run``; a record written before it
+    was kept: ``strain_reached``). Not ``strain_reached``: a run file continued from a checkpoint
+    whose runs are not in the record (a pilot's run carried into a study, a result file lost)
+    reaches more strain than its recorded wall time paid for (seen 2026-12-24: 61 s per unit
+    strain recorded for a thickened point that costs ≈ 520)."""
+    return float(rec["strain_run"] if "strain_run" in rec else rec.get("strain_reached") or 0.0)
+
+
+def wall_per_strain(rec: dict) -> float | None:
+    """Wall seconds per unit of simulated strain of a point's record (None if it ran none):
+    what ``--end-by`` predicts the cost of the neighbouring points from."""
+    s = simulated_strain(rec)
+    return float(rec["wall"]) / s if rec.get("wall") and s > 1e-12 else None
+
+
 def _jsonable(x):
     import numpy as np
 
@@ -166,7 +182,7 @@ def run_task(task_path: str | Path) -> dict[str, Any]:
     prev = read_json(p["result"]) or {}
     rec: dict[str, Any] = {"id": task["id"], "status": "failed", "error": "", "file": p["h5"].name,
                            "wall": float(prev.get("wall", 0.0)), "steps": int(prev.get("steps", 0)),
-                           "runs": int(prev.get("runs", 0))}
+                           "runs": int(prev.get("runs", 0)), "strain_run": simulated_strain(prev)}
     try:
         # completed with this version's defaults: a task written by an older shearnet (a sweep
         # driver started before an upgrade, or an older sweep resumed) lacks the keys added since
@@ -195,6 +211,7 @@ def run_task(task_path: str | Path) -> dict[str, Any]:
             rec["runs"] += 1
             rec["sim_wall_last"] = res["wall"]
             rec["sim_strain_last"] = res["strain"] - strain0
+            rec["strain_run"] += res["strain"] - strain0
             rec["strain_reached"] = res["strain"]
             if res["interrupted"]:
                 rec["status"] = "interrupted"
@@ -219,8 +236,8 @@ def run_task(task_path: str | Path) -> dict[str, Any]:
     finally:
         rec["elapsed_last"] = time.time() - t0
         rec["finished_at"] = time.time()
-        if rec.get("wall") and rec.get("strain_reached"):
-            rec["wall_per_strain"] = rec["wall"] / max(rec["strain_reached"], 1e-12)
+        if wall_per_strain(rec) is not None:
+            rec["wall_per_strain"] = wall_per_strain(rec)
         write_json(p["result"], rec)
     return rec
 

@@ -204,12 +204,31 @@ def test_longer_strain_resumes_from_checkpoint(tmp_path, client):
     assert s["done"] == 1
     res = json.loads((out / "points/phi0.5500_rate0.1_s3.result.json").read_text())
     assert res["action"] == "resume" and res["strain_start"] == pytest.approx(0.015) and res["runs"] == 2
+    assert res["strain_run"] == pytest.approx(0.03) and res["wall_per_strain"] == pytest.approx(res["wall"] / 0.03)
     with h5py.File(out / "points/phi0.5500_rate0.1_s3.h5", "r") as h:
         st = h["rheology/strain"][()]
         assert st[-1] == pytest.approx(0.03)
         assert np.all(np.diff(st) > 0)  # no duplicated samples across the resume
         assert h.attrs["resume_count"] == 1
         assert h["analysis/strain"][()][0] == pytest.approx(0.0)  # analysis covers the whole run
+
+
+def test_cost_counts_only_the_strain_the_recorded_runs_simulated(tmp_path, client):
+    """A run file continued from a checkpoint whose earlier run is not in the point's record (a
+    pilot's run carried into the study under the study's id, or a lost result file): the wall
+    time recorded paid for the last 0.015 of strain only, so that is what the cost per unit
+    strain — what --end-by predicts the neighbours from — divides by."""
+    f = write_sweep(tmp_path, [0.55], [0.1], strain=0.015, name="res")
+    out = tmp_path / "out"
+    assert run_sweep(load_sweep(f), out, client=client, progress=False)["done"] == 1
+    (out / "points/phi0.5500_rate0.1_s3.result.json").unlink()
+    f = write_sweep(tmp_path, [0.55], [0.1], strain=0.03, name="res")
+    assert run_sweep(load_sweep(f), out, client=client, progress=False)["done"] == 1
+    res = json.loads((out / "points/phi0.5500_rate0.1_s3.result.json").read_text())
+    assert res["runs"] == 1 and res["strain_reached"] == pytest.approx(0.03)
+    assert res["strain_run"] == pytest.approx(0.015)
+    assert res["wall_per_strain"] == pytest.approx(res["wall"] / 0.015)
+    assert float(rows_by_id(out)["phi0.5500_rate0.1_s3"]["wall_per_strain"]) == pytest.approx(res["wall"] / 0.015, rel=1e-4)
 
 
 def test_spec_expansion(tmp_path):

@@ -81,6 +81,7 @@ def load_parts(out: Path, min_frames: int = 20) -> dict:
 
 
 def main() -> int:
+    from shearnet.analysis.sweep_measures import ONSET_PRESENCE
     from shearnet.plots import data as D
 
     out = Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "runs" / "calibration"
@@ -111,7 +112,7 @@ def main() -> int:
                 k = int(np.argmax(eta[1:] / eta[:-1])) + 1
                 jump = f"{rate[k - 1]:g}–{rate[k]:g} (×{eta[k] / eta[k - 1]:.2g})"
                 z_after = float(np.mean(Z[k:]))
-            first3 = next((p for p, _, a in items if a["presence3"] > 0), None)
+            first3 = next((p for p, _, a in items if a["presence3"] >= ONSET_PRESENCE), None)  # the 3-core onset
             markers.append((label, phi, seeds, jump, z_after, _interp(rate, n, 0.03), _crossing(rate, znet, 1.0),
                             max(a["max_degree"] for _, _, a in items),
                             core_stress_ratio(first3) if first3 is not None else math.nan,

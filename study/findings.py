@@ -48,7 +48,7 @@ def main() -> int:
               f"Z at the maximum of f_1 (2-core birth) = {d['f1_max']:.3g}")
     cd = D.chi_and_f3(sd)
     for phi, d in cd.items():
-        print(f"φ={phi:g}: rates {list(d['rate'])}; first 3-core at {d['rate_first_3core']}, max chi at {d['rate_max_chi']}")
+        print(f"φ={phi:g}: rates {list(d['rate'])}; 3-core onset at {d['rate_3core_onset']}, max chi at {d['rate_max_chi']}")
     for phi, d in av.items():
         z = d["Z"]
         print(f"φ={phi:g}: <Z>(γ̇) = {np.round(z, 3).tolist()} (monotonic: {bool(np.all(np.diff(z) >= 0))})")

@@ -1,5 +1,5 @@
 """Measures over a set of runs (a φ × γ̇ sweep): flow curve, stress susceptibility
-χ_σ = ∂σ/∂γ̇, its maximum, the first 3-core, and Z-conditioned averages (paper Figs. 14–16).
+χ_σ = ∂σ/∂γ̇, its maximum, the 3-core onset, and Z-conditioned averages (paper Figs. 14–16).
 
 Each run enters as a :class:`RunSummary` (φ, γ̇, time-averaged σ and η, and the per-frame
 Z, f_k and γ̇ series), built from arrays or read from a run file with ``/rheology`` and
@@ -21,6 +21,9 @@ from .run import averaging_mask, block_sem
 from .statistics import block_bootstrap
 
 XZ = 2
+#: a k-core has set in at a rate when it is present in at least this fraction of the frames
+#: (:func:`core_onset`; issue 13 item 4) — the one onset rule of the figures, tables and scripts
+ONSET_PRESENCE = 0.05
 
 
 @dataclass
@@ -155,7 +158,7 @@ def stress_susceptibility_err(rate: np.ndarray, stress_err: np.ndarray, smoothin
     return np.sqrt((J ** 2) @ (err ** 2))
 
 
-def core_onset(rate: Sequence[float], presence: Sequence[np.ndarray], min_presence: float = 0.05,
+def core_onset(rate: Sequence[float], presence: Sequence[np.ndarray], min_presence: float = ONSET_PRESENCE,
                **bootstrap) -> tuple[float, float, float]:
     """The 3-core (or any k-core) onset that does not grow with run length: the lowest rate at
     which the core is present (f_k > 0) in at least ``min_presence`` of the frames.
@@ -190,23 +193,22 @@ def rate_of_max(rate: np.ndarray, values: np.ndarray) -> float:
     return float(np.asarray(rate)[np.nanargmax(values)])
 
 
-def first_core_rate(runs: Sequence[RunSummary], k: int = 3, min_fraction: float = 0.0,
-                    min_time: float = 0.0) -> float:
-    """Lowest shear rate at which a k-core appears.
+def core_presence(f_k: np.ndarray, k: int = 3) -> np.ndarray:
+    """Per frame, 1.0 where some particle has coreness ≥ ``k``, from a frames × shells array of
+    shell fractions (``RunSummary.f_k``), else 0.0."""
+    fk = np.atleast_2d(np.asarray(f_k, float))
+    return (fk[:, k:].sum(axis=1) > 0).astype(float) if fk.shape[1] > k else np.zeros(len(fk))
 
-    A run "has" a k-core when the fraction of frames whose k-core (coreness ≥ k) holds more
-    than ``min_fraction`` of the particles exceeds ``min_time`` (defaults: any frame with
-    any k-core particle). Runs of one φ only.
-    """
+
+def core_onset_rate(runs: Sequence[RunSummary], k: int = 3, min_presence: float = ONSET_PRESENCE,
+                    **bootstrap) -> tuple[float, float, float]:
+    """:func:`core_onset` (onset, lo, hi) of the k-core over the runs of one φ: the lowest rate
+    whose k-core is present in ≥ ``min_presence`` of the frames (the frames the averaging rule
+    keeps), not the lowest with any k-core frame, which falls as runs get longer."""
     rs = sorted(runs, key=lambda r: r.rate)
     if len({round(r.phi, 10) for r in rs}) > 1:
-        raise ConfigError("first_core_rate: give the runs of one volume fraction")
-    for r in rs:
-        fk = np.atleast_2d(r.f_k)
-        core = fk[:, k:].sum(axis=1) if fk.shape[1] > k else np.zeros(len(fk))
-        if len(core) and np.mean(core > min_fraction) > min_time:
-            return float(r.rate)
-    return float("nan")
+        raise ConfigError("core_onset_rate: give the runs of one volume fraction")
+    return core_onset([r.rate for r in rs], [core_presence(r.f_k, k) for r in rs], min_presence, **bootstrap)
 
 
 def z_conditioned(runs: Sequence[RunSummary], bins: int | np.ndarray = 40,
@@ -241,12 +243,12 @@ def z_conditioned(runs: Sequence[RunSummary], bins: int | np.ndarray = 40,
 
 
 def sweep_table(runs: Sequence[RunSummary], smoothing: int = 1, k: int = 3) -> dict[float, dict[str, object]]:
-    """Per φ: the flow curve, χ_σ, the rate of max χ_σ and of the first k-core."""
+    """Per φ: the flow curve, χ_σ, the rate of max χ_σ and the k-core onset (:func:`core_onset_rate`)."""
     out = {}
     curves = flow_curve(runs)
     groups = _group(runs)
     for phi, c in curves.items():
         chi = stress_susceptibility(c["rate"], c["stress"], smoothing) if len(c["rate"]) > 1 else np.full(1, np.nan)
         out[phi] = {**c, "chi": chi, "rate_max_chi": rate_of_max(c["rate"], chi),
-                    "rate_first_core": first_core_rate(groups[phi], k=k)}
+                    "rate_core_onset": core_onset_rate(groups[phi], k=k)[0]}
     return out

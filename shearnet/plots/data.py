@@ -15,7 +15,7 @@ import numpy as np
 
 from ..analysis.rigidity.run import core_overlap
 from ..analysis.run import DISCARD_STRAIN, RunStatistics, block_sem
-from ..analysis.sweep_measures import RunSummary, first_core_rate, stress_susceptibility, z_conditioned
+from ..analysis.sweep_measures import ONSET_PRESENCE, RunSummary, core_onset_rate, stress_susceptibility, z_conditioned
 from ..errors import ConfigError
 from ..sweep.averages import PointData, averages_of, load_point, pool_runs, state_key
 from ..sweep.compact import snapshot_frame
@@ -332,17 +332,19 @@ def z_conditioned_by_phi(sd: SweepData, bins: int = 30) -> dict[float, dict[str,
 
 # ------------------------------------------------------------------ Fig. 16
 def chi_and_f3(sd: SweepData, smoothing: int = 1) -> dict[float, dict[str, Any]]:
-    """Per φ: rate, ⟨f_3⟩ (3-core fraction), χ_σ = ∂σ/∂γ̇, first 3-core rate and rate of max χ_σ."""
+    """Per φ: rate, ⟨f_3⟩ (3-core fraction), χ_σ = ∂σ/∂γ̇, the 3-core onset (present in ≥ 5 % of
+    the frames, :func:`~shearnet.analysis.sweep_measures.core_onset_rate`, with its bootstrap
+    bracket) and the rate of max χ_σ."""
     out = {}
     for phi, items in sd.by_phi().items():
         rate = np.array([p.rate for p, _, _ in items])
         sig = np.array([a["stress"] for _, _, a in items])
         f3 = np.array([a.get("core3", 0.0) for _, _, a in items])
         chi = stress_susceptibility(rate, sig, smoothing) if len(rate) > 1 else np.full(len(rate), np.nan)
-        first = first_core_rate(summaries(items), k=3)
+        onset, lo, hi = core_onset_rate(summaries(items), k=3)
         rmax = float(rate[np.nanargmax(chi)]) if np.isfinite(chi).any() else math.nan
-        out[phi] = {"rate": rate, "stress": sig, "f3": f3, "chi": chi, "rate_first_3core": first,
-                    "rate_max_chi": rmax}
+        out[phi] = {"rate": rate, "stress": sig, "f3": f3, "chi": chi, "rate_3core_onset": onset,
+                    "3core_onset_bracket": (lo, hi), "rate_max_chi": rmax}
     return out
 
 
@@ -410,31 +412,32 @@ def pick_core_stress_points(sd: SweepData) -> dict[str, dict[float, Any]]:
     * ``onset`` (Fig. 17, "at the onset of shear thickening"): the lowest rate with a 2-shell
       present in ≥ 1 % of the frames, else the lowest rate;
     * ``below_3core`` (Fig. 18, "just below the appearance of the 3-core"): one rate below the
-      first rate with any 3-core frame (the highest rate if no rate has one); left out when
-      that is the onset run of Fig. 17 (no rate between the two) or the lowest rate has a 3-core;
+      3-core onset (the lowest rate with a 3-core in ≥ 5 % of the frames, :func:`chi_and_f3`; the
+      highest rate if no rate has one); left out when that is the onset run of Fig. 17 (no rate
+      between the two) or the lowest rate is the 3-core onset;
     * ``max_chi`` (Fig. 19, "at peak in stress susceptibility"): the rate of the largest
       χ_σ = ∂σ/∂γ̇ (:func:`chi_and_f3`); left out with fewer than two rates.
 
-    ``left_out[which][φ]`` says why a φ has no point for a figure; ``first_3core[φ]`` and
+    ``left_out[which][φ]`` says why a φ has no point for a figure; ``core3_onset[φ]`` and
     ``max_chi_rate[φ]`` are the rates used (NaN if none)."""
-    out: dict[str, dict] = {"onset": {}, "below_3core": {}, "max_chi": {}, "first_3core": {},
+    out: dict[str, dict] = {"onset": {}, "below_3core": {}, "max_chi": {}, "core3_onset": {},
                             "max_chi_rate": {}, "left_out": {"onset": {}, "below_3core": {}, "max_chi": {}}}
     chi = chi_and_f3(sd)
     for phi, items in sd.by_phi().items():
         pts = [p for p, _, _ in items]
-        has3 = [bool((p.net.shell_size[p.fsel][:, 3] > 0).any()) if p.net.kmax >= 3 else False for p in pts]
-        i3 = next((i for i, h in enumerate(has3) if h), None)
+        r3 = chi[phi]["rate_3core_onset"]
+        i3 = next((i for i, p in enumerate(pts) if p.rate == r3), None)
         onset = next((p for p in pts if p.net.kmax >= 2 and (p.net.shell_size[p.fsel][:, 2] > 0).mean() >= 0.01),
                      pts[0])
         out["onset"][phi] = onset
-        out["first_3core"][phi] = pts[i3].rate if i3 is not None else math.nan
+        out["core3_onset"][phi] = pts[i3].rate if i3 is not None else math.nan
         below = pts[-1] if i3 is None else pts[i3 - 1] if i3 > 0 else None
         if below is None:
-            out["left_out"]["below_3core"][phi] = f"the lowest rate (γ̇ = {pts[0].rate:g}) already has a 3-core"
+            out["left_out"]["below_3core"][phi] = f"the lowest rate (γ̇ = {pts[0].rate:g}) is the 3-core onset"
         elif below is onset:
             out["left_out"]["below_3core"][phi] = (
-                f"the rate just below the first 3-core is the onset run of Fig. 17 (γ̇ = {onset.rate:g})"
-                if i3 is not None else f"no 3-core at any rate and the highest rate is the onset run of "
+                f"the rate just below the 3-core onset is the onset run of Fig. 17 (γ̇ = {onset.rate:g})"
+                if i3 is not None else f"no 3-core onset at any rate and the highest rate is the onset run of "
                                        f"Fig. 17 (γ̇ = {onset.rate:g})")
         else:
             out["below_3core"][phi] = below

@@ -19,6 +19,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
+from ..analysis.sweep_measures import ONSET_PRESENCE  # noqa: E402
 from . import data as D  # noqa: E402
 
 RATE = r"$\dot\gamma$  [$F_{CL}/(6\pi\eta_0 a^2)$]"
@@ -307,11 +308,11 @@ def fig16_f3_chi(sd):
         axes[0, j].set_ylabel(r"$\langle f_3\rangle$ (3-core fraction)")
         axes[0, j].set_title(f"φ = {phi:g}")
         axes[1, j].plot(d["rate"], d["chi"], "o-", color=c)
-        r3 = d["rate_first_3core"]
+        r3 = d["rate_3core_onset"]
         if math.isfinite(r3):
             i = int(np.argmin(np.abs(d["rate"] - r3)))
             axes[1, j].plot([r3], [d["chi"][i]], "o", color="red", ms=8, mfc="none", mew=2,
-                            label="first 3-core")
+                            label=f"3-core onset (≥ {ONSET_PRESENCE:.0%} of frames)")
             axes[1, j].legend()
         axes[1, j].set_ylabel(r"$\chi_\sigma = \partial\sigma/\partial\dot\gamma$  [$\eta_0$]")
         axes[1, j].set_xlabel(RATE)
@@ -344,8 +345,8 @@ def _core_stress(sd, which: str, title: str, what: str):
         ax.set_ylabel(CORESTRESS)
         extra = ""
         if which == "max_chi":
-            r3 = cp["first_3core"][phi]
-            extra = "\nmax χ_σ; first 3-core " + (f"at γ̇ = {r3:g}" if math.isfinite(r3) else "at no rate")
+            r3 = cp["core3_onset"][phi]
+            extra = "\nmax χ_σ; 3-core onset " + (f"at γ̇ = {r3:g}" if math.isfinite(r3) else "at no rate")
         one = f" (the first of {cs['runs']} runs)" if cs["runs"] > 1 else ""
         ax.set_title(f"φ = {phi:g}, γ̇ = {p.rate:g}: time series{one}{extra}")
         ax = axes[i, 1]
@@ -374,8 +375,8 @@ def fig17_core_stress_onset(sd):
 
 
 def fig18_core_stress_below_3core(sd):
-    return _core_stress(sd, "below_3core", "Core-averaged stress just below the first 3-core",
-                        "just below the first 3-core other than the onset run of Fig. 17")
+    return _core_stress(sd, "below_3core", "Core-averaged stress just below the 3-core onset",
+                        "just below the 3-core onset other than the onset run of Fig. 17")
 
 
 def fig19_core_stress_max_chi(sd):
@@ -501,10 +502,10 @@ CAPTIONS = {
     "fig13_fk_distribution": "Fig. 13: P(f_2), P(f_3) at the highest rate of the paper's φ = 0.54 and φ = 0.55 (a φ the sweep lacks is replaced by its closest φ, named in the panel title; integral = fraction of time the shell exists).",
     "fig14_fk_vs_Z": "Fig. 14: Z-conditioned shell occupancy f_k^Z, all rates of a φ together.",
     "fig15_f3_rate_vs_Z": "Fig. 15: Z-conditioned 3-core fraction f_3^Z (left axis) and rate γ̇^Z (right axis).",
-    "fig16_f3_chi": "Fig. 16: ⟨f_3⟩ and χ_σ = ∂σ/∂γ̇ against γ̇; ringed: the first rate with a 3-core.",
+    "fig16_f3_chi": "Fig. 16: ⟨f_3⟩ and χ_σ = ∂σ/∂γ̇ against γ̇; ringed: the 3-core onset (the lowest rate with a 3-core in ≥ 5 % of the frames).",
     "fig17_core_stress_onset": "Fig. 17: core-averaged stress σ̄^k(γ) (paper Eq. 2; k = 0: the particles without frictional contact) and P(σ̄^k) at the onset of thickening (lowest rate with a 2-shell in ≥ 1 % of the frames).",
-    "fig18_core_stress_below_3core": "Fig. 18: as Fig. 17, one rate below the first 3-core (a φ whose rate there is the onset run of Fig. 17 is left out, and named).",
-    "fig19_core_stress_max_chi": "Fig. 19: as Fig. 17, at the peak of the stress susceptibility χ_σ = ∂σ/∂γ̇ (the paper's caption; the first 3-core rate in the panel title).",
+    "fig18_core_stress_below_3core": "Fig. 18: as Fig. 17, one rate below the 3-core onset (the lowest rate with a 3-core in ≥ 5 % of the frames; a φ whose rate there is the onset run of Fig. 17 is left out, and named).",
+    "fig19_core_stress_max_chi": "Fig. 19: as Fig. 17, at the peak of the stress susceptibility χ_σ = ∂σ/∂γ̇ (the paper's caption; the 3-core onset rate in the panel title).",
     "fig20_rigidity": "Fig. 20 (not in the paper; docs/rigidity.md): ⟨largest rigid cluster⟩ / N beside the 3-core "
                       "and LCC fractions against γ̇, their overlap, floppy modes per particle against ⟨Z⟩ "
                       "(points analysed with --rigidity).",

@@ -124,7 +124,7 @@ def test_core_onset_does_not_move_with_run_length():
     """Presence fractions 0, 2 %, 20 %, 90 % at four rates: the onset (≥ 5 % of frames) is the
     third rate for short and long runs alike; the "any frame with a 3-core" rule moves to the
     second rate once a run is long enough to catch a 2 % event."""
-    from shearnet.analysis.sweep_measures import RunSummary, first_core_rate
+    from shearnet.analysis.sweep_measures import RunSummary, core_onset_rate
 
     rate = [0.01, 0.02, 0.03, 0.04]
     frac = [0.0, 0.02, 0.2, 0.9]
@@ -135,7 +135,8 @@ def test_core_onset_does_not_move_with_run_length():
         assert onset == 0.03 and hi == 0.03 and lo in (0.02, 0.03)
         runs = [RunSummary(phi=0.55, rate=r, stress=1.0, f_k=np.column_stack([1 - p, 0 * p, 0 * p, p]))
                 for r, p in zip(rate, pres)]
-        any_frame = first_core_rate(runs, k=3)
+        assert core_onset_rate(runs, k=3, n_boot=300)[0] == 0.03  # the same rule from run summaries
+        any_frame = next(r for r, p in zip(rate, pres) if p.any())
     assert any_frame == 0.02  # the long runs saw the rare 3-core at 0.02
 
 

@@ -7,7 +7,7 @@ import pytest
 from analysis_helpers import graph_frame, random_frames, write_run_h5
 from shearnet.analysis import Frames, RunStatistics, analyze
 from shearnet.analysis.run import averaging_start, block_sem
-from shearnet.analysis.sweep_measures import (RunSummary, first_core_rate, flow_curve, rate_of_max, smooth,
+from shearnet.analysis.sweep_measures import (RunSummary, core_onset_rate, flow_curve, rate_of_max, smooth,
                                               stress_susceptibility, sweep_table, z_conditioned)
 from shearnet.errors import ConfigError, NotComputedError
 
@@ -141,21 +141,24 @@ def _runs():
     return runs
 
 
-def test_flow_curve_first_core_and_z_conditioning():
+def test_flow_curve_core_onset_and_z_conditioning():
     runs = _runs()
     fc = flow_curve(runs[::-1])[0.55]
     assert fc["rate"].tolist() == [0.01, 0.02, 0.03, 0.04]
     np.testing.assert_allclose(fc["viscosity"], np.nan, equal_nan=True)
-    assert first_core_rate(runs) == 0.02
-    assert first_core_rate(runs, min_fraction=0.1) == 0.03
-    assert first_core_rate(runs, min_time=0.5) == 0.03
+    # one 3-core frame in 50 (2 %) at 0.02 is not the onset (≥ 5 %); every frame at 0.03 is
+    assert core_onset_rate(runs[::-1])[0] == 0.03
+    assert core_onset_rate(runs, min_presence=0.01)[0] == 0.02
+    assert core_onset_rate(runs, k=2)[0] == 0.03  # a shell of coreness 3 is in the 2-core too
+    with pytest.raises(ConfigError, match="one volume fraction"):
+        core_onset_rate(runs + [RunSummary(phi=0.56, rate=0.01, stress=1.0)])
     zc = z_conditioned(runs, bins=np.arange(0, 10.5, 1.0))
     assert zc["count"].sum() == 200
     np.testing.assert_allclose(zc["rate"][[0, 2, 4, 6]], [0.01, 0.02, 0.03, 0.04])
     np.testing.assert_allclose(zc["f_k"][[0, 4], 3], [0.0, 0.5])
     assert np.isnan(zc["rate"][9]) and zc["count"][9] == 0
     tab = sweep_table(runs)[0.55]
-    assert tab["rate_first_core"] == 0.02 and np.isfinite(tab["chi"]).all()
+    assert tab["rate_core_onset"] == 0.03 and np.isfinite(tab["chi"]).all()
 
 
 def test_run_summary_from_h5(tmp_path):

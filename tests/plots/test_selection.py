@@ -66,11 +66,11 @@ def test_fig19_is_at_the_chi_peak(sd):
     """Paper Fig. 19: 'at peak in stress susceptibility' — here 0.05 (φ = 0.55), 0.03 (φ = 0.56)."""
     cp = D.pick_core_stress_points(sd)
     assert {phi: p.rate for phi, p in cp["max_chi"].items()} == {0.55: 0.05, 0.56: 0.03}
-    assert cp["first_3core"] == {0.55: 0.04, 0.56: 0.03}
+    assert cp["core3_onset"] == {0.55: 0.04, 0.56: 0.03}
     fig = FIGURES["fig19_core_stress_max_chi"](sd)
     t = titles(fig)
-    assert "φ = 0.55, γ̇ = 0.05: time series\nmax χ_σ; first 3-core at γ̇ = 0.04" in t
-    assert "φ = 0.56, γ̇ = 0.03: time series\nmax χ_σ; first 3-core at γ̇ = 0.03" in t
+    assert "φ = 0.55, γ̇ = 0.05: time series\nmax χ_σ; 3-core onset at γ̇ = 0.04" in t
+    assert "φ = 0.56, γ̇ = 0.03: time series\nmax χ_σ; 3-core onset at γ̇ = 0.03" in t
     assert "susceptibility" in fig._suptitle.get_text()
     plt.close(fig)
 
@@ -78,7 +78,7 @@ def test_fig19_is_at_the_chi_peak(sd):
 def test_fig17_and_fig18_never_draw_the_same_run(sd, tmp_path):
     cp = D.pick_core_stress_points(sd)
     assert {phi: p.rate for phi, p in cp["onset"].items()} == {0.55: 0.02, 0.56: 0.02}
-    # φ = 0.55: one rate below the first 3-core (0.04) is 0.03, not the onset; φ = 0.56 left out
+    # φ = 0.55: one rate below the 3-core onset (0.04) is 0.03, not the onset; φ = 0.56 left out
     assert {phi: p.rate for phi, p in cp["below_3core"].items()} == {0.55: 0.03}
     assert "onset run of Fig. 17 (γ̇ = 0.02)" in cp["left_out"]["below_3core"][0.56]
     for phi, p in cp["below_3core"].items():
@@ -92,8 +92,8 @@ def test_fig17_and_fig18_never_draw_the_same_run(sd, tmp_path):
     done = make_figures(only56, tmp_path, formats=("png",), only=["fig17", "fig18"], dpi=30)
     assert isinstance(done["fig17_core_stress_onset"], list)
     assert done["fig18_core_stress_below_3core"] == (
-        "skipped: no run just below the first 3-core other than the onset run of Fig. 17: φ = 0.56: the rate "
-        "just below the first 3-core is the onset run of Fig. 17 (γ̇ = 0.02)")
+        "skipped: no run just below the 3-core onset other than the onset run of Fig. 17: φ = 0.56: the rate "
+        "just below the 3-core onset is the onset run of Fig. 17 (γ̇ = 0.02)")
     assert "onset run of Fig. 17" in (tmp_path / "captions.md").read_text()
 
 

@@ -81,8 +81,11 @@ def onsets(sd) -> list[str]:
         # one state point per rate (seeds pooled by SweepData.by_phi)
         chi = stress_susceptibility(rate, np.array([a["stress"] for _, _, a in items])) if len(rate) > 2 else None
         peak = f"{rate_of_max(rate, chi):g}" if chi is not None else "— (fewer than 3 rates)"
-        out.append(f"φ={phi:g}: rigid cluster in ≥ 5 % of frames from γ̇ = {oR:g} [{oR_lo:g}, {oR_hi:g}]; "
-                   f"3-core from {o3:g} [{o3_lo:g}, {o3_hi:g}]; χ_σ peak at {peak} (rates {rate.tolist()})")
+        def r(x: float) -> str:  # NaN: no rate qualifies
+            return f"{x:g}" if np.isfinite(x) else "none"
+
+        out.append(f"φ={phi:g}: rigid cluster in ≥ 5 % of frames from γ̇ = {r(oR)} [{r(oR_lo)}, {r(oR_hi)}]; "
+                   f"3-core from {r(o3)} [{r(o3_lo)}, {r(o3_hi)}]; χ_σ peak at {peak} (rates {rate.tolist()})")
     return out
 
 

@@ -196,7 +196,7 @@ def dip_test(y, *, seed: int = 0) -> tuple[float, float]:
         import diptest  # optional extra "stats"
     except ImportError as exc:
         raise ConfigError("bimodality needs the diptest package: pip install 'shearnet[stats]'") from exc
-    y = np.asarray(y, float).ravel()
+    y = _series(y, "dip_test")
     u = np.unique(y)
     h = float(np.diff(u).min()) if len(u) > 1 else 0.0
     rng = np.random.default_rng(seed)

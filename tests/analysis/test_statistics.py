@@ -94,6 +94,8 @@ def test_dip_test_reads_two_separated_states_and_not_one_on_a_lattice():
     assert dip_test(two)[1] < 0.01
     assert dip_test(one)[1] > 0.2
     assert dip_test(two, seed=1)[1] < 0.01  # not a property of one jitter
+    with pytest.raises(ConfigError, match="dip_test: need at least 4 finite samples, got 3"):
+        dip_test([0.1, np.nan, 0.2, 0.3])
 
 
 def test_bimodality_thins_a_correlated_telegraph_signal():

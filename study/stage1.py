@@ -1,0 +1,111 @@
+"""Which rates get the second packing: the stage-1 cut of the production study written down as a
+rule and applied to the seed-1 points (docs/study.md §4, "Cost and the design cut").
+
+    .venv/bin/python study/stage1.py study/data/paper [study/paper.toml] [--part=paper]
+
+The sweep file lists a second packing (seed 2) at every fine-grid rate; the cut keeps, per φ,
+the candidates (the sweep file's seed-2 rates of that φ) within one grid step of a rate where
+something decides a headline, measured on the seed-1 points of the folder:
+
+* ⟨Z⟩ within [1, 3]: the frictional network builds up (Figs. 2, 4, 6);
+* the two rates bracketing the steepest rise of ln η_r per ln γ̇ (the jump, Figs. 2, 4);
+* the 3-core onset (``core_onset_rate``: present in ≥ 5 % of the frames; findings 14, 15);
+* the χ_σ peak (``stress_susceptibility``; findings 14, 15; Fig. 19).
+
+"One grid step" is a neighbour in the candidates' own rate list. Prints per φ the rates kept
+and why, the strain and the expected wall time (the seed-1 point's cost at that rate), and the
+``[[sweep.part]]`` tables to replace the seed-2 parts of the sweep file with.
+"""
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from shearnet.analysis.sweep_measures import core_onset_rate, rate_of_max, stress_susceptibility
+from shearnet.plots import data as D
+from shearnet.sweep.spec import load_sweep
+
+Z_WINDOW = (1.0, 3.0)
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def reasons(rate, Z, eta, onset: float, peak: float) -> dict[float, list[str]]:
+    """{measured rate: why it decides a headline} for one φ's seed-1 points (sorted by rate)."""
+    rate, Z, eta = (np.asarray(v, float) for v in (rate, Z, eta))
+    out: dict[float, list[str]] = {}
+    for r, z in zip(rate, Z):
+        if Z_WINDOW[0] <= z <= Z_WINDOW[1]:
+            out.setdefault(float(r), []).append(f"⟨Z⟩ = {z:.2f}")
+    if len(rate) > 1:
+        slope = np.diff(np.log(eta)) / np.diff(np.log(rate))
+        j = int(np.nanargmax(slope))
+        for r in rate[j:j + 2]:
+            out.setdefault(float(r), []).append(f"η_r jump {rate[j]:g}–{rate[j + 1]:g} (slope {slope[j]:.2f})")
+    for r, what in ((onset, "3-core onset"), (peak, "χ_σ peak")):
+        if math.isfinite(r):
+            out.setdefault(float(r), []).append(what)
+    return out
+
+
+def keep(candidates, decided: dict[float, list[str]]) -> dict[float, list[str]]:
+    """The candidate rates within one step of the candidate grid of a decided rate: a decided
+    rate off the grid keeps the candidates on either side of it (and a candidate equal to it)."""
+    grid = sorted(float(c) for c in candidates)
+    out: dict[float, list[str]] = {}
+    for r, why in decided.items():
+        i = int(np.searchsorted(grid, r - 1e-12))  # first candidate ≥ r
+        on = i < len(grid) and math.isclose(grid[i], r, rel_tol=1e-9)
+        near = [i - 1, i, i + 1] if on else [i - 1, i]
+        for k in near:
+            if 0 <= k < len(grid):
+                out.setdefault(grid[k], []).extend(why if on and k == i else [f"next to {r:g} ({', '.join(why)})"])
+    return dict(sorted(out.items()))
+
+
+def main(argv: list[str]) -> int:
+    part = next((a.split("=", 1)[1] for a in argv if a.startswith("--part=")), None)
+    args = [a for a in argv if not a.startswith("--")]
+    if not args:
+        print(__doc__)
+        return 2
+    spec = load_sweep(Path(args[1]) if len(args) > 1 else ROOT / "study" / "paper.toml")
+    sd = D.load_sweep_dir(Path(args[0]), min_frames=20, part=part)
+    print(f"{sd.name}: {sd.n_done} of {sd.n_planned} points finished")
+    second = [p for p in spec.points if p.seed == 2 and (part is None or p.label == part)]
+    strain = {(round(p.phi, 6), round(p.rate, 9)): p.strain for p in second}
+    total, tables = 0.0, []
+    for phi, items in sd.by_phi().items():
+        items = [t for t in items if 1 in t[1].get("seeds", [t[1].get("seed")])]
+        cands = sorted({p.rate for p in second if math.isclose(p.phi, phi, abs_tol=1e-9)})
+        if not cands or len(items) < 2:
+            print(f"φ = {phi:g}: {len(items)} seed-1 rate(s), {len(cands)} candidate(s): nothing to decide")
+            continue
+        rate = [p.rate for p, _, _ in items]
+        Z = [a["Z"] for _, _, a in items]
+        eta = [a["viscosity"] for _, _, a in items]
+        chi = stress_susceptibility(np.array(rate), np.array([a["stress"] for _, _, a in items]))
+        onset = core_onset_rate(D.summaries(items), k=3)[0]
+        kept = keep(cands, reasons(rate, Z, eta, onset, rate_of_max(np.array(rate), chi)))
+        wps = {p.rate: r.get("wall_per_strain") for p, r, _ in items}
+        print(f"\nφ = {phi:g}: {len(kept)} of {len(cands)} candidates (seed-1 rates {rate})")
+        for r, why in kept.items():
+            s = strain.get((round(phi, 6), round(r, 9)), math.nan)
+            cost = wps.get(r)
+            sec = s * float(cost) if cost else math.nan
+            total += sec if math.isfinite(sec) else 0.0
+            print(f"  {r:g}: {'; '.join(why)}; strain {s:g}, ≈ {sec / 60:.0f} min" if math.isfinite(sec)
+                  else f"  {r:g}: {'; '.join(why)}; strain {s:g}, cost not measured yet")
+        tables.append((phi, list(kept), sorted({strain[(round(phi, 6), round(r, 9))] for r in kept})))
+    print(f"\nexpected: {total / 3600:.1f} worker-hours at the seed-1 costs (points not yet measured not counted)\n")
+    label = part or (second[0].label if second else "")
+    for phi, rates, strains in tables:
+        print(f'[[sweep.part]]\nlabel = "{label}"\nphi = [{phi:g}]\nrate = [{", ".join(f"{r:g}" for r in rates)}]\n'
+              f"seed = [2]\nstrain = {strains[0]:g}\nstage = 1\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

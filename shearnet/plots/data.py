@@ -15,7 +15,7 @@ import numpy as np
 
 from ..analysis.rigidity.run import core_overlap
 from ..analysis.run import DISCARD_STRAIN, RunStatistics, block_sem
-from ..analysis.sweep_measures import ONSET_PRESENCE, RunSummary, core_onset_rate, stress_susceptibility, z_conditioned
+from ..analysis.sweep_measures import RunSummary, core_onset_rate, stress_susceptibility, z_conditioned
 from ..errors import ConfigError
 from ..sweep.averages import PointData, averages_of, load_point, pool_runs, state_key
 from ..sweep.compact import snapshot_frame

@@ -425,6 +425,7 @@ def _model_tables(reg, kind: str, sec: str, selector: str, only=None) -> list[st
         if sec == "contact" and not issubclass(cls, ContactModel):
             continue
         units = getattr(cls, "param_units", {})
+        docs = getattr(cls, "param_docs", {})
         doc = " ".join((inspect.getdoc(cls) or "").split("\n\n")[0].split())
         out += [f"### {selector} = \"{name}\"", "", doc, ""]
         order = list(getattr(cls, "param_names", ()))
@@ -432,9 +433,10 @@ def _model_tables(reg, kind: str, sec: str, selector: str, only=None) -> list[st
         if not params:
             out += ["No parameters.", ""]
             continue
-        out += ["| key | default | type | unit | suffixes |", "|---|---|---|---|---|"]
+        out += ["| key | default | type | unit | suffixes | meaning |", "|---|---|---|---|---|---|"]
         for p, (default, ann) in params:
             u = units.get(p, "")
-            out.append(f"| `{p}` | {_cell(default)} | {_type_cell(ann)} | {UNIT_WORDS[u]} | {_suffixes(u, sec)} |")
+            out.append(f"| `{p}` | {_cell(default)} | {_type_cell(ann)} | {UNIT_WORDS[u]} | {_suffixes(u, sec)} | "
+                       f"{docs.get(p, '–').replace('|', chr(92) + '|')} |")  # a literal | would end the cell
         out.append("")
     return out

@@ -52,6 +52,9 @@ class Configurable:
     name: ClassVar[str] = ""
     #: names of the constructor parameters (for the round trip and config validation)
     param_names: ClassVar[tuple[str, ...]] = ()
+    #: one line per parameter, what it means: the "meaning" column of docs/config.md and
+    #: ``shearnet config --defaults`` (optional; a parameter without one shows "–")
+    param_docs: ClassVar[dict[str, str]] = {}
 
     def params(self) -> dict[str, Any]:
         return {k: getattr(self, k) for k in self.param_names}

@@ -262,6 +262,8 @@ def to_csr(diag: np.ndarray, offd: np.ndarray, pi: np.ndarray, pj: np.ndarray, k
 
 class _Base(LinearSolver):
     param_names: ClassVar[tuple[str, ...]] = ("rtol",)
+    param_docs: ClassVar[dict[str, str]] = {
+        "rtol": "a solve whose relative residual exceeds max(1000 rtol, 1e-8) is an error"}
     block_sizes: ClassVar[tuple[int, ...]] = (6, 3)
 
     def __init__(self, rtol: float = 1e-10) -> None:
@@ -344,6 +346,11 @@ class CGSolver(_Base):
 
     name = "cg"
     param_names = ("rtol", "maxiter", "fallback", "precision")
+    param_docs = {"rtol": "relative residual at which the CG stops",
+                  "maxiter": "CG iterations before the fallback solver takes the system",
+                  "fallback": "direct solver for a system the CG does not solve in maxiter",
+                  "precision": 'matrix blocks of the iteration in "double" or "single" precision; "auto": single '
+                               f'from {SINGLE_MIN_N} particles on; one of `"auto"`, `"double"`, `"single"`'}
 
     def __init__(self, rtol: float = 1e-6, maxiter: int = 2000, fallback: str = "splu",
                  precision: str = "auto") -> None:

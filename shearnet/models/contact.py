@@ -51,6 +51,20 @@ class SpringContact(ContactModel):
     param_units: ClassVar[dict[str, str]] = {"kn": "force", "kt": "force", "contact_relaxation_time": "time",
                                              "contact_relaxation_time_tan": "time", "kn_min": "force",
                                              "kn_max": "force"}
+    param_docs: ClassVar[dict[str, str]] = {
+        "kn": 'normal spring stiffness; "auto": adapted during the run to keep the largest overlap at overlap_target',
+        "kt": 'tangential spring stiffness ("0.5kn": half of kn, following an adapted kn); "auto": adapted to keep '
+              "the largest tangential stretch at stretch_target, from kn_min/2, never softened",
+        "contact_relaxation_time": "normal dashpot: the spring's relaxation time (≤ 0: the lubrication "
+                                   "resistance at contact, 1/δ)",
+        "contact_relaxation_time_tan": "tangential dashpot, the same (≤ 0: the lubrication value)",
+        "stretch_transport": 'the tangential stretch carried to the new tangent plane each step: "project" '
+                             '(LF_DEM) or "rotate"; one of `"project"`, `"rotate"`',
+        "overlap_target": "kn = \"auto\": the largest overlap aimed at, fraction of the smaller radius",
+        "stretch_target": "kt = \"auto\": the largest tangential stretch aimed at, fraction of the smaller radius",
+        "kn_min": "an adapted stiffness starts here (kn = \"auto\"; an adapted kt at kn_min/2)",
+        "kn_max": "an adapted stiffness stops rising here",
+    }
 
     def __init__(self, kn: float | str = 2000.0, kt: float | str = "0.5kn",
                  contact_relaxation_time: float | str = 1e-3,
@@ -201,6 +215,11 @@ class CoulombContact(SpringContact):
     needs = frozenset({"contacts", "dashpot", "tangential"})
     param_names = SpringContact.param_names + ("mu", "mu_dynamic", "mu_rolling", "kr")
     param_units = {**SpringContact.param_units, "kr": "force"}
+    param_docs = {**SpringContact.param_docs,
+                  "mu": "static friction coefficient μ, |F_t| ≤ μ f_n (0: frictionless)",
+                  "mu_dynamic": "sliding friction coefficient (< 0: equal to mu)",
+                  "mu_rolling": "rolling friction coefficient μ_r, |F_r| ≤ μ_r f_n (0: no rolling resistance)",
+                  "kr": "rolling spring stiffness (with mu_rolling > 0)"}
 
     def __init__(self, mu: float = 1.0, mu_dynamic: float = -1.0, mu_rolling: float = 0.0,
                  kr: float | str = "0.5kn", **kw) -> None:
@@ -267,6 +286,11 @@ class CriticalLoadContact(SpringContact):
     needs = frozenset({"contacts", "dashpot", "tangential"})
     param_names = SpringContact.param_names + ("mu", "critical_load", "clm_bound")
     param_units = {**SpringContact.param_units, "critical_load": "force"}
+    param_docs = {**SpringContact.param_docs,
+                  "mu": "friction coefficient above the critical load (0: frictionless)",
+                  "critical_load": "F_CL: a contact is frictionless below this normal force, Coulomb above it",
+                  "clm_bound": '|F_t| ≤ μ(f_n − F_CL) ("shifted", LF_DEM) or ≤ μ f_n ("plain"); one of '
+                               '`"shifted"`, `"plain"`'}
 
     def __init__(self, mu: float = 1.0, critical_load: float | str = "1cl", clm_bound: str = "shifted", **kw) -> None:
         super().__init__(**kw)

@@ -26,6 +26,13 @@ class _Stepper(Integrator):
 
     param_names: ClassVar[tuple[str, ...]] = ("disp_max", "fixed_dt", "dt", "dt_min", "dt_max")
     param_units: ClassVar[dict[str, str]] = {"disp_max": "a", "dt": "strain", "dt_min": "strain", "dt_max": "strain"}
+    param_docs: ClassVar[dict[str, str]] = {
+        "disp_max": "largest displacement or contact slip per step (LF_DEM's step rule, spec §7.2)",
+        "fixed_dt": "use dt as given instead of the displacement rule",
+        "dt": "the step with fixed_dt (and the step when no particle moves)",
+        "dt_min": "the rule's step is never shorter (≤ 0: no bound)",
+        "dt_max": "the rule's step is never longer (≤ 0: no bound)",
+    }
 
     def __init__(self, disp_max: float = 1e-3, fixed_dt: bool = False, dt: float = 1e-4,
                  dt_min: float = -1.0, dt_max: float = -1.0) -> None:
@@ -115,6 +122,9 @@ class PredictorCorrector(_Stepper):
 
     name = "predictor_corrector"
     param_names = (*_Stepper.param_names, "error_tol")
+    param_docs = {**_Stepper.param_docs,
+                  "error_tol": "stability control: the step's predictor–corrector discrepancy kept below "
+                               "error_tol × disp_max (0: LF_DEM's rule alone; docs/physics.md \"Time-step convergence\")"}
 
     def __init__(self, disp_max: float = 1e-3, fixed_dt: bool = False, dt: float = 1e-4,
                  dt_min: float = -1.0, dt_max: float = -1.0, error_tol: float = 0.0) -> None:

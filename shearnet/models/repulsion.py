@@ -23,6 +23,9 @@ class Repulsion(ForceModel):
     needs: ClassVar[frozenset[str]] = frozenset()
     param_names: ClassVar[tuple[str, ...]] = ("amplitude", "length", "max_length")
     param_units: ClassVar[dict[str, str]] = {"amplitude": "force", "length": "a", "max_length": "a"}
+    param_docs: ClassVar[dict[str, str]] = {"amplitude": "F_R, the force at contact",
+                                            "length": "λ, the screening (Debye) length",
+                                            "max_length": "> 0: LF_DEM's tanh cap of the range (≤ 0: none)"}
 
     def __init__(self, amplitude: float | str = "1r", length: float = 0.05, max_length: float = -1.0) -> None:
         parse_quantity(amplitude, "amplitude")

@@ -38,8 +38,30 @@ def test_reference_lists_every_key_and_model_parameter():
     # the physical meaning of the force scales and of a bare number
     for text in ("F_H = 6πη0a²γ̇", "F_CL", "F_R", "A bare number is in the run's unit", '"cl"', '"r"', '"h"'):
         assert text in doc
-    assert "| `kn` | `2000.0` | number or string with a unit suffix | F_X (X = [flow] unit) | `h`, X, `kn` |" in doc
+    assert ("| `kn` | `2000.0` | number or string with a unit suffix | F_X (X = [flow] unit) | `h`, X, `kn` | "
+            'normal spring stiffness; "auto": adapted') in doc
     assert '| `amplitude` | `"1r"` |' in doc
+
+
+def test_every_builtin_model_parameter_says_what_it_means():
+    """The model tables of docs/config.md have a meaning for every parameter (``param_docs``),
+    and a | inside one is escaped: every row keeps its six cells."""
+    import re
+
+    doc, section, rows = reference(), None, 0
+    for line in doc.splitlines():
+        if line.startswith("### "):
+            section = line
+        elif section and line.startswith("| `"):
+            cells = [c.strip() for c in re.split(r"(?<!\\)\|", line.strip().strip("|"))]
+            assert len(cells) == 6, (section, line)
+            assert cells[5] not in ("", "–"), f"{section}: {cells[0]} has no meaning (param_docs)"
+            rows += 1
+        elif line.startswith("## "):
+            section = None
+    assert rows >= 40
+    assert "| `error_tol` | `0.0` | number | – | – | stability control:" in doc
+    assert r"static friction coefficient μ, \|F_t\| ≤ μ f_n" in doc
 
 
 def test_simulation_defaults_are_the_schema_defaults():

@@ -236,8 +236,8 @@ def run_task(task_path: str | Path) -> dict[str, Any]:
     finally:
         rec["elapsed_last"] = time.time() - t0
         rec["finished_at"] = time.time()
-        if wall_per_strain(rec) is not None:
-            rec["wall_per_strain"] = wall_per_strain(rec)
+        if (wps := wall_per_strain(rec)) is not None:
+            rec["wall_per_strain"] = wps
         write_json(p["result"], rec)
     return rec
 

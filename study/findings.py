@@ -48,7 +48,7 @@ def main() -> int:
               f"Z at the maximum of f_1 (2-core birth) = {d['f1_max']:.3g}")
     cd = D.chi_and_f3(sd)
     for phi, d in cd.items():
-        print(f"φ={phi:g}: rates {list(d['rate'])}; 3-core onset at {d['rate_3core_onset']}, max chi at {d['rate_max_chi']}")
+        print(f"φ={phi:g}: rates {d['rate'].tolist()}; 3-core onset at {d['rate_3core_onset']}, max chi at {d['rate_max_chi']}")
     for phi, d in av.items():
         z = d["Z"]
         print(f"φ={phi:g}: <Z>(γ̇) = {np.round(z, 3).tolist()} (monotonic: {bool(np.all(np.diff(z) >= 0))})")
@@ -60,7 +60,7 @@ def main() -> int:
 def intervals(sd) -> None:
     """The statistics of issue 13 item 4 (95 % intervals; module docstring)."""
     from shearnet.analysis.statistics import bimodality, block_bootstrap, correlation_strain, joint_block_bootstrap
-    from shearnet.analysis.sweep_measures import core_onset, stress_susceptibility, stress_susceptibility_err
+    from shearnet.analysis.sweep_measures import core_onset_rate, stress_susceptibility, stress_susceptibility_err
     from shearnet.errors import ConfigError
     from shearnet.plots import data as D
 
@@ -86,9 +86,7 @@ def intervals(sd) -> None:
             err = np.array([a["stress_err"] for _, _, a in items])
             chi, dchi = stress_susceptibility(rate, sig), stress_susceptibility_err(rate, err)
             print(f"φ={phi:g}: χ_σ = " + ", ".join(f"{r:g}: {c:.3g} ± {e:.2g}" for r, c, e in zip(rate, chi, dchi)))
-        pres = [(p.net.f_k[p.fsel][:, 3] > 0).astype(float) if p.net.kmax >= 3 else np.zeros(p.fsel.sum())
-                for p, _, _ in items]
-        onset, lo, hi = core_onset(rate, pres)
+        onset, lo, hi = core_onset_rate(D.summaries(items))
         print(f"φ={phi:g}: 3-core onset (present in ≥ 5 % of frames) at γ̇ = {onset:g}, bracket [{lo:g}, {hi:g}]")
         runs = [np.column_stack([p.net.Z[p.fsel], 2 * p.net.Z[p.fsel] - p.net.Z2[p.fsel]]) for p, _, _ in items]
         def z_c(rs):

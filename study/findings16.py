@@ -32,7 +32,7 @@ from typing import Callable
 import numpy as np
 
 from shearnet.analysis.statistics import Interval, bimodality, block_bootstrap, joint_block_bootstrap
-from shearnet.analysis.sweep_measures import core_onset, rate_of_max, stress_susceptibility, stress_susceptibility_err
+from shearnet.analysis.sweep_measures import core_onset_rate, rate_of_max, stress_susceptibility, stress_susceptibility_err
 from shearnet.errors import ConfigError
 from shearnet.plots import data as D
 
@@ -557,8 +557,7 @@ def row_chi_peak(sd) -> Row:
     ours, parts = [], []
     for phi, items in sd.by_phi().items():
         rate = np.array([p.rate for p, _, _ in items])
-        pres = [(core3(p) > 0).astype(float) for p, _, _ in items]
-        onset, lo, hi = core_onset(rate, pres)
+        onset, lo, hi = core_onset_rate(D.summaries(items))
         if len(rate) < 3:
             ours.append(f"φ={phi:g}: 3-core onset {num(onset)} [{num(lo)}, {num(hi)}]")
             parts.append((f"φ={phi:g}", NOT_MEASURABLE, f"{len(rate)} rate(s): χ_σ needs ≥ 3 for a maximum"))
@@ -613,7 +612,7 @@ def row_core_stress(sd) -> Row:
             parts.append((f"φ={phi:g}", NOT_MEASURABLE, "neither the paper's CST (0.54) nor DST (≥ 0.55) φ"))
             continue
         rate = np.array([p.rate for p, _, _ in items])
-        onset, _, _ = core_onset(rate, [(core3(p) > 0).astype(float) for p, _, _ in items])
+        onset, _, _ = core_onset_rate(D.summaries(items))
         if not math.isfinite(onset):
             parts.append((f"φ={phi:g} ({reg})", NOT_MEASURABLE, "no rate with a 3-core in ≥ 5 % of frames"))
             continue

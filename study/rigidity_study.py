@@ -65,7 +65,8 @@ def point_rows(sd) -> list[dict]:
 
 
 def onsets(sd) -> list[str]:
-    from shearnet.analysis.sweep_measures import core_onset, rate_of_max, stress_susceptibility
+    from shearnet.analysis.sweep_measures import core_onset, core_onset_rate, rate_of_max, stress_susceptibility
+    from shearnet.plots import data as D
 
     out = []
     for phi, items in sd.by_phi().items():
@@ -74,10 +75,9 @@ def onsets(sd) -> list[str]:
             continue
         rate = np.array([p.rate for p, _, _ in items])
         pres_R = [(np.asarray(p.net.largest_rigid_size)[p.fsel] > 0).astype(float) for p, _, _ in items]
-        pres_3 = [((p.net.shell_size[p.fsel][:, 3] > 0) if p.net.kmax >= 3 else np.zeros(p.fsel.sum())).astype(float)
-                  for p, _, _ in items]
         oR, oR_lo, oR_hi = core_onset(rate, pres_R)
-        o3, o3_lo, o3_hi = core_onset(rate, pres_3)
+        # the 3-core: present where some coreness is >= 3 (not only the 3-shell), one rule with Fig. 16
+        o3, o3_lo, o3_hi = core_onset_rate(D.summaries(items))
         # one state point per rate (seeds pooled by SweepData.by_phi)
         chi = stress_susceptibility(rate, np.array([a["stress"] for _, _, a in items])) if len(rate) > 2 else None
         peak = f"{rate_of_max(rate, chi):g}" if chi is not None else "— (fewer than 3 rates)"

@@ -42,9 +42,18 @@ class RunSummary:
 
     @classmethod
     def from_result(cls, result: NetworkResult, *, phi: float, rate: float, stress: float,
-                    viscosity: float = float("nan"), discard_strain: float | None = None, **kw) -> "RunSummary":
-        """The frames the averaging rule keeps (:func:`~shearnet.analysis.run.averaging_start`)."""
-        sel, _ = averaging_mask(result.strain, discard_strain)
+                    viscosity: float = float("nan"), discard_strain: float | None = None,
+                    frames: np.ndarray | None = None, **kw) -> "RunSummary":
+        """The frames the averaging rule keeps (:func:`~shearnet.analysis.run.averaging_start`),
+        or the boolean mask ``frames`` where the caller already holds it (a pooled state point:
+        each seed cut by its own window, which one mask over the joined strain cannot redo)."""
+        if frames is None:
+            sel, _ = averaging_mask(result.strain, discard_strain)
+        else:
+            sel = np.asarray(frames, bool)
+            if sel.shape != np.shape(result.strain):
+                raise ConfigError(f"RunSummary.from_result: frames mask has {sel.size} entries for "
+                                  f"{np.size(result.strain)} frames")
         fr = result.shear_rate[sel]
         if not np.all(np.isfinite(fr)):
             fr = np.full(sel.sum(), rate)

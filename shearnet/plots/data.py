@@ -320,8 +320,10 @@ def fk_distributions(sd: SweepData, p: PointData, ks=(2, 3), bins: int = 25) -> 
 
 # ------------------------------------------------------------------ Figs. 14-15
 def summaries(items) -> list[RunSummary]:
+    """The sweep measures' view of state points ``(point, row, averages)``: the frames each
+    point's averaging window keeps (``PointData.fsel``; per seed for pooled points)."""
     return [RunSummary.from_result(p.net, phi=p.phi, rate=p.rate, stress=a["stress"], viscosity=a["viscosity"],
-                                   discard_strain=p.discard) for p, _, a in items]
+                                   frames=p.fsel) for p, _, a in items]
 
 
 def z_conditioned_by_phi(sd: SweepData, bins: int = 30) -> dict[float, dict[str, np.ndarray]]:

@@ -67,6 +67,24 @@ def test_each_run_keeps_its_own_averaging_window():
         pool_runs([a, point(0.55, 0.03, [[]] * 6, N=6)])
 
 
+def test_sweep_measures_see_each_seeds_own_window():
+    """Figs. 14-16 and the 3-core onset read state points through ``D.summaries``: seed 2 (a
+    4-clique, a 3-core in every frame) is averaged from 0.25, seed 1 (no contact) from 0; one
+    window over the joined strain axis (the pooled point's min discard, 0) would keep 12 frames
+    and a 3-core presence of 6/12 instead of 3/9."""
+    from shearnet.analysis.sweep_measures import RunSummary, core_presence
+
+    a = point(0.55, 0.02, [[]] * 6, N=6, stress=1.0)
+    b = point(0.55, 0.02, [clique(4)] * 6, N=6, stress=3.0)
+    b.discard = 0.25
+    pooled = pool_runs([a, b])
+    (s,) = D.summaries([(pooled, {}, averages_of(pooled))])
+    assert len(s.Z) == 9 and core_presence(s.f_k).mean() == pytest.approx(3 / 9)
+    assert s.Z.mean() == pytest.approx(3 * (4 * 3 / 6) / 9)
+    with pytest.raises(ConfigError, match="frames mask has 3 entries for 12 frames"):
+        RunSummary.from_result(pooled.net, phi=0.55, rate=0.02, stress=2.0, frames=np.ones(3, bool))
+
+
 def test_stress_of_each_frame_comes_from_its_own_run(sd):
     """Fig. 5 interpolates σ at each frame's strain: on a pooled point's joined strain axis seed 2's
     frames would get seed 1's stress."""

@@ -12,7 +12,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from shearnet.sweep.point import finished_results
+from shearnet.sweep.point import finished_results, simulated_strain
 
 #: ⟨Z⟩ above which a point counts as thickened in the totals (the paper's ⟨Z⟩ ≈ 3 after the jump)
 THICK_Z = 2.0
@@ -23,7 +23,8 @@ def point_costs(folder: Path) -> list[dict]:
     rows = []
     for r in finished_results(folder).values():
         a = r.get("averages", {})
-        rows.append({"id": r["id"], "strain": float(r["strain_reached"]), "steps": int(r.get("steps", 0)),
+        # strain: what the recorded runs simulated (their steps and wall time), not what the file reached
+        rows.append({"id": r["id"], "strain": simulated_strain(r), "steps": int(r.get("steps", 0)),
                      "wall": float(r.get("wall", 0.0)), "eta": a.get("viscosity"), "Z": a.get("Z")})
     return rows
 
@@ -40,11 +41,11 @@ def totals(rows: list[dict]) -> dict[str, dict]:
 
 
 def markdown(rows: list[dict]) -> str:
-    lines = ["| point | strain | steps | steps / strain | wall s / strain | η_r | ⟨Z⟩ |", "|---|---|---|---|---|---|---|"]
+    lines = ["| point | strain run | steps | steps / strain | wall s / strain | η_r | ⟨Z⟩ |", "|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['id']} | {r['strain']:g} | {r['steps']} | {r['steps'] / r['strain']:.0f} | "
                      f"{r['wall'] / r['strain']:.0f} | {r['eta']:.3g} | {r['Z']:.3g} |")
-    lines += ["", "| points | n | strain | steps | steps / strain | wall h | wall s / strain |", "|---|---|---|---|---|---|---|"]
+    lines += ["", "| points | n | strain run | steps | steps / strain | wall h | wall s / strain |", "|---|---|---|---|---|---|---|"]
     for name, t in totals(rows).items():
         if t["points"]:
             lines.append(f"| {name} | {t['points']} | {t['strain']:g} | {t['steps']} | {t['steps'] / t['strain']:.0f} | "

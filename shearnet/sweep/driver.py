@@ -25,7 +25,7 @@ from .spec import SweepSpec
 
 #: index columns before the per-point averages
 INDEX_COLUMNS = ["id", "label", "phi", "rate", "seed", "N", "strain_target", "model", "status", "file", "error",
-                 "strain_reached", "wall", "wall_per_strain", "steps", "runs"]
+                 "strain_reached", "strain_run", "wall", "wall_per_strain", "steps", "runs"]
 #: averages copied into the CSV (a fixed set, so the header is stable)
 AVERAGE_COLUMNS = ["averaged_from", "samples", "frames", "viscosity", "viscosity_err", "stress", "stress_err", "n", "n_err",
                    "Z", "Z_err", "Z_net", "lcc_fraction", "lcc_fraction_net", "molloy_reed", "f0", "f1", "f2", "f3",
@@ -47,7 +47,7 @@ class Index:
 
     def update(self, pid: str, rec: dict[str, Any]) -> dict[str, Any]:
         row = self.rows[pid]
-        for k in ("status", "error", "strain_reached", "wall", "wall_per_strain", "steps", "runs", "action"):
+        for k in ("status", "error", "strain_reached", "strain_run", "wall", "wall_per_strain", "steps", "runs", "action"):
             if k in rec:
                 row[k] = rec[k]
         if rec.get("averages"):

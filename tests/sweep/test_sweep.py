@@ -991,6 +991,13 @@ def test_study_cost_sums_the_finished_points(tmp_path):
     assert t["all"]["steps"] == 233000
     md = cost.markdown(rows)
     assert "| c | 5 | 175000 | 35000 | 1400 | 600 | 3.2 |" in md
+    # a run file continued from a checkpoint the record does not hold (the kt pilot's runs carried
+    # into the production): its cost is its recorded runs' 0.5 strain, not the 5.5 it reached
+    (pts / "e.result.json").write_text(json.dumps(
+        {"id": "e", "status": "done", "strain_reached": 5.5, "strain_run": 0.5, "steps": 10000, "wall": 260.0,
+         "averages": {"viscosity": 900.0, "Z": 3.4}}))
+    e = cost.point_costs(tmp_path)[-1]
+    assert e["strain"] == 0.5 and "| e | 0.5 | 10000 | 20000 | 520 | 900 | 3.4 |" in cost.markdown([e])
     assert cost.main([str(tmp_path / "nothing")]) == 2
 
 
@@ -1026,6 +1033,12 @@ def test_study_compare_matches_state_points_across_labels(tmp_path):
     assert rows[0]["steps"] == (6000.0, 30000.0) and rows[0]["wall"] == (500.0, 500.0)
     assert ("| phi0.5600_rate0.025_s1 | 40 → 66 (+5.2) | 0.3 → 0.7 (+8.0) | 0.2 → 0.2 | 0 → 0 | 6000 → 30000 | 500 → 500 |"
             in sc.markdown(rows))
+    # a continued run in b: steps and wall per unit of the strain its recorded runs simulated
+    c = folder("c", "cont", [(0.56, 0.025, 1, "done", 66.0, 4.0, 0.7, 0.04, 10000)])
+    (tmp_path / "c" / "index.json").write_text((tmp_path / "c" / "index.json").read_text().replace(
+        '"strain_reached": 5.0', '"strain_reached": 5.0, "strain_run": 0.5'))
+    (r,) = sc.compare(sc.finished_by_state_point(a), sc.finished_by_state_point(c))
+    assert r["steps"] == (6000.0, 20000.0) and r["wall"] == (500.0, 5000.0)
     with pytest.raises(SystemExit) as exc:
         sc.main([str(a), str(tmp_path / "none")])
     assert exc.value.code == 2

@@ -13,7 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis.rigidity.run import core_overlap
+from ..analysis.rigidity.lifetimes import membership_lifetimes
+from ..analysis.rigidity.run import core_overlap, memberships
 from ..analysis.run import DISCARD_STRAIN, RunStatistics, block_sem
 from ..analysis.sweep_measures import RunSummary, core_onset_rate, stress_susceptibility, z_conditioned
 from ..errors import ConfigError
@@ -512,6 +513,64 @@ def rigidity_by_phi(sd: SweepData, k: int = 3) -> dict[float, dict[str, np.ndarr
         order = np.argsort(d["rate"])
         res[phi] = {name: np.asarray(v)[order] for name, v in d.items()}
     return res
+
+
+#: strain lag of the membership persistence drawn in fig21 (half a unit: longer than the
+#: LCC's and the 3-core's mean membership lifetimes of the rigidity study, docs/rigidity.md)
+PERSISTENCE_LAG = 0.5
+#: the structures whose membership lifetimes fig21 draws, as :func:`memberships` names them
+LIFETIME_STRUCTURES = ("lcc", "core3", "rigid")
+
+
+def lifetimes_by_phi(sd: SweepData, lag: float = PERSISTENCE_LAG) -> dict[float, dict[str, np.ndarray]]:
+    """Per φ and rate, how long particles stay members of the LCC (``lcc``), the 3-core
+    (``core3``) and the largest rigid cluster (``rigid``, points with rigidity data), over each
+    run's averaging window (:mod:`shearnet.analysis.rigidity.lifetimes`): ``<s>_lifetime`` the
+    mean strain of the membership runs that start and end inside the window (NaN where none
+    does), ``<s>_runs`` their number, ``<s>_frames`` the frames in which the structure exists,
+    ``<s>_persistence`` P(member at γ + ``lag`` | member at γ) (NaN where it never exists, or
+    the window is shorter than ``lag``). Seeds of a state point are pooled exactly: their
+    uncensored runs joined, persistence as Σ m(t) m(t+Δ) / Σ m(t) over all their frame pairs.
+    Raises ConfigError when no point has the coreness series."""
+    out: dict[float, dict[str, list]] = {}
+    for p, _, _ in sd.state_points():
+        runs = [q for q in p.members if getattr(q, "net", None) is not None and "coreness" in q.net.data]
+        if not runs:
+            continue
+        dur = {s: [] for s in LIFETIME_STRUCTURES}
+        frames = {s: 0 for s in LIFETIME_STRUCTURES}
+        num = {s: 0.0 for s in LIFETIME_STRUCTURES}
+        den = {s: 0.0 for s in LIFETIME_STRUCTURES}
+        for q in runs:
+            f = q.fsel
+            g = q.net.strain[f]
+            if len(g) < 2:
+                continue
+            d = int(round(lag / float(np.median(np.diff(g)))))
+            for s, m in memberships(q.net).items():
+                frames[s] += int(m[f].any(axis=1).sum())
+                lt = membership_lifetimes(m[f], g, max_lag=d)
+                dur[s].append(lt.durations[~lt.censored])
+                if d < len(lt.lag):
+                    w = float(m[f][: len(g) - d].sum())  # Σ m(t): persistence's denominator
+                    num[s] += lt.persistence[d] * w if w else 0.0
+                    den[s] += w
+        has = {s for s in LIFETIME_STRUCTURES if dur[s]}
+        row: dict[str, Any] = {"rate": p.rate, "complete": p.complete}
+        for s in LIFETIME_STRUCTURES:
+            x = np.concatenate(dur[s]) if s in has else np.zeros(0)
+            row[f"{s}_lifetime"] = float(x.mean()) if len(x) else math.nan
+            row[f"{s}_runs"] = len(x)
+            row[f"{s}_frames"] = frames[s]
+            row[f"{s}_persistence"] = num[s] / den[s] if den[s] > 0 else math.nan
+        dd = out.setdefault(key(p.phi), {})
+        for name, v in row.items():
+            dd.setdefault(name, []).append(v)
+    if not out:
+        raise ConfigError("no point has the coreness series: the membership lifetimes need the network "
+                          "analysis (`shearnet analyze RUN.h5`)")
+    return {phi: {name: np.asarray(v)[np.argsort(d["rate"])] for name, v in d.items()}
+            for phi, d in sorted(out.items())}
 
 
 def describe(sd: SweepData) -> str:

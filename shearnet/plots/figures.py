@@ -460,6 +460,37 @@ def fig20_rigidity(sd):
     return fig
 
 
+def fig21_lifetimes(sd):
+    """How long particles stay members of the LCC, the 3-core and the largest rigid cluster,
+    against γ̇ (issue 15 item 4; docs/rigidity.md "Lifetimes")."""
+    lt = D.lifetimes_by_phi(sd)
+    style = {"lcc": ("^", ":", "LCC"), "core3": ("s", "--", "3-core"), "rigid": ("o", "-", "largest rigid cluster")}
+    fig, axes = plt.subplots(1, 2, figsize=(8.6, 3.3))
+    for phi, d in lt.items():
+        c = phi_color(phi)
+        for s, (m, ls, name) in style.items():
+            if d[f"{s}_frames"].any():
+                axes[0].plot(d["rate"], d[f"{s}_lifetime"], marker=m, ls=ls, color=c, label=f"{name}, φ = {phi:g}")
+                axes[1].plot(d["rate"], d[f"{s}_persistence"], marker=m, ls=ls, color=c)
+    if any(np.isfinite(d[f"{s}_lifetime"]).any() for d in lt.values() for s in style):
+        axes[0].set_yscale("log")  # lifetimes span 0.01 (one frame) to ~1; none end in a short window
+    axes[0].set_ylabel("mean membership lifetime (strain)")
+    axes[1].set_ylabel(f"P(member at γ + {D.PERSISTENCE_LAG:g} | member at γ)")
+    axes[1].set_ylim(-0.02, 1.02)
+    rates = np.concatenate([d["rate"] for d in lt.values()])
+    for ax in axes:
+        ax.set_xscale("log")
+        # limits from the rates: a panel whose values are all NaN (no run ends in a short window) has no data limits
+        ax.set_xlim(rates.min() / 1.3, rates.max() * 1.3)
+        ax.set_xlabel(RATE)
+    if not axes[0].get_legend_handles_labels()[0]:
+        plt.close(fig)
+        raise FigureSkipped("no frame of any point has a frictional cluster: no membership to follow")
+    axes[0].legend(fontsize=6, ncol=2)
+    _label(fig, sd)
+    return fig
+
+
 FIGURES: dict[str, Callable] = {
     "fig01_degree_distribution": fig01_degree_distribution,
     "fig02_n_Z_viscosity": fig02_growth,
@@ -481,6 +512,7 @@ FIGURES: dict[str, Callable] = {
     "fig18_core_stress_below_3core": fig18_core_stress_below_3core,
     "fig19_core_stress_max_chi": fig19_core_stress_max_chi,
     "fig20_rigidity": fig20_rigidity,
+    "fig21_lifetimes": fig21_lifetimes,
 }
 
 
@@ -509,6 +541,10 @@ CAPTIONS = {
     "fig20_rigidity": "Fig. 20 (not in the paper; docs/rigidity.md): ⟨largest rigid cluster⟩ / N beside the 3-core "
                       "and LCC fractions against γ̇, their overlap, floppy modes per particle against ⟨Z⟩ "
                       "(points analysed with --rigidity).",
+    "fig21_lifetimes": "Fig. 21 (not in the paper; docs/rigidity.md): how long a particle stays a member of the LCC, "
+                       "the 3-core and the largest rigid cluster: the mean strain of its membership runs that start "
+                       f"and end inside the averaging window, and the persistence P(member at γ + {D.PERSISTENCE_LAG:g} | member at γ), "
+                       "against γ̇.",
 }
 
 

@@ -169,8 +169,20 @@ def test_rigidity_figure_from_a_small_run_and_skipped_without_data(one_point, si
         assert rb["lcc"][0] == pytest.approx(a["lcc_fraction"][()][win].mean())
         assert rb["Z"][0] == pytest.approx(a["Z"][()][win].mean())
         assert rb["rigid"][0] == pytest.approx(a["largest_rigid_fraction"][()][win].mean())
-    done = make_figures(one_point, tmp_path, formats=("png",), only=["fig20"], dpi=40)
+    done = make_figures(one_point, tmp_path, formats=("png",), only=["fig20", "fig21"], dpi=40)
     assert isinstance(done["fig20_rigidity"], list) and done["fig20_rigidity"][0].stat().st_size > 5000
+    assert isinstance(done["fig21_lifetimes"], list) and done["fig21_lifetimes"][0].stat().st_size > 5000, done
+    # fig21's persistence of LCC membership and its rigid-cluster frames, against numpy on the window
+    from shearnet.analysis.rigidity.run import memberships
+
+    # (lag 0.01 = 2 frames: the run is 0.05 long, shorter than the figure's lag, which gives NaN)
+    lt = D.lifetimes_by_phi(one_point, lag=0.01)[0.6]
+    pd = one_point.points[0]
+    ms = {s: m[pd.fsel].astype(float) for s, m in memberships(pd.net).items()}
+    m = ms["lcc"]
+    assert m[:-2].sum() > 0 and lt["lcc_persistence"][0] == pytest.approx((m[:-2] * m[2:]).sum() / m[:-2].sum())
+    assert lt["rigid_frames"][0] == int(ms["rigid"].any(axis=1).sum())
+    assert np.isnan(D.lifetimes_by_phi(one_point)[0.6]["lcc_persistence"][0])
     pd = one_point.points[0]
     net = pd.net
     bare = type(net)(net.N, net.volume, {k: v for k, v in net.data.items() if k not in

@@ -85,6 +85,29 @@ def test_sweep_measures_see_each_seeds_own_window():
         RunSummary.from_result(pooled.net, phi=0.55, rate=0.02, stress=2.0, frames=np.ones(3, bool))
 
 
+def test_membership_lifetimes_by_hand_and_pooled_over_seeds():
+    """fig21's numbers. Seed 1: a 4-clique (LCC and 3-core) in frames 0, 1, 3, 4, 5 of 8
+    (strain 0.1 apart): each particle's run 0-1 touches the first frame (censored), its run 3-5
+    lives γ_6 − γ_3 = 0.3; persistence at lag 0.5 (5 frames): pairs (0,5), (1,6), (2,7) give
+    4·1 / (4 + 4 + 0) = 0.5. Seed 2: the clique in every frame — no uncensored run, persistence
+    12/12 — pooled: lifetime still 0.3 from 4 runs, persistence (4 + 12)/(8 + 12) = 0.8."""
+    on, off = clique(4), []
+    a = point(0.56, 0.02, [on, on, off, on, on, on, off, off], N=6)
+    d = D.lifetimes_by_phi(seeded_sweep([(a, 1)]))[0.56]
+    for s in ("lcc", "core3"):
+        assert d[f"{s}_lifetime"][0] == pytest.approx(0.3) and d[f"{s}_runs"][0] == 4
+        assert d[f"{s}_persistence"][0] == pytest.approx(0.5)
+    assert np.isnan(d["rigid_persistence"][0]) and d["rigid_runs"][0] == 0  # no rigidity data
+    b = point(0.56, 0.02, [on] * 8, N=6)
+    d = D.lifetimes_by_phi(seeded_sweep([(a, 1), (b, 2)]))[0.56]
+    assert d["core3_lifetime"][0] == pytest.approx(0.3) and d["core3_runs"][0] == 4
+    assert d["core3_persistence"][0] == pytest.approx(0.8)
+    # a triangle is in the LCC but not the 3-core: the 3-core's persistence is undefined there
+    c = point(0.56, 0.03, [clique(3)] * 8, N=6)
+    d = D.lifetimes_by_phi(seeded_sweep([(a, 1), (c, 1)]))[0.56]
+    assert d["lcc_persistence"][1] == 1.0 and np.isnan(d["core3_persistence"][1]) and d["core3_runs"][1] == 0
+
+
 def test_stress_of_each_frame_comes_from_its_own_run(sd):
     """Fig. 5 interpolates σ at each frame's strain: on a pooled point's joined strain axis seed 2's
     frames would get seed 1's stress."""

@@ -282,10 +282,12 @@ def test_figures_are_written(sweep, sd, tmp_path):
     written = [n for n, v in done.items() if isinstance(v, list)]
     skipped = {n: v for n, v in done.items() if not isinstance(v, list)}
     # a tiny sweep may lack a frame with a 2- or 3-core (snapshots) or a point for 17-19: said, not silent;
-    # it is not analysed with rigidity (fig20)
+    # it is not analysed with rigidity (fig20), and may have no frictional cluster to follow (fig21)
     assert set(skipped) <= {"fig10_snapshot_2core", "fig11_snapshot_3core", "fig17_core_stress_onset",
-                            "fig18_core_stress_below_3core", "fig19_core_stress_max_chi", "fig20_rigidity"}, skipped
+                            "fig18_core_stress_below_3core", "fig19_core_stress_max_chi", "fig20_rigidity",
+                            "fig21_lifetimes"}, skipped
     assert "no point has rigidity data" in skipped["fig20_rigidity"]
+    assert "fig21_lifetimes" not in skipped or "no frame of any point has a frictional cluster" in skipped["fig21_lifetimes"]
     assert all(v.startswith("skipped: ") for v in skipped.values())
     assert len(written) >= 14, done
     for n in written:

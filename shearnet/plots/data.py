@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis.rigidity.lifetimes import membership_lifetimes
+from ..analysis.rigidity.lifetimes import autocorrelation, correlation_strain, membership_lifetimes, pair_sums
 from ..analysis.rigidity.run import core_overlap, memberships
 from ..analysis.run import DISCARD_STRAIN, RunStatistics, block_sem
 from ..analysis.sweep_measures import RunSummary, core_onset_rate, stress_susceptibility, z_conditioned
@@ -515,22 +515,20 @@ def rigidity_by_phi(sd: SweepData, k: int = 3) -> dict[float, dict[str, np.ndarr
     return res
 
 
-#: strain lag of the membership persistence drawn in fig21 (half a unit: longer than the
-#: LCC's and the 3-core's mean membership lifetimes of the rigidity study, docs/rigidity.md)
-PERSISTENCE_LAG = 0.5
-#: the structures whose membership lifetimes fig21 draws, as :func:`memberships` names them
+#: the structures whose membership fig21 follows, as :func:`memberships` names them
 LIFETIME_STRUCTURES = ("lcc", "core3", "rigid")
 
 
-def lifetimes_by_phi(sd: SweepData, lag: float = PERSISTENCE_LAG) -> dict[float, dict[str, np.ndarray]]:
+def lifetimes_by_phi(sd: SweepData) -> dict[float, dict[str, np.ndarray]]:
     """Per φ and rate, how long particles stay members of the LCC (``lcc``), the 3-core
     (``core3``) and the largest rigid cluster (``rigid``, points with rigidity data), over each
     run's averaging window (:mod:`shearnet.analysis.rigidity.lifetimes`): ``<s>_lifetime`` the
     mean strain of the membership runs that start and end inside the window (NaN where none
     does), ``<s>_runs`` their number, ``<s>_frames`` the frames in which the structure exists,
-    ``<s>_persistence`` P(member at γ + ``lag`` | member at γ) (NaN where it never exists, or
-    the window is shorter than ``lag``). Seeds of a state point are pooled exactly: their
-    uncensored runs joined, persistence as Σ m(t) m(t+Δ) / Σ m(t) over all their frame pairs.
+    ``<s>_corr_strain`` the strain lag at which the membership autocorrelation C(Δγ) falls to
+    1/e (NaN where it does not within half the window, or membership never varies). Seeds of
+    a state point are pooled exactly: their uncensored runs joined, C from the pair sums of all
+    their frames (:func:`~shearnet.analysis.rigidity.lifetimes.pair_sums`, common lags).
     Raises ConfigError when no point has the coreness series."""
     out: dict[float, dict[str, list]] = {}
     for p, _, _ in sd.state_points():
@@ -539,30 +537,29 @@ def lifetimes_by_phi(sd: SweepData, lag: float = PERSISTENCE_LAG) -> dict[float,
             continue
         dur = {s: [] for s in LIFETIME_STRUCTURES}
         frames = {s: 0 for s in LIFETIME_STRUCTURES}
-        num = {s: 0.0 for s in LIFETIME_STRUCTURES}
-        den = {s: 0.0 for s in LIFETIME_STRUCTURES}
+        sums: dict[str, list[np.ndarray]] = {s: [] for s in LIFETIME_STRUCTURES}
         for q in runs:
             f = q.fsel
             g = q.net.strain[f]
             if len(g) < 2:
                 continue
-            d = int(round(lag / float(np.median(np.diff(g)))))
             for s, m in memberships(q.net).items():
                 frames[s] += int(m[f].any(axis=1).sum())
-                lt = membership_lifetimes(m[f], g, max_lag=d)
+                lt = membership_lifetimes(m[f], g, max_lag=0)
                 dur[s].append(lt.durations[~lt.censored])
-                if d < len(lt.lag):
-                    w = float(m[f][: len(g) - d].sum())  # Σ m(t): persistence's denominator
-                    num[s] += lt.persistence[d] * w if w else 0.0
-                    den[s] += w
-        has = {s for s in LIFETIME_STRUCTURES if dur[s]}
+                sums[s].append(pair_sums(m[f], g, max_lag=len(g) // 2))
         row: dict[str, Any] = {"rate": p.rate, "complete": p.complete}
         for s in LIFETIME_STRUCTURES:
-            x = np.concatenate(dur[s]) if s in has else np.zeros(0)
+            x = np.concatenate(dur[s]) if dur[s] else np.zeros(0)
             row[f"{s}_lifetime"] = float(x.mean()) if len(x) else math.nan
             row[f"{s}_runs"] = len(x)
             row[f"{s}_frames"] = frames[s]
-            row[f"{s}_persistence"] = num[s] / den[s] if den[s] > 0 else math.nan
+            if sums[s]:
+                L = min(len(a) for a in sums[s])
+                tot = sum(a[:L] for a in sums[s])
+                row[f"{s}_corr_strain"] = correlation_strain(tot[:, 4] / np.maximum(tot[:, 0], 1), autocorrelation(tot))
+            else:
+                row[f"{s}_corr_strain"] = math.nan
         dd = out.setdefault(key(p.phi), {})
         for name, v in row.items():
             dd.setdefault(name, []).append(v)

@@ -471,12 +471,12 @@ def fig21_lifetimes(sd):
         for s, (m, ls, name) in style.items():
             if d[f"{s}_frames"].any():
                 axes[0].plot(d["rate"], d[f"{s}_lifetime"], marker=m, ls=ls, color=c, label=f"{name}, φ = {phi:g}")
-                axes[1].plot(d["rate"], d[f"{s}_persistence"], marker=m, ls=ls, color=c)
-    if any(np.isfinite(d[f"{s}_lifetime"]).any() for d in lt.values() for s in style):
-        axes[0].set_yscale("log")  # lifetimes span 0.01 (one frame) to ~1; none end in a short window
+                axes[1].plot(d["rate"], d[f"{s}_corr_strain"], marker=m, ls=ls, color=c)
+    for ax, what in zip(axes, ("lifetime", "corr_strain")):
+        if any(np.isfinite(d[f"{s}_{what}"]).any() for d in lt.values() for s in style):
+            ax.set_yscale("log")  # 0.01 (one frame) to ~1; NaN everywhere in a short window
     axes[0].set_ylabel("mean membership lifetime (strain)")
-    axes[1].set_ylabel(f"P(member at γ + {D.PERSISTENCE_LAG:g} | member at γ)")
-    axes[1].set_ylim(-0.02, 1.02)
+    axes[1].set_ylabel(r"membership correlation strain ($C(\Delta\gamma) = 1/e$)")
     rates = np.concatenate([d["rate"] for d in lt.values()])
     for ax in axes:
         ax.set_xscale("log")
@@ -543,8 +543,8 @@ CAPTIONS = {
                       "(points analysed with --rigidity).",
     "fig21_lifetimes": "Fig. 21 (not in the paper; docs/rigidity.md): how long a particle stays a member of the LCC, "
                        "the 3-core and the largest rigid cluster: the mean strain of its membership runs that start "
-                       f"and end inside the averaging window, and the persistence P(member at γ + {D.PERSISTENCE_LAG:g} | member at γ), "
-                       "against γ̇.",
+                       "and end inside the averaging window, and the strain lag at which the autocorrelation of "
+                       "membership falls to 1/e (below the frame interval: within one frame), against γ̇.",
 }
 
 

@@ -22,7 +22,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..analysis.rigidity.run import core_overlap  # noqa: E402
+from ..analysis.rigidity.lifetimes import correlation_strain, membership_lifetimes  # noqa: E402
+from ..analysis.rigidity.run import core_overlap, memberships  # noqa: E402
 from ..analysis.run import RunStatistics, averaging_start  # noqa: E402
 from ..errors import InputFileError  # noqa: E402
 from ..io.hdf5 import open_run  # noqa: E402
@@ -92,7 +93,7 @@ def run_sheet_data(path: str | Path, discard: float | None = None) -> dict[str, 
         d.update(complete=pd.complete, discard=pd.discard, strain=pd.strain, viscosity=pd.viscosity, stress=pd.stress,
                  frames_averaged=int(pd.fsel.sum()), net_strain=pd.net.strain, Z=pd.net.Z, n=pd.net.n, f_k=pd.net.f_k,
                  degree_distribution=st.degree_distribution, mean={"Z": st.mean["Z"], "n": st.mean["n"]})
-        d["rigidity"] = rigidity_sheet_data(pd.net)
+        d["rigidity"] = rigidity_sheet_data(pd.net, window=pd.fsel)
     else:
         strain = np.asarray(rh["strain"], float)
         d.update(complete=clean, discard=averaging_start(float(strain.max()), discard), strain=strain, viscosity=np.asarray(rh["viscosity"], float),
@@ -104,9 +105,15 @@ def run_sheet_data(path: str | Path, discard: float | None = None) -> dict[str, 
     return d
 
 
-def rigidity_sheet_data(net, k: int = 3) -> dict[str, Any] | None:
-    """The rigidity row's numbers from the run's network result, ``None`` without the
-    rigidity measures (the largest rigid cluster is what the row is about)."""
+def rigidity_sheet_data(net, k: int = 3, window: np.ndarray | None = None) -> dict[str, Any] | None:
+    """The rigidity rows' numbers from the run's network result, ``None`` without the
+    rigidity measures (the largest rigid cluster is what the rows are about). Over the frames of
+    ``window`` (the averaging window; default all): ``membership`` — per structure of
+    :func:`~shearnet.analysis.rigidity.run.memberships` the autocorrelation of membership against
+    the strain lag (to half the window), the lag where it falls to 1/e (``corr_strain``) and the
+    lifetimes of the membership runs inside it
+    (:mod:`~shearnet.analysis.rigidity.lifetimes`) — and ``cluster_sizes``: the sizes of the
+    rigid clusters and of the contact components (≥ 2 particles) of those frames."""
     if "largest_rigid_fraction" not in net.data:
         return None
     cf = net.core_fraction
@@ -117,6 +124,19 @@ def rigidity_sheet_data(net, k: int = 3) -> dict[str, Any] | None:
     for key in ("floppy_modes", "redundant"):
         if key in net.data:
             out[key] = net.series(key) / net.N
+    f = np.ones(net.T, bool) if window is None else np.asarray(window, bool)
+    g = np.asarray(net.strain, float)[f]
+    out["membership"] = {}
+    if len(g) >= 2:
+        for name, m in memberships(net, k).items():
+            lt = membership_lifetimes(m[f], g, max_lag=max(1, len(g) // 2))
+            out["membership"][name] = {"lag_strain": lt.lag_strain, "autocorrelation": lt.autocorrelation,
+                                       "corr_strain": correlation_strain(lt.lag_strain, lt.autocorrelation),
+                                       "lifetimes": lt.durations[~lt.censored]}
+    frames = np.flatnonzero(f)
+    out["cluster_sizes"] = {what: np.asarray(net.data[f"{what}_cluster_size"])[
+        np.isin(np.asarray(net.data[f"{what}_cluster_frame"]), frames)]
+        for what in ("rigid", "contact") if f"{what}_cluster_size" in net.data}
     return out
 
 
@@ -137,7 +157,7 @@ def draw_run_sheet(d: dict[str, Any]):
     """The figure of :func:`run_sheet_data`'s numbers."""
     osc = d["oscillatory"] is not None
     rig = d["rigidity"]
-    rows = 2 + osc + (rig is not None)
+    rows = 2 + osc + 2 * (rig is not None)
     fig, axes = plt.subplots(rows, 3, figsize=(11.0, 3.1 * rows))
     unit = d["unit"]
     rate_lbl = rf"$\dot\gamma$ [$F_{{{unit.upper()}}}/(6\pi\eta_0 a^2)$]"
@@ -236,6 +256,7 @@ def draw_run_sheet(d: dict[str, Any]):
 
     if rig is not None:
         _draw_rigidity(axes[2 + osc], d, rig, strain_lbl)
+        _draw_membership(axes[3 + osc], rig)
 
     if not frames:
         for a, what in ((axes[0, 2], "P(Z_i)"), (axes[1, 0], "Z"), (axes[1, 1], "n"), (axes[1, 2], "f_k")):
@@ -285,6 +306,50 @@ def _draw_rigidity(axes, d, rig, strain_lbl) -> None:
         ax.legend(loc="best")
     else:
         ax.set_axis_off()
+
+
+#: the membership row's structures: label and colour
+_MEMBERS = {"lcc": ("LCC", K_COLORS[1]), "core3": ("3-core", K_COLORS[3]), "rigid": ("largest rigid cluster", "black")}
+
+
+def _draw_membership(axes, rig) -> None:
+    """How long structures live, over the averaging window (issue 15 item 4): autocorrelation
+    of membership against the strain lag, the lifetimes of the membership runs, cluster sizes."""
+    mem = rig["membership"]
+    ax = axes[0]
+    for name, (label, c) in _MEMBERS.items():
+        if name in mem and np.isfinite(mem[name]["autocorrelation"]).any():
+            ax.plot(mem[name]["lag_strain"], mem[name]["autocorrelation"], "-", color=c, lw=1.0,
+                    label=f"{label} (1/e at {mem[name]['corr_strain']:.2g})")
+    ax.axhline(math.exp(-1), color="0.5", ls=":", lw=0.8)
+    ax.set_ylim(-0.2, 1.02)
+    ax.set_xlabel("strain lag Δγ")
+    ax.set_ylabel("autocorrelation of membership C(Δγ)")
+    ax.set_title("membership over the averaging window")
+    ax = axes[1]
+    for name, (label, c) in _MEMBERS.items():
+        x = mem.get(name, {}).get("lifetimes", np.zeros(0))
+        if len(x):
+            ax.hist(x, bins=np.linspace(0, x.max() * 1.001, 25), density=True, histtype="step", color=c,
+                    label=f"{label} ({len(x)} runs, mean {x.mean():.2g})")
+    ax.set_xlabel("membership lifetime (strain; runs inside the window)")
+    ax.set_ylabel("density")
+    ax = axes[2]
+    for what, c in (("contact", "tab:blue"), ("rigid", "black")):
+        sz = rig["cluster_sizes"].get(what, np.zeros(0))
+        if len(sz):
+            s, n = np.unique(sz, return_counts=True)
+            ax.plot(s, n / n.sum(), "o", ms=3, color=c, label=f"{what} clusters ({len(sz)})")
+    ax.set_xlabel("cluster size (particles)")
+    ax.set_ylabel("fraction of the clusters")
+    for a in axes:
+        if a.get_legend_handles_labels()[0]:
+            a.legend(loc="best", fontsize=6.5)
+        else:
+            a.text(0.5, 0.5, "no member in the window", ha="center", va="center", transform=a.transAxes, color="0.5")
+    if rig["cluster_sizes"] and any(len(v) for v in rig["cluster_sizes"].values()):
+        axes[2].set_xscale("log")
+        axes[2].set_yscale("log")
 
 
 def plot_run(path: str | Path, out: str | Path | None = None, formats=("png", "pdf"), dpi: int = 100,

@@ -172,17 +172,19 @@ def test_rigidity_figure_from_a_small_run_and_skipped_without_data(one_point, si
     done = make_figures(one_point, tmp_path, formats=("png",), only=["fig20", "fig21"], dpi=40)
     assert isinstance(done["fig20_rigidity"], list) and done["fig20_rigidity"][0].stat().st_size > 5000
     assert isinstance(done["fig21_lifetimes"], list) and done["fig21_lifetimes"][0].stat().st_size > 5000, done
-    # fig21's persistence of LCC membership and its rigid-cluster frames, against numpy on the window
+    # fig21 on the shared run: the LCC's correlation strain from the window's memberships
+    from shearnet.analysis.rigidity.lifetimes import autocorrelation, correlation_strain, pair_sums
     from shearnet.analysis.rigidity.run import memberships
 
-    # (lag 0.01 = 2 frames: the run is 0.05 long, shorter than the figure's lag, which gives NaN)
-    lt = D.lifetimes_by_phi(one_point, lag=0.01)[0.6]
+    lt = D.lifetimes_by_phi(one_point)[0.6]
     pd = one_point.points[0]
-    ms = {s: m[pd.fsel].astype(float) for s, m in memberships(pd.net).items()}
-    m = ms["lcc"]
-    assert m[:-2].sum() > 0 and lt["lcc_persistence"][0] == pytest.approx((m[:-2] * m[2:]).sum() / m[:-2].sum())
+    ms = {s: m[pd.fsel] for s, m in memberships(pd.net).items()}
+    g = pd.net.strain[pd.fsel]
+    sums = pair_sums(ms["lcc"], g, max_lag=len(g) // 2)
+    want = correlation_strain(sums[:, 4] / sums[:, 0], autocorrelation(sums))
+    assert lt["lcc_frames"][0] == int(ms["lcc"].any(axis=1).sum()) > 0
+    assert np.isfinite(want) and lt["lcc_corr_strain"][0] == pytest.approx(want)
     assert lt["rigid_frames"][0] == int(ms["rigid"].any(axis=1).sum())
-    assert np.isnan(D.lifetimes_by_phi(one_point)[0.6]["lcc_persistence"][0])
     pd = one_point.points[0]
     net = pd.net
     bare = type(net)(net.N, net.volume, {k: v for k, v in net.data.items() if k not in

@@ -43,8 +43,8 @@ def test_sheet_numbers_are_the_run_file(sim):
 def test_plot_run_writes_png_and_pdf(sim, tmp_path, capsys):
     fig, files = plot_run(sim, tmp_path / "a")
     assert [f.name for f in files] == ["sim.png", "sim.pdf"] and all(f.stat().st_size > 5000 for f in files)
-    # 6 panels + the twin axis + the rigidity row (the shared run is analysed with rigidity)
-    assert len([ax for ax in fig.axes if ax.get_label() != "<colorbar>"]) == 10
+    # 6 panels + the twin axis + the rigidity and membership rows (the shared run is analysed with rigidity)
+    assert len([ax for ax in fig.axes if ax.get_label() != "<colorbar>"]) == 13
     title = fig._suptitle.get_text()
     assert "N = 40" in title and "φ = 0.6" in title and "seed 3" in title and "γ ≥" in title
     assert cli(["plot", str(sim), "--out", str(tmp_path / "b"), "--formats", "png"]) == 0
@@ -146,9 +146,23 @@ def test_rigidity_row_only_with_rigidity_data(sim, tmp_path):
     # no rigid cluster and no 3-core in this short run: both overlaps undefined, and said so (NaN)
     assert np.isnan(rig["core_in_rigid"]).all() and np.isnan(rig["rigid_in_core"]).all()
     assert rig["floppy_modes"][0] == pytest.approx(6 - 3 / 40)  # no contacts: 6 N − 3 floppy modes
+    # the membership row: over the window only (strain ≥ 0.02), the LCC's C(Δγ) written out by hand
+    with h5py.File(sim, "r") as f:
+        a = f["analysis"]
+        win = a["strain"][()] >= 0.02 - 1e-12
+        lcc = (a["coreness"][()] >= 1)[win].astype(float)
+        sizes = a["contact_cluster_size"][()][np.isin(a["contact_cluster_frame"][()], np.flatnonzero(win))]
+    mem = rig["membership"]["lcc"]
+    T = len(lcc)
+    for lag in (0, 1, T // 2):
+        x, y = lcc[:T - lag].ravel(), lcc[lag:].ravel()
+        c = ((x * y).mean() - x.mean() * y.mean()) / np.sqrt(x.mean() * (1 - x.mean()) * y.mean() * (1 - y.mean()))
+        assert mem["autocorrelation"][lag] == pytest.approx(c)
+    assert len(mem["autocorrelation"]) == T // 2 + 1
+    assert np.array_equal(np.sort(rig["cluster_sizes"]["contact"]), np.sort(sizes))
     plain = tmp_path / "plain.h5"
     shutil.copyfile(sim, plain)
     assert cli(["analyze", str(plain), "--overwrite"]) == 0
     assert run_sheet_data(plain)["rigidity"] is None
     fig, _ = plot_run(plain)
-    assert len([ax for ax in fig.axes if ax.get_label() != "<colorbar>"]) == 7
+    assert len([ax for ax in fig.axes if ax.get_label() != "<colorbar>"]) == 7  # neither rigidity row

@@ -85,27 +85,44 @@ def test_sweep_measures_see_each_seeds_own_window():
         RunSummary.from_result(pooled.net, phi=0.55, rate=0.02, stress=2.0, frames=np.ones(3, bool))
 
 
+def _brute_c(runs, lag):
+    """Membership autocorrelation at ``lag`` frames over every (t, t + lag) pair of every run,
+    written out pair by pair (the test's own implementation)."""
+    a, b = [], []
+    for m in runs:
+        for t in range(len(m) - lag):
+            a += list(m[t]); b += list(m[t + lag])
+    a, b = np.array(a, float), np.array(b, float)
+    pa, pb = a.mean(), b.mean()
+    return ((a * b).mean() - pa * pb) / np.sqrt(pa * (1 - pa) * pb * (1 - pb))
+
+
 def test_membership_lifetimes_by_hand_and_pooled_over_seeds():
-    """fig21's numbers. Seed 1: a 4-clique (LCC and 3-core) in frames 0, 1, 3, 4, 5 of 8
-    (strain 0.1 apart): each particle's run 0-1 touches the first frame (censored), its run 3-5
-    lives γ_6 − γ_3 = 0.3; persistence at lag 0.5 (5 frames): pairs (0,5), (1,6), (2,7) give
-    4·1 / (4 + 4 + 0) = 0.5. Seed 2: the clique in every frame — no uncensored run, persistence
-    12/12 — pooled: lifetime still 0.3 from 4 runs, persistence (4 + 12)/(8 + 12) = 0.8."""
+    """fig21's numbers. Seed 1: a 4-clique (LCC and 3-core) on 6 particles in frames 0, 1, 3,
+    4, 5 of 8 (strain 0.1 apart): each particle's run 0-1 touches the first frame (censored),
+    its run 3-5 lives γ_6 − γ_3 = 0.3. Seed 2 (10 frames) has the clique in frames 2-6 only:
+    runs of 0.5, so pooled 4 × 0.3 and 4 × 0.5 → 0.4. The correlation strain of the pooled
+    seeds is the 1/e crossing of C computed pair by pair over both runs."""
+    from shearnet.analysis.rigidity.lifetimes import correlation_strain
+
     on, off = clique(4), []
     a = point(0.56, 0.02, [on, on, off, on, on, on, off, off], N=6)
     d = D.lifetimes_by_phi(seeded_sweep([(a, 1)]))[0.56]
     for s in ("lcc", "core3"):
-        assert d[f"{s}_lifetime"][0] == pytest.approx(0.3) and d[f"{s}_runs"][0] == 4
-        assert d[f"{s}_persistence"][0] == pytest.approx(0.5)
-    assert np.isnan(d["rigid_persistence"][0]) and d["rigid_runs"][0] == 0  # no rigidity data
-    b = point(0.56, 0.02, [on] * 8, N=6)
+        assert d[f"{s}_lifetime"][0] == pytest.approx(0.3) and d[f"{s}_runs"][0] == 4 and d[f"{s}_frames"][0] == 5
+    assert np.isnan(d["rigid_corr_strain"][0]) and d["rigid_runs"][0] == 0 and d["rigid_frames"][0] == 0
+    b = point(0.56, 0.02, [off, off, on, on, on, on, on, off, off, off], N=6)
     d = D.lifetimes_by_phi(seeded_sweep([(a, 1), (b, 2)]))[0.56]
-    assert d["core3_lifetime"][0] == pytest.approx(0.3) and d["core3_runs"][0] == 4
-    assert d["core3_persistence"][0] == pytest.approx(0.8)
-    # a triangle is in the LCC but not the 3-core: the 3-core's persistence is undefined there
-    c = point(0.56, 0.03, [clique(3)] * 8, N=6)
-    d = D.lifetimes_by_phi(seeded_sweep([(a, 1), (c, 1)]))[0.56]
-    assert d["lcc_persistence"][1] == 1.0 and np.isnan(d["core3_persistence"][1]) and d["core3_runs"][1] == 0
+    assert d["core3_lifetime"][0] == pytest.approx(0.4) and d["core3_runs"][0] == 8
+    member = [np.array([np.isin(np.arange(6), np.unique(g)) for g in gs]) for gs in
+              ([on, on, off, on, on, on, off, off], [off, off, on, on, on, on, on, off, off, off])]
+    c = [_brute_c(member, lag) for lag in range(5)]  # lags to half the shorter window (8 // 2)
+    assert c[0] == pytest.approx(1.0) and c[1] > np.exp(-1) > min(c)
+    assert d["core3_corr_strain"][0] == pytest.approx(correlation_strain(0.1 * np.arange(5), c))
+    # a triangle is in the LCC but never in the 3-core: nothing to follow there
+    t = point(0.56, 0.03, [clique(3)] * 8, N=6)
+    d = D.lifetimes_by_phi(seeded_sweep([(a, 1), (t, 1)]))[0.56]
+    assert d["lcc_frames"][1] == 8 and d["core3_frames"][1] == 0 and np.isnan(d["core3_corr_strain"][1])
 
 
 def test_stress_of_each_frame_comes_from_its_own_run(sd):

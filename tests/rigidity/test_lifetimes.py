@@ -4,7 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from shearnet.analysis.rigidity.lifetimes import membership_lifetimes
+from shearnet.analysis.rigidity.lifetimes import (autocorrelation, correlation_strain, membership_lifetimes,
+                                                   pair_sums, persistence)
 from shearnet.errors import InputFileError
 
 
@@ -38,6 +39,29 @@ def test_markov_membership():
     lam = 1 - p_in - p_out
     np.testing.assert_allclose(lt.autocorrelation, lam ** np.arange(6), atol=0.01)
     np.testing.assert_allclose(lt.lag_strain, dg * np.arange(6))
+    # C falls to 1/e between lags 2 (λ² = 0.4225) and 3 (λ³ = 0.2746): 2 + (λ² − 1/e)/(λ² − λ³) frames
+    want = dg * (2 + (lam ** 2 - np.exp(-1)) / (lam ** 2 - lam ** 3))
+    assert correlation_strain(lt.lag_strain, lt.autocorrelation) == pytest.approx(want, abs=1e-3)
+
+
+def test_pair_sums_by_hand():
+    """One particle alternating in and out (0 1 0 1): at lag 1 the pairs (0,1), (1,2), (2,3) have
+    ⟨m⟩ = 1/3, ⟨m_Δ⟩ = 2/3, ⟨m m_Δ⟩ = 0: C = −(2/9)/(2/9) = −1, P = 0; at lag 2: C = 1, P = 1."""
+    s = pair_sums(np.array([[0], [1], [0], [1]], bool), np.array([0.0, 0.1, 0.2, 0.3]), max_lag=2)
+    np.testing.assert_allclose(s, [[4, 2, 2, 2, 0.0], [3, 1, 2, 0, 0.3], [2, 1, 1, 1, 0.4]])
+    np.testing.assert_allclose(autocorrelation(s), [1.0, -1.0, 1.0])
+    np.testing.assert_allclose(persistence(s), [1.0, 0.0, 1.0])
+    # never a member: both undefined
+    z = pair_sums(np.zeros((4, 2), bool), np.arange(4.0), max_lag=1)
+    assert np.isnan(persistence(z)).all() and np.isnan(autocorrelation(z)).all()
+
+
+def test_correlation_strain_rules():
+    g = np.array([0.0, 0.1, 0.2])
+    assert correlation_strain(g, [1.0, 0.5, 0.2]) == pytest.approx(0.1 + (0.5 - np.exp(-1)) * 0.1 / 0.3)
+    assert np.isnan(correlation_strain(g, [1.0, 0.8, 0.5]))  # stays above 1/e over the lags given
+    assert np.isnan(correlation_strain(g, [np.nan, np.nan, np.nan]))  # membership never varies
+    assert correlation_strain(g, [1.0, np.exp(-1), 0.0]) == pytest.approx(0.1)
 
 
 def test_bad_input():

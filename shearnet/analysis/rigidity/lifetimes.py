@@ -14,6 +14,7 @@ e.g. the 3-core, the largest cluster, the largest rigid cluster) and the frames'
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -85,21 +86,50 @@ def membership_lifetimes(member: np.ndarray, strain: np.ndarray, max_lag: int | 
     step = strain[-1] - strain[-2] if T >= 2 else 0.0
     gamma_next = np.append(strain[1:], strain[-1] + step) if T else strain
     dur, cens, start = _runs(m, gamma_next, strain)
+    sums = pair_sums(m, strain, max_lag)
+    return Lifetimes(durations=dur, censored=cens, start_frame=start, lag=np.arange(len(sums)),
+                     lag_strain=sums[:, 4] / np.maximum(sums[:, 0], 1), persistence=persistence(sums),
+                     autocorrelation=autocorrelation(sums))
+
+
+def pair_sums(member: np.ndarray, strain: np.ndarray, max_lag: int | None = None) -> np.ndarray:
+    """Per lag Δ = 0 … ``max_lag`` (frames; default T − 1) the sums over the pairs (t, t + Δ)
+    and particles that persistence and autocorrelation are made of: columns (pairs n, Σ m(t),
+    Σ m(t+Δ), Σ m(t) m(t+Δ), Σ (γ_{t+Δ} − γ_t)). Sums of several runs of one state point
+    (seeds, truncated to common lags) give their pooled persistence and autocorrelation exactly."""
+    m = np.asarray(member, dtype=float)
+    T, N = m.shape
     L = T if max_lag is None else min(T, max_lag + 1)
-    lag = np.arange(L)
-    pers = np.full(L, np.nan)
-    acf = np.full(L, np.nan)
-    lag_strain = np.full(L, np.nan)
-    mf = m.astype(float)
-    for d in lag:
-        a, b = mf[:T - d], mf[d:]
-        n_a = a.sum()
-        if n_a:
-            pers[d] = (a * b).sum() / n_a
-        pa, pb = a.mean(), b.mean()
-        var = np.sqrt(pa * (1 - pa) * pb * (1 - pb))
-        if var > 0:
-            acf[d] = ((a * b).mean() - pa * pb) / var
-        lag_strain[d] = np.mean(strain[d:] - strain[:T - d])
-    return Lifetimes(durations=dur, censored=cens, start_frame=start, lag=lag, lag_strain=lag_strain,
-                     persistence=pers, autocorrelation=acf)
+    out = np.zeros((L, 5))
+    for d in range(L):
+        a, b = m[:T - d], m[d:]
+        out[d] = ((T - d) * N, a.sum(), b.sum(), (a * b).sum(), N * np.sum(strain[d:] - strain[:T - d]))
+    return out
+
+
+def persistence(sums: np.ndarray) -> np.ndarray:
+    """P(Δ) = Σ m(t) m(t+Δ) / Σ m(t) from :func:`pair_sums` (NaN where no member)."""
+    s = np.asarray(sums, float)
+    return np.divide(s[:, 3], s[:, 1], out=np.full(len(s), np.nan), where=s[:, 1] > 0)
+
+
+def autocorrelation(sums: np.ndarray) -> np.ndarray:
+    """C(Δ) = (⟨m m_Δ⟩ − ⟨m⟩⟨m_Δ⟩) / √(⟨m⟩(1 − ⟨m⟩)⟨m_Δ⟩(1 − ⟨m_Δ⟩)) from :func:`pair_sums`
+    (binary m: ⟨m²⟩ = ⟨m⟩); NaN where membership does not vary."""
+    s = np.asarray(sums, float)
+    n = np.maximum(s[:, 0], 1)
+    pa, pb, pab = s[:, 1] / n, s[:, 2] / n, s[:, 3] / n
+    var = np.sqrt(pa * (1 - pa) * pb * (1 - pb))
+    return np.divide(pab - pa * pb, var, out=np.full(len(s), np.nan), where=var > 0)
+
+
+def correlation_strain(lag_strain: np.ndarray, acf: np.ndarray, level: float = math.exp(-1)) -> float:
+    """The strain lag at which the autocorrelation first falls to ``level`` (1/e), linear
+    between lags; NaN if it stays above it over the lags given (or is undefined)."""
+    c = np.asarray(acf, float)
+    below = np.flatnonzero(c <= level)
+    if not len(below) or below[0] == 0 or not np.isfinite(c[: below[0] + 1]).all():
+        return math.nan
+    i = below[0]
+    x0, x1, y0, y1 = lag_strain[i - 1], lag_strain[i], c[i - 1], c[i]
+    return float(x0 + (y0 - level) * (x1 - x0) / (y0 - y1))

@@ -12,7 +12,8 @@ share of the 3-core inside rigid clusters), R's size, σ̄^R / σ̄³ on frames 
 floppy modes per particle. Per part and φ: the rigidity onset (R in ≥ 5 % of the frames) beside
 the 3-core onset and the χ_σ peak; floppy modes per particle against the frictional Z, binned,
 beside Maxwell's count for all-sticking contacts, 6 − 3Z/2 (zero at Z = 4), and the share of
-those frames holding a rigid cluster.
+those frames holding a rigid cluster. Per φ and rate: how long memberships of the LCC, the
+3-core and the rigid cluster last (mean lifetime, e-folding strain of membership; fig21).
 """
 from __future__ import annotations
 
@@ -111,6 +112,31 @@ def floppy_vs_z(sd, width: float = 0.25) -> list[str]:
     return out
 
 
+def lifetimes(sd) -> list[str]:
+    """Per φ: how long memberships last (fig21, D.lifetimes_by_phi): per rate the mean lifetime
+    of the membership runs inside the window and the e-folding strain of membership with its
+    block-bootstrap interval, for the LCC, the 3-core and the largest rigid cluster; and the
+    rate where each e-folding strain peaks."""
+    from shearnet.plots import data as D
+
+    out = []
+    names = {"lcc": "LCC", "core3": "3-core", "rigid": "rigid"}
+    for phi, d in D.lifetimes_by_phi(sd).items():
+        cells = []
+        for i, r in enumerate(d["rate"]):
+            cells.append(f"{r:g}: " + ", ".join(
+                f"{names[s]} {d[s + '_lifetime'][i]:.2g} / {d[s + '_efold'][i]:.2g} [{d[s + '_efold_lo'][i]:.2g}, "
+                f"{d[s + '_efold_hi'][i]:.2g}]" for s in D.LIFETIME_STRUCTURES if d[s + "_frames"][i]))
+        peaks = []
+        for s in D.LIFETIME_STRUCTURES:
+            c = d[s + "_efold"]
+            if np.isfinite(c).any():
+                peaks.append(f"{names[s]} {c[np.nanargmax(c)]:.2g} at {d['rate'][np.nanargmax(c)]:g}")
+        out.append(f"φ={phi:g}: membership lifetime / e-folding strain [95 %] — " + "; ".join(cells)
+                   + ". Largest e-folding strain: " + ", ".join(peaks))
+    return out
+
+
 def main() -> int:
     from shearnet.plots import data as D
 
@@ -129,7 +155,7 @@ def main() -> int:
         print("| " + " | ".join(f"{row[c]:.3g}" if isinstance(row.get(c), float) else str(row.get(c, "—"))
                                 for c in cols) + " |")
     print()
-    for line in onsets(sd) + floppy_vs_z(sd):
+    for line in onsets(sd) + floppy_vs_z(sd) + lifetimes(sd):
         print(line)
     return 0
 

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis.rigidity.lifetimes import autocorrelation, correlation_strain, membership_lifetimes, pair_sums
+from ..analysis.rigidity.lifetimes import EFOLD_BLOCK_STRAIN, e_folding_interval, membership_lifetimes
 from ..analysis.rigidity.run import core_overlap, memberships
 from ..analysis.run import DISCARD_STRAIN, RunStatistics, block_sem
 from ..analysis.sweep_measures import RunSummary, core_onset_rate, stress_susceptibility, z_conditioned
@@ -519,16 +519,17 @@ def rigidity_by_phi(sd: SweepData, k: int = 3) -> dict[float, dict[str, np.ndarr
 LIFETIME_STRUCTURES = ("lcc", "core3", "rigid")
 
 
-def lifetimes_by_phi(sd: SweepData) -> dict[float, dict[str, np.ndarray]]:
+def lifetimes_by_phi(sd: SweepData, block_strain: float = EFOLD_BLOCK_STRAIN) -> dict[float, dict[str, np.ndarray]]:
     """Per φ and rate, how long particles stay members of the LCC (``lcc``), the 3-core
     (``core3``) and the largest rigid cluster (``rigid``, points with rigidity data), over each
     run's averaging window (:mod:`shearnet.analysis.rigidity.lifetimes`): ``<s>_lifetime`` the
     mean strain of the membership runs that start and end inside the window (NaN where none
     does), ``<s>_runs`` their number, ``<s>_frames`` the frames in which the structure exists,
-    ``<s>_corr_strain`` the strain lag at which the membership autocorrelation C(Δγ) falls to
-    1/e (NaN where it does not within half the window, or membership never varies). Seeds of
-    a state point are pooled exactly: their uncensored runs joined, C from the pair sums of all
-    their frames (:func:`~shearnet.analysis.rigidity.lifetimes.pair_sums`, common lags).
+    ``<s>_efold`` the strain lag at which the membership autocorrelation C(Δγ) falls to
+    1/e with its block-bootstrap interval ``<s>_efold_lo``, ``<s>_efold_hi``
+    (:func:`~shearnet.analysis.rigidity.lifetimes.e_folding_interval`: inf where C stays above
+    1/e over the lags, NaN where membership never varies). Seeds of a state point are pooled
+    exactly: their uncensored runs joined, their blocks of frames resampled together.
     Raises ConfigError when no point has the coreness series."""
     out: dict[float, dict[str, list]] = {}
     for p, _, _ in sd.state_points():
@@ -537,7 +538,7 @@ def lifetimes_by_phi(sd: SweepData) -> dict[float, dict[str, np.ndarray]]:
             continue
         dur = {s: [] for s in LIFETIME_STRUCTURES}
         frames = {s: 0 for s in LIFETIME_STRUCTURES}
-        sums: dict[str, list[np.ndarray]] = {s: [] for s in LIFETIME_STRUCTURES}
+        members: dict[str, list] = {s: [] for s in LIFETIME_STRUCTURES}
         for q in runs:
             f = q.fsel
             g = q.net.strain[f]
@@ -547,19 +548,16 @@ def lifetimes_by_phi(sd: SweepData) -> dict[float, dict[str, np.ndarray]]:
                 frames[s] += int(m[f].any(axis=1).sum())
                 lt = membership_lifetimes(m[f], g, max_lag=0)
                 dur[s].append(lt.durations[~lt.censored])
-                sums[s].append(pair_sums(m[f], g, max_lag=len(g) // 2))
+                members[s].append((m[f], g))
         row: dict[str, Any] = {"rate": p.rate, "complete": p.complete}
         for s in LIFETIME_STRUCTURES:
             x = np.concatenate(dur[s]) if dur[s] else np.zeros(0)
             row[f"{s}_lifetime"] = float(x.mean()) if len(x) else math.nan
             row[f"{s}_runs"] = len(x)
             row[f"{s}_frames"] = frames[s]
-            if sums[s]:
-                L = min(len(a) for a in sums[s])
-                tot = sum(a[:L] for a in sums[s])
-                row[f"{s}_corr_strain"] = correlation_strain(tot[:, 4] / np.maximum(tot[:, 0], 1), autocorrelation(tot))
-            else:
-                row[f"{s}_corr_strain"] = math.nan
+            iv = e_folding_interval(members[s], block_strain) if frames[s] else None
+            row[f"{s}_efold"], row[f"{s}_efold_lo"], row[f"{s}_efold_hi"] = \
+                (iv.value, iv.lo, iv.hi) if iv is not None else (math.nan, math.nan, math.nan)
         dd = out.setdefault(key(p.phi), {})
         for name, v in row.items():
             dd.setdefault(name, []).append(v)

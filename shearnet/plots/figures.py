@@ -471,12 +471,15 @@ def fig21_lifetimes(sd):
         for s, (m, ls, name) in style.items():
             if d[f"{s}_frames"].any():
                 axes[0].plot(d["rate"], d[f"{s}_lifetime"], marker=m, ls=ls, color=c, label=f"{name}, φ = {phi:g}")
-                axes[1].plot(d["rate"], d[f"{s}_corr_strain"], marker=m, ls=ls, color=c)
-    for ax, what in zip(axes, ("lifetime", "corr_strain")):
+                e = d[f"{s}_efold"]
+                lo, hi = d[f"{s}_efold_lo"], np.minimum(d[f"{s}_efold_hi"], 1.0)  # an open end drawn to 1
+                axes[1].errorbar(d["rate"], e, yerr=[np.clip(e - lo, 0, None), np.clip(hi - e, 0, None)],
+                                 marker=m, ls=ls, color=c, capsize=2, ms=4)
+    for ax, what in zip(axes, ("lifetime", "efold")):
         if any(np.isfinite(d[f"{s}_{what}"]).any() for d in lt.values() for s in style):
             ax.set_yscale("log")  # 0.01 (one frame) to ~1; NaN everywhere in a short window
     axes[0].set_ylabel("mean membership lifetime (strain)")
-    axes[1].set_ylabel(r"membership correlation strain ($C(\Delta\gamma) = 1/e$)")
+    axes[1].set_ylabel(r"e-folding strain of membership ($C(\Delta\gamma) = 1/e$)")
     rates = np.concatenate([d["rate"] for d in lt.values()])
     for ax in axes:
         ax.set_xscale("log")
@@ -544,7 +547,8 @@ CAPTIONS = {
     "fig21_lifetimes": "Fig. 21 (not in the paper; docs/rigidity.md): how long a particle stays a member of the LCC, "
                        "the 3-core and the largest rigid cluster: the mean strain of its membership runs that start "
                        "and end inside the averaging window, and the strain lag at which the autocorrelation of "
-                       "membership falls to 1/e (below the frame interval: within one frame), against γ̇.",
+                       "membership falls to 1/e (below the frame interval: within one frame), with its block-bootstrap "
+                       "95 % interval (blocks of 0.6 strain), against γ̇.",
 }
 
 

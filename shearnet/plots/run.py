@@ -22,7 +22,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..analysis.rigidity.lifetimes import correlation_strain, membership_lifetimes  # noqa: E402
+from ..analysis.rigidity.lifetimes import e_folding_interval, membership_lifetimes  # noqa: E402
 from ..analysis.rigidity.run import core_overlap, memberships  # noqa: E402
 from ..analysis.run import RunStatistics, averaging_start  # noqa: E402
 from ..errors import InputFileError  # noqa: E402
@@ -110,7 +110,8 @@ def rigidity_sheet_data(net, k: int = 3, window: np.ndarray | None = None) -> di
     rigidity measures (the largest rigid cluster is what the rows are about). Over the frames of
     ``window`` (the averaging window; default all): ``membership`` — per structure of
     :func:`~shearnet.analysis.rigidity.run.memberships` the autocorrelation of membership against
-    the strain lag (to half the window), the lag where it falls to 1/e (``corr_strain``) and the
+    the strain lag (to half the window), the lag where it falls to 1/e with its interval
+    (``efold``, :func:`~shearnet.analysis.rigidity.lifetimes.e_folding_interval`) and the
     lifetimes of the membership runs inside it
     (:mod:`~shearnet.analysis.rigidity.lifetimes`) — and ``cluster_sizes``: the sizes of the
     rigid clusters and of the contact components (≥ 2 particles) of those frames."""
@@ -131,7 +132,7 @@ def rigidity_sheet_data(net, k: int = 3, window: np.ndarray | None = None) -> di
         for name, m in memberships(net, k).items():
             lt = membership_lifetimes(m[f], g, max_lag=max(1, len(g) // 2))
             out["membership"][name] = {"lag_strain": lt.lag_strain, "autocorrelation": lt.autocorrelation,
-                                       "corr_strain": correlation_strain(lt.lag_strain, lt.autocorrelation),
+                                       "efold": e_folding_interval([(m[f], g)]),
                                        "lifetimes": lt.durations[~lt.censored]}
     frames = np.flatnonzero(f)
     out["cluster_sizes"] = {what: np.asarray(net.data[f"{what}_cluster_size"])[
@@ -320,7 +321,7 @@ def _draw_membership(axes, rig) -> None:
     for name, (label, c) in _MEMBERS.items():
         if name in mem and np.isfinite(mem[name]["autocorrelation"]).any():
             ax.plot(mem[name]["lag_strain"], mem[name]["autocorrelation"], "-", color=c, lw=1.0,
-                    label=f"{label} (1/e at {mem[name]['corr_strain']:.2g})")
+                    label=f"{label} (1/e at {mem[name]['efold'].value:.2g} [{mem[name]['efold'].lo:.2g}, {mem[name]['efold'].hi:.2g}])")
     ax.axhline(math.exp(-1), color="0.5", ls=":", lw=0.8)
     ax.set_ylim(-0.2, 1.02)
     ax.set_xlabel("strain lag Δγ")

@@ -172,18 +172,20 @@ def test_rigidity_figure_from_a_small_run_and_skipped_without_data(one_point, si
     done = make_figures(one_point, tmp_path, formats=("png",), only=["fig20", "fig21"], dpi=40)
     assert isinstance(done["fig20_rigidity"], list) and done["fig20_rigidity"][0].stat().st_size > 5000
     assert isinstance(done["fig21_lifetimes"], list) and done["fig21_lifetimes"][0].stat().st_size > 5000, done
-    # fig21 on the shared run: the LCC's correlation strain from the window's memberships
-    from shearnet.analysis.rigidity.lifetimes import autocorrelation, correlation_strain, pair_sums
+    # fig21 on the shared run (window 0.02-0.05, frames 0.005 apart): the LCC's e-folding strain
+    # over blocks of 3 frames (0.015; lags to 1), written out pair by pair
+    from shearnet.analysis.rigidity.lifetimes import e_folding_strain
     from shearnet.analysis.rigidity.run import memberships
+    from test_seeds import brute_c
 
-    lt = D.lifetimes_by_phi(one_point)[0.6]
+    lt = D.lifetimes_by_phi(one_point, block_strain=0.015)[0.6]
     pd = one_point.points[0]
     ms = {s: m[pd.fsel] for s, m in memberships(pd.net).items()}
-    g = pd.net.strain[pd.fsel]
-    sums = pair_sums(ms["lcc"], g, max_lag=len(g) // 2)
-    want = correlation_strain(sums[:, 4] / sums[:, 0], autocorrelation(sums))
-    assert lt["lcc_frames"][0] == int(ms["lcc"].any(axis=1).sum()) > 0
-    assert np.isfinite(want) and lt["lcc_corr_strain"][0] == pytest.approx(want)
+    lcc = ms["lcc"]
+    blocks = [lcc[i:i + 3] for i in range(0, 3 * (len(lcc) // 3), 3)]
+    want = e_folding_strain(0.005 * np.arange(2), [brute_c(blocks, 0), brute_c(blocks, 1)])
+    assert lt["lcc_frames"][0] == int(lcc.any(axis=1).sum()) > 0 and len(blocks) >= 2
+    assert lt["lcc_efold"][0] == pytest.approx(want if np.isfinite(want) else np.inf)
     assert lt["rigid_frames"][0] == int(ms["rigid"].any(axis=1).sum())
     pd = one_point.points[0]
     net = pd.net

@@ -85,44 +85,48 @@ def test_sweep_measures_see_each_seeds_own_window():
         RunSummary.from_result(pooled.net, phi=0.55, rate=0.02, stress=2.0, frames=np.ones(3, bool))
 
 
-def _brute_c(runs, lag):
-    """Membership autocorrelation at ``lag`` frames over every (t, t + lag) pair of every run,
-    written out pair by pair (the test's own implementation)."""
+def brute_c(blocks, lag):
+    """Membership autocorrelation at ``lag`` frames over every (t, t + lag) pair inside each of
+    ``blocks`` (T_b × N memberships), written out pair by pair (the tests' own implementation)."""
     a, b = [], []
-    for m in runs:
+    for m in blocks:
         for t in range(len(m) - lag):
-            a += list(m[t]); b += list(m[t + lag])
+            a += list(m[t])
+            b += list(m[t + lag])
     a, b = np.array(a, float), np.array(b, float)
     pa, pb = a.mean(), b.mean()
     return ((a * b).mean() - pa * pb) / np.sqrt(pa * (1 - pa) * pb * (1 - pb))
 
 
 def test_membership_lifetimes_by_hand_and_pooled_over_seeds():
-    """fig21's numbers. Seed 1: a 4-clique (LCC and 3-core) on 6 particles in frames 0, 1, 3,
-    4, 5 of 8 (strain 0.1 apart): each particle's run 0-1 touches the first frame (censored),
-    its run 3-5 lives γ_6 − γ_3 = 0.3. Seed 2 (10 frames) has the clique in frames 2-6 only:
-    runs of 0.5, so pooled 4 × 0.3 and 4 × 0.5 → 0.4. The correlation strain of the pooled
-    seeds is the 1/e crossing of C computed pair by pair over both runs."""
-    from shearnet.analysis.rigidity.lifetimes import correlation_strain
+    """fig21's numbers. Seed 1: a 4-clique (LCC and 3-core) on 6 particles in frames 0-1, 4-5,
+    8-9 of 12 (strain 0.1 apart): the run 0-1 touches the first frame (censored), 4-5 and 8-9
+    live 0.2 each (8 runs). Seed 2 has it in frames 2-7: 4 runs of 0.6; pooled (8·0.2 + 4·0.6)/12.
+    The e-folding strain of the pooled seeds: the 1/e crossing of C taken pair by pair inside
+    e_folding_interval's blocks (0.6 strain = 6 frames, two per run, lags to 3)."""
+    from shearnet.analysis.rigidity.lifetimes import e_folding_strain
 
     on, off = clique(4), []
-    a = point(0.56, 0.02, [on, on, off, on, on, on, off, off], N=6)
+    ga = [on, on, off, off] * 3
+    gb = [off, off] + [on] * 6 + [off] * 4
+    a = point(0.56, 0.02, ga, N=6)
     d = D.lifetimes_by_phi(seeded_sweep([(a, 1)]))[0.56]
     for s in ("lcc", "core3"):
-        assert d[f"{s}_lifetime"][0] == pytest.approx(0.3) and d[f"{s}_runs"][0] == 4 and d[f"{s}_frames"][0] == 5
-    assert np.isnan(d["rigid_corr_strain"][0]) and d["rigid_runs"][0] == 0 and d["rigid_frames"][0] == 0
-    b = point(0.56, 0.02, [off, off, on, on, on, on, on, off, off, off], N=6)
+        assert d[f"{s}_lifetime"][0] == pytest.approx(0.2) and d[f"{s}_runs"][0] == 8 and d[f"{s}_frames"][0] == 6
+    assert np.isnan(d["rigid_efold"][0]) and d["rigid_runs"][0] == 0 and d["rigid_frames"][0] == 0
+    b = point(0.56, 0.02, gb, N=6)
     d = D.lifetimes_by_phi(seeded_sweep([(a, 1), (b, 2)]))[0.56]
-    assert d["core3_lifetime"][0] == pytest.approx(0.4) and d["core3_runs"][0] == 8
-    member = [np.array([np.isin(np.arange(6), np.unique(g)) for g in gs]) for gs in
-              ([on, on, off, on, on, on, off, off], [off, off, on, on, on, on, on, off, off, off])]
-    c = [_brute_c(member, lag) for lag in range(5)]  # lags to half the shorter window (8 // 2)
-    assert c[0] == pytest.approx(1.0) and c[1] > np.exp(-1) > min(c)
-    assert d["core3_corr_strain"][0] == pytest.approx(correlation_strain(0.1 * np.arange(5), c))
+    assert d["core3_lifetime"][0] == pytest.approx(4.0 / 12) and d["core3_runs"][0] == 12
+    member = [np.array([np.isin(np.arange(6), np.unique(g)) for g in gs]) for gs in (ga, gb)]
+    blocks = [m[i:i + 6] for m in member for i in (0, 6)]
+    c = [brute_c(blocks, lag) for lag in range(4)]
+    want = e_folding_strain(0.1 * np.arange(4), c)
+    assert 0.1 < want < 0.2 and d["core3_efold"][0] == pytest.approx(want)
+    assert d["core3_efold_lo"][0] <= want <= d["core3_efold_hi"][0]
     # a triangle is in the LCC but never in the 3-core: nothing to follow there
     t = point(0.56, 0.03, [clique(3)] * 8, N=6)
     d = D.lifetimes_by_phi(seeded_sweep([(a, 1), (t, 1)]))[0.56]
-    assert d["lcc_frames"][1] == 8 and d["core3_frames"][1] == 0 and np.isnan(d["core3_corr_strain"][1])
+    assert d["lcc_frames"][1] == 8 and d["core3_frames"][1] == 0 and np.isnan(d["core3_efold"][1])
 
 
 def test_stress_of_each_frame_comes_from_its_own_run(sd):

@@ -4,8 +4,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from shearnet.analysis.rigidity.lifetimes import (autocorrelation, correlation_strain, membership_lifetimes,
-                                                   pair_sums, persistence)
+from shearnet.analysis.rigidity.lifetimes import (autocorrelation, e_folding_interval, e_folding_strain,
+                                                   membership_lifetimes, pair_sums, persistence)
+from shearnet.errors import ConfigError
 from shearnet.errors import InputFileError
 
 
@@ -21,6 +22,34 @@ def test_hand_runs():
     # lag 1: pairs (t, t+1) with member at t: 0:(1,1) (0,0)... counted by hand: 6 members at
     # t = 0..3, of which 3 are still members one frame later
     assert lt.persistence[1] == pytest.approx(3 / 6)
+
+
+def markov(T, N, p_in, p_out, seed=0):
+    rng = np.random.default_rng(seed)
+    m = np.zeros((T, N), bool)
+    m[0] = rng.uniform(size=N) < p_in / (p_in + p_out)
+    for t in range(1, T):
+        u = rng.uniform(size=N)
+        m[t] = np.where(m[t - 1], u >= p_out, u < p_in)
+    return m
+
+
+def test_e_folding_interval_on_markov_chains():
+    """C(Δ) = λ^Δ: the 1/e crossing (linear between lags 2 and 3 at λ = 0.65) inside the
+    block-bootstrap interval, from two runs pooled; a slow chain (λ = 0.98: 1/e at ≈ 50 frames)
+    stays above 1/e within half a block of 60 frames → open (inf); never a member → NaN."""
+    dg, lam = 0.01, 0.65
+    want = dg * (2 + (lam ** 2 - np.exp(-1)) / (lam ** 2 - lam ** 3))
+    runs = [(markov(450, 500, 0.1, 0.25, seed), dg * np.arange(450)) for seed in (1, 2)]
+    iv = e_folding_interval(runs)
+    assert iv.lo <= want <= iv.hi and iv.value == pytest.approx(want, abs=5e-4) and iv.hi - iv.lo < 2e-3
+    assert iv.block == 60
+    slow = e_folding_interval([(markov(450, 200, 0.01, 0.01), dg * np.arange(450))])
+    assert slow.value == np.inf and slow.hi == np.inf
+    assert np.isnan(e_folding_interval([(np.zeros((450, 10), bool), dg * np.arange(450))]).value)
+    assert np.isnan(e_folding_interval([(np.ones((30, 10), bool), dg * np.arange(30))]).value)  # < 2 blocks
+    with pytest.raises(ConfigError, match="level"):
+        e_folding_interval(runs, level=1.5)
 
 
 def test_markov_membership():
@@ -41,7 +70,7 @@ def test_markov_membership():
     np.testing.assert_allclose(lt.lag_strain, dg * np.arange(6))
     # C falls to 1/e between lags 2 (λ² = 0.4225) and 3 (λ³ = 0.2746): 2 + (λ² − 1/e)/(λ² − λ³) frames
     want = dg * (2 + (lam ** 2 - np.exp(-1)) / (lam ** 2 - lam ** 3))
-    assert correlation_strain(lt.lag_strain, lt.autocorrelation) == pytest.approx(want, abs=1e-3)
+    assert e_folding_strain(lt.lag_strain, lt.autocorrelation) == pytest.approx(want, abs=1e-3)
 
 
 def test_pair_sums_by_hand():
@@ -58,10 +87,10 @@ def test_pair_sums_by_hand():
 
 def test_correlation_strain_rules():
     g = np.array([0.0, 0.1, 0.2])
-    assert correlation_strain(g, [1.0, 0.5, 0.2]) == pytest.approx(0.1 + (0.5 - np.exp(-1)) * 0.1 / 0.3)
-    assert np.isnan(correlation_strain(g, [1.0, 0.8, 0.5]))  # stays above 1/e over the lags given
-    assert np.isnan(correlation_strain(g, [np.nan, np.nan, np.nan]))  # membership never varies
-    assert correlation_strain(g, [1.0, np.exp(-1), 0.0]) == pytest.approx(0.1)
+    assert e_folding_strain(g, [1.0, 0.5, 0.2]) == pytest.approx(0.1 + (0.5 - np.exp(-1)) * 0.1 / 0.3)
+    assert np.isnan(e_folding_strain(g, [1.0, 0.8, 0.5]))  # stays above 1/e over the lags given
+    assert np.isnan(e_folding_strain(g, [np.nan, np.nan, np.nan]))  # membership never varies
+    assert e_folding_strain(g, [1.0, np.exp(-1), 0.0]) == pytest.approx(0.1)
 
 
 def test_bad_input():

@@ -20,7 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ...errors import InputFileError
+from ...errors import ConfigError, InputFileError
+from ..statistics import Interval
 
 
 @njit(cache=True)
@@ -123,7 +124,7 @@ def autocorrelation(sums: np.ndarray) -> np.ndarray:
     return np.divide(pab - pa * pb, var, out=np.full(len(s), np.nan), where=var > 0)
 
 
-def correlation_strain(lag_strain: np.ndarray, acf: np.ndarray, level: float = math.exp(-1)) -> float:
+def e_folding_strain(lag_strain: np.ndarray, acf: np.ndarray, level: float = math.exp(-1)) -> float:
     """The strain lag at which the autocorrelation first falls to ``level`` (1/e), linear
     between lags; NaN if it stays above it over the lags given (or is undefined)."""
     c = np.asarray(acf, float)
@@ -133,3 +134,52 @@ def correlation_strain(lag_strain: np.ndarray, acf: np.ndarray, level: float = m
     i = below[0]
     x0, x1, y0, y1 = lag_strain[i - 1], lag_strain[i], c[i - 1], c[i]
     return float(x0 + (y0 - level) * (x1 - x0) / (y0 - y1))
+
+
+#: strain of the blocks that :func:`e_folding_interval` resamples: lags to half a block (0.3)
+#: reach past the e-folding strains of the study's memberships (≤ 0.21), and a window of 4.5
+#: holds 7 blocks
+EFOLD_BLOCK_STRAIN = 0.6
+
+
+def e_folding_interval(runs, block_strain: float = EFOLD_BLOCK_STRAIN, *, n_boot: int = 400,
+                       level: float = 0.95, seed: int = 0) -> Interval:
+    """The e-folding strain of membership (:func:`e_folding_strain`) of one state point's runs,
+    ``runs`` a list of (T × N membership, strains), with a block-bootstrap interval: each run is
+    cut into consecutive blocks of ``block_strain``, the pair sums of :func:`pair_sums` are
+    taken inside each block (lags to half a block), and the blocks of all runs are resampled
+    with replacement. ``value`` from all blocks. A resample whose C stays above 1/e over the
+    lags counts as beyond them (``hi`` = inf); ``value`` NaN with fewer than 2 blocks or where
+    membership never varies."""
+    if not 0 < level < 1:
+        raise ConfigError(f"e_folding_interval: level must lie in (0, 1), got {level!r}")
+    blocks, b = [], 0
+    for m, g in runs:
+        m, g = np.asarray(m, bool), np.asarray(g, float)
+        if len(g) < 2:
+            continue
+        br = max(2, int(round(block_strain / float(np.median(np.diff(g))))))  # frames per block
+        b = max(b, br)
+        for i in range(len(g) // br):
+            blocks.append(pair_sums(m[i * br:(i + 1) * br], g[i * br:(i + 1) * br], max_lag=br // 2))
+    if len(blocks) < 2:
+        return Interval(math.nan, math.nan, math.nan, float(level), 0, 0)
+    L = min(len(x) for x in blocks)
+    S = np.stack([x[:L] for x in blocks])
+
+    def stat(tot: np.ndarray) -> float:
+        if not np.isfinite(autocorrelation(tot[:1])).all():
+            return math.nan  # membership never varies in these blocks
+        e = e_folding_strain(tot[:, 4] / np.maximum(tot[:, 0], 1), autocorrelation(tot))
+        return e if np.isfinite(e) else math.inf
+
+    value = stat(S.sum(axis=0))
+    rng = np.random.default_rng(seed)
+    vals = np.array([stat(S[rng.integers(0, len(S), len(S))].sum(axis=0)) for _ in range(n_boot)])
+    vals = vals[~np.isnan(vals)]
+    if np.isnan(value) or not len(vals):
+        return Interval(value, math.nan, math.nan, float(level), b, int(n_boot))
+    a = (1 - level) / 2
+    # order statistics, not interpolation: inf (beyond the lags) sorts last and stays an open end
+    lo, hi = np.quantile(vals, a, method="lower"), np.quantile(vals, 1 - a, method="higher")
+    return Interval(float(value), float(lo), float(hi), float(level), b, int(n_boot))

@@ -486,7 +486,7 @@ def rigidity_by_phi(sd: SweepData, k: int = 3) -> dict[float, dict[str, np.ndarr
     k-core and LCC fractions, the mean overlaps |C ∩ R|/|C| and |C ∩ R|/|R| over the frames
     where the structure exists (NaN if never), floppy modes and redundant constraints per
     particle, ⟨Z⟩ (frictional). Raises ConfigError when no point has rigidity data."""
-    out: dict[float, dict[str, list]] = {}
+    rows: list[tuple[float, dict[str, Any]]] = []
     for p, _, _ in sd.state_points():
         net = getattr(p, "net", None)
         if net is None or "largest_rigid_fraction" not in net.data:
@@ -502,17 +502,22 @@ def rigidity_by_phi(sd: SweepData, k: int = 3) -> dict[float, dict[str, np.ndarr
         for name in ("core_in_rigid", "rigid_in_core"):
             x = ov[name][f]
             row[name] = float(np.nanmean(x)) if np.isfinite(x).any() else math.nan
-        d = out.setdefault(key(p.phi), {})
-        for name, v in row.items():
-            d.setdefault(name, []).append(v)
-    if not out:
+        rows.append((p.phi, row))
+    if not rows:
         raise ConfigError("no point has rigidity data: run `shearnet analyze RUN.h5 --rigidity` "
                           "(or set [analysis] rigidity = true)")
-    res = {}
-    for phi, d in sorted(out.items()):
-        order = np.argsort(d["rate"])
-        res[phi] = {name: np.asarray(v)[order] for name, v in d.items()}
-    return res
+    return _by_phi_and_rate(rows)
+
+
+def _by_phi_and_rate(rows: list[tuple[float, dict[str, Any]]]) -> dict[float, dict[str, np.ndarray]]:
+    """Per-point rows ``(φ, {"rate": …, name: value})`` as per-φ arrays in order of rate."""
+    out: dict[float, dict[str, list]] = {}
+    for phi, row in rows:
+        d = out.setdefault(key(phi), {})
+        for name, v in row.items():
+            d.setdefault(name, []).append(v)
+    return {phi: {name: np.asarray(v)[np.argsort(d["rate"])] for name, v in d.items()}
+            for phi, d in sorted(out.items())}
 
 
 #: the structures whose membership fig21 follows, as :func:`memberships` names them
@@ -531,7 +536,7 @@ def lifetimes_by_phi(sd: SweepData, block_strain: float = EFOLD_BLOCK_STRAIN) ->
     1/e over the lags, NaN where membership never varies). Seeds of a state point are pooled
     exactly: their uncensored runs joined, their blocks of frames resampled together.
     Raises ConfigError when no point has the coreness series."""
-    out: dict[float, dict[str, list]] = {}
+    rows: list[tuple[float, dict[str, Any]]] = []
     for p, _, _ in sd.state_points():
         runs = [q for q in p.members if getattr(q, "net", None) is not None and "coreness" in q.net.data]
         if not runs:
@@ -558,14 +563,11 @@ def lifetimes_by_phi(sd: SweepData, block_strain: float = EFOLD_BLOCK_STRAIN) ->
             iv = e_folding_interval(members[s], block_strain) if frames[s] else None
             row[f"{s}_efold"], row[f"{s}_efold_lo"], row[f"{s}_efold_hi"] = \
                 (iv.value, iv.lo, iv.hi) if iv is not None else (math.nan, math.nan, math.nan)
-        dd = out.setdefault(key(p.phi), {})
-        for name, v in row.items():
-            dd.setdefault(name, []).append(v)
-    if not out:
+        rows.append((p.phi, row))
+    if not rows:
         raise ConfigError("no point has the coreness series: the membership lifetimes need the network "
                           "analysis (`shearnet analyze RUN.h5`)")
-    return {phi: {name: np.asarray(v)[np.argsort(d["rate"])] for name, v in d.items()}
-            for phi, d in sorted(out.items())}
+    return _by_phi_and_rate(rows)
 
 
 def describe(sd: SweepData) -> str:

@@ -236,10 +236,12 @@ PAPER_WINDOW = (0.02, 0.033)
 
 
 def jump_bracket(items) -> tuple[float, float, float, float]:
-    """(lower rate, upper rate, ⟨Z⟩ below, ⟨Z⟩ above) of the consecutive rates with the largest ⟨Z⟩ rise."""
+    """(lower rate, upper rate, ⟨Z⟩ below, ⟨Z⟩ above) of the consecutive rates with the steepest
+    ⟨Z⟩ rise per ln γ̇ — per ln γ̇, as row 1 and study/stage1.py, because the largest plain step
+    favours a wide gap of an uneven grid (0.01 → 0.017 over the fine 0.017 → 0.019)."""
     rate = np.array([p.rate for p, _, _ in items])
     z = np.array([a["Z"] for _, _, a in items])
-    i = int(np.argmax(np.diff(z)))
+    i = int(np.argmax(np.diff(z) / np.diff(np.log(rate))))
     return float(rate[i]), float(rate[i + 1]), float(z[i]), float(z[i + 1])
 
 
@@ -249,7 +251,7 @@ def row_dst_window(sd) -> Row:
     r = Row("DST window at φ = 0.56: where Z jumps / two states coexist (§III A, Figs. 3–4)",
             "0.02 < γ̇ < 0.033 (Z jump within 0.022–0.028)",
             "our window = the rates with bimodal per-frame Z (stated test); agrees if every one lies in "
-            "[0.02, 0.033]; with none decided, the bracket of the steepest ⟨Z⟩ rise (≥ 2 rates) must overlap it")
+            "[0.02, 0.033]; with none decided, the bracket of the steepest ⟨Z⟩ rise per ln γ̇ (≥ 2 rates) must overlap it")
     phi, note = nearest_phi(sd, 0.56)
     if phi is None:
         r.ours, r.verdict = "—", combine([("φ=0.56", NOT_MEASURABLE, note)])
@@ -276,7 +278,7 @@ def row_dst_window(sd) -> Row:
 def row_z_after_jump(sd) -> Row:
     """§III A, Fig. 4: at φ = 0.56 "a jump from Z ≈ 0.5 to Z ≈ 3"."""
     r = Row("Z after the DST jump at φ = 0.56 (§III A, Fig. 4)", "≈ 3 (from ≈ 0.5)",
-            f"⟨Z⟩ at the rate just above the steepest ⟨Z⟩ rise (≥ 2 rates; block-bootstrap interval) is ≈ 3 "
+            f"⟨Z⟩ at the rate just above the steepest ⟨Z⟩ rise per ln γ̇ (≥ 2 rates; block-bootstrap interval) is ≈ 3 "
             f"(interval meets [{3 / APPROX:.3g}, {3 * APPROX:.3g}])")
     phi, note = nearest_phi(sd, 0.56)
     if phi is None:

@@ -151,6 +151,19 @@ def test_rows_over_a_three_rate_dst_sweep():
     assert "φ=0.54: needs φ = 0.54 (sweep has 0.56)" in r2.verdict
 
 
+def test_jump_bracket_is_the_steepest_rise_per_log_rate():
+    """An uneven grid 0.01, 0.017, 0.019 with ⟨Z⟩ = 0, 1 (four pairs on N = 8), 1.75 (K4 and a
+    pair): the plain steps are 1 and 0.75, but per ln γ̇ they are 1/ln 1.7 = 1.88 and
+    0.75/ln(19/17) = 6.72 — the jump is 0.017 → 0.019 and ⟨Z⟩ after it is 1.75."""
+    pairs = [(0, 1), (2, 3), (4, 5), (6, 7)]
+    sd = sweep([point(0.56, 0.01, [[]] * 6, N=8), point(0.56, 0.017, [pairs] * 6, N=8),
+                point(0.56, 0.019, [K4 + [(4, 5)]] * 6, N=8)])
+    z = [a["Z"] for _, _, a in sd.by_phi()[0.56]]
+    assert z == pytest.approx([0.0, 1.0, 1.75])
+    assert F.jump_bracket(sd.by_phi()[0.56]) == pytest.approx((0.017, 0.019, 1.0, 1.75))
+    assert F.row_z_after_jump(sd).ours.startswith("φ=0.56 γ̇=0.019")
+
+
 def test_f1_peak_needs_an_interior_maximum():
     """Paper §IV: the 2-core is born at the maximum of f_1(Z). Frames at Z = 0.11, 0.16, 0.21 (three
     each) fall in the bins [0.1, 0.15), [0.15, 0.2), [0.2, 0.25) of centres 0.125, 0.175, 0.225."""

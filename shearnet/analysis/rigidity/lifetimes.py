@@ -137,8 +137,8 @@ def e_folding_strain(lag_strain: np.ndarray, acf: np.ndarray, level: float = mat
 
 
 #: strain of the blocks that :func:`e_folding_interval` resamples: lags to half a block (0.3)
-#: reach past the e-folding strains of the study's memberships (≤ 0.21), and a window of 4.5
-#: holds 7 blocks
+#: reach past most e-folding strains of the study's memberships (0.01–0.25 measured; longer
+#: ones come out open, "inf"), and a window of 4.5 holds 7 blocks
 EFOLD_BLOCK_STRAIN = 0.6
 
 

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis.rigidity.lifetimes import EFOLD_BLOCK_STRAIN, e_folding_interval, membership_lifetimes
+from ..analysis.rigidity.lifetimes import EFOLD_BLOCK_STRAIN, e_folding_interval, membership_runs
 from ..analysis.rigidity.run import core_overlap, memberships
 from ..analysis.run import DISCARD_STRAIN, RunStatistics, block_sem
 from ..analysis.sweep_measures import RunSummary, core_onset_rate, stress_susceptibility, z_conditioned
@@ -550,10 +550,11 @@ def lifetimes_by_phi(sd: SweepData, block_strain: float = EFOLD_BLOCK_STRAIN) ->
             if len(g) < 2:
                 continue
             for s, m in memberships(q.net).items():
-                frames[s] += int(m[f].any(axis=1).sum())
-                lt = membership_lifetimes(m[f], g, max_lag=0)
-                dur[s].append(lt.durations[~lt.censored])
-                members[s].append((m[f], g))
+                mw = m[f]  # the window's frames
+                frames[s] += int(mw.any(axis=1).sum())
+                d, cens, _ = membership_runs(mw, g)
+                dur[s].append(d[~cens])
+                members[s].append((mw, g))
         row: dict[str, Any] = {"rate": p.rate, "complete": p.complete}
         for s in LIFETIME_STRUCTURES:
             x = np.concatenate(dur[s]) if dur[s] else np.zeros(0)

@@ -75,8 +75,9 @@ class Lifetimes:
         return np.histogram(d, bins=bins, density=True)
 
 
-def membership_lifetimes(member: np.ndarray, strain: np.ndarray, max_lag: int | None = None) -> Lifetimes:
-    """:class:`Lifetimes` of a T × N membership matrix (module docstring)."""
+def membership_runs(member: np.ndarray, strain: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The membership runs of a T × N membership matrix (module docstring): their durations
+    (strain), whether each is censored (touches the first or last frame), their first frames."""
     m = np.ascontiguousarray(member, dtype=np.bool_)
     strain = np.asarray(strain, float)
     if m.ndim != 2 or len(strain) != m.shape[0]:
@@ -86,8 +87,13 @@ def membership_lifetimes(member: np.ndarray, strain: np.ndarray, max_lag: int | 
         raise InputFileError("frame strains must increase to measure lifetimes")
     step = strain[-1] - strain[-2] if T >= 2 else 0.0
     gamma_next = np.append(strain[1:], strain[-1] + step) if T else strain
-    dur, cens, start = _runs(m, gamma_next, strain)
-    sums = pair_sums(m, strain, max_lag)
+    return _runs(m, gamma_next, strain)
+
+
+def membership_lifetimes(member: np.ndarray, strain: np.ndarray, max_lag: int | None = None) -> Lifetimes:
+    """:class:`Lifetimes` of a T × N membership matrix (module docstring)."""
+    dur, cens, start = membership_runs(member, strain)
+    sums = pair_sums(member, np.asarray(strain, float), max_lag)
     return Lifetimes(durations=dur, censored=cens, start_frame=start, lag=np.arange(len(sums)),
                      lag_strain=sums[:, 4] / np.maximum(sums[:, 0], 1), persistence=persistence(sums),
                      autocorrelation=autocorrelation(sums))
@@ -168,9 +174,10 @@ def e_folding_interval(runs, block_strain: float = EFOLD_BLOCK_STRAIN, *, n_boot
     S = np.stack([x[:L] for x in blocks])
 
     def stat(tot: np.ndarray) -> float:
-        if not np.isfinite(autocorrelation(tot[:1])).all():
+        c = autocorrelation(tot)
+        if not np.isfinite(c[0]):
             return math.nan  # membership never varies in these blocks
-        e = e_folding_strain(tot[:, 4] / np.maximum(tot[:, 0], 1), autocorrelation(tot))
+        e = e_folding_strain(tot[:, 4] / np.maximum(tot[:, 0], 1), c)
         return e if np.isfinite(e) else math.inf
 
     value = stat(S.sum(axis=0))

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from shearnet.errors import ConfigError
 from shearnet.sweep.driver import read_index
-from shearnet.sweep.point import simulated_strain
+from shearnet.sweep.point import per_simulated_strain
 from shearnet.sweep.spec import point_id
 
 #: (key in the result's averages, column title, error key or None)
@@ -34,8 +34,8 @@ def finished_by_state_point(folder: str | Path) -> dict[str, dict]:
 def _per_strain(r: dict, key: str) -> float:
     # per unit of the strain the recorded runs simulated: a continued run file reaches more
     # strain than its recorded steps and wall time paid for
-    s = simulated_strain(r)
-    return r.get(key, math.nan) / s if s > 1e-12 else math.nan
+    v = per_simulated_strain(r, key)
+    return math.nan if v is None else v
 
 
 def compare(a_by: dict[str, dict], b_by: dict[str, dict]) -> list[dict]:

@@ -77,11 +77,17 @@ def simulated_strain(rec: dict) -> float:
     return float(rec["strain_run"] if "strain_run" in rec else rec.get("strain_reached") or 0.0)
 
 
+def per_simulated_strain(rec: dict, key: str) -> float | None:
+    """A record's ``key`` (``wall``, ``steps``) per unit of the strain its runs simulated
+    (:func:`simulated_strain`); None without the key or without simulated strain."""
+    s, v = simulated_strain(rec), rec.get(key)
+    return float(v) / s if v is not None and s > 1e-12 else None
+
+
 def wall_per_strain(rec: dict) -> float | None:
     """Wall seconds per unit of simulated strain of a point's record (None if it ran none):
     what ``--end-by`` predicts the cost of the neighbouring points from."""
-    s = simulated_strain(rec)
-    return float(rec["wall"]) / s if rec.get("wall") and s > 1e-12 else None
+    return per_simulated_strain(rec, "wall") if rec.get("wall") else None
 
 
 def _jsonable(x):

@@ -613,7 +613,6 @@ def row_core_stress(sd) -> Row:
         if reg is None:
             parts.append((f"φ={phi:g}", NOT_MEASURABLE, "neither the paper's CST (0.54) nor DST (≥ 0.55) φ"))
             continue
-        rate = np.array([p.rate for p, _, _ in items])
         onset, _, _ = core_onset_rate(D.summaries(items))
         if not math.isfinite(onset):
             parts.append((f"φ={phi:g} ({reg})", NOT_MEASURABLE, "no rate with a 3-core in ≥ 5 % of frames"))

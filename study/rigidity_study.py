@@ -131,7 +131,8 @@ def lifetimes(sd) -> list[str]:
         for s in D.LIFETIME_STRUCTURES:
             c = d[s + "_efold"]
             if np.isfinite(c).any():
-                peaks.append(f"{names[s]} {c[np.nanargmax(c)]:.2g} at {d['rate'][np.nanargmax(c)]:g}")
+                i = int(np.nanargmax(c))
+                peaks.append(f"{names[s]} {c[i]:.2g} at {d['rate'][i]:g}")
         out.append(f"φ={phi:g}: membership lifetime / e-folding strain [95 %] — " + "; ".join(cells)
                    + ". Largest e-folding strain: " + ", ".join(peaks))
     return out

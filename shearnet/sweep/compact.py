@@ -14,6 +14,7 @@ across sessions with ``shearnet sweep SPEC --out runs/NAME --done study/data/NAM
 """
 from __future__ import annotations
 
+import json
 import shutil
 import sys
 from pathlib import Path
@@ -102,7 +103,7 @@ def compact_sweep(src: str | Path, dest: str | Path, log=print) -> list[dict]:
     The index of ``dest`` lists every planned point of ``src`` (unfinished ones without a file),
     so a partial study says how far it got, and is merged with the one already there: a point
     compacted by an earlier session keeps its row and file unless ``src`` finished it anew
-    (then its row and file are replaced); finished points only the old index lists stay, after the rest."""
+    (then its row and file are replaced); finished points only the old index lists stay. Rows are sorted by (label, φ, γ̇, seed)."""
     src, dest = Path(src), Path(dest)
     idx = read_index(src)
     old = {r["id"]: r for r in (read_json(dest / "index.json") or {}).get("points", [])}
@@ -132,9 +133,17 @@ def compact_sweep(src: str | Path, dest: str | Path, log=print) -> list[dict]:
         kept.append(row)
         rows.append(row)
     rows += [r for r in old.values() if r.get("status") == "done" and (dest / r["file"]).exists()]
+    # one fixed order (not the session's run order, which --first changes) and no rewrite when only
+    # the sweep's timestamp moved: a watcher's commits are then the points that changed
+    rows.sort(key=lambda r: (str(r.get("label", "")), float(r.get("phi", 0)), float(r.get("rate", 0)),
+                             int(r.get("seed", 0)), r["id"]))
     n_done = sum(r.get("status") == "done" and (dest / r["file"]).exists() for r in rows)
-    write_json(dest / "index.json", {**idx, "points": rows,
-                                     "compact": f"{n_done} finished points compacted by shearnet.sweep.compact"})
+    new = {**idx, "points": rows, "compact": f"{n_done} finished points compacted by shearnet.sweep.compact"}
+    before = read_json(dest / "index.json") or {}
+    same = (json.dumps({**before, "updated": None}, sort_keys=True, default=str)  # as text: NaN == NaN
+            == json.dumps({**new, "updated": None}, sort_keys=True, default=str))
+    if not same:
+        write_json(dest / "index.json", new)
     log(f"{dest}: {n_done} of {len(rows)} points ({len(kept)} from {src})")
     return kept
 

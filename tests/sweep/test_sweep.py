@@ -9,6 +9,7 @@ import csv
 import math
 import json
 import textwrap
+import shutil
 from pathlib import Path
 
 import h5py
@@ -604,6 +605,25 @@ def test_a_study_continues_across_sessions_from_its_compact_copies(sessions):
     Index(d / "out3", load_sweep(s["full"])).write()
     assert compact_sweep(d / "out3", dest, log=lambda s: None) == []
     assert [(r["id"], r["status"]) for r in read_index(dest)["points"]] == [(i, "done") for i in ids]
+
+
+def test_compact_index_order_is_fixed_and_a_timestamp_alone_changes_nothing(sessions, tmp_path):
+    """The compact index lists rows by (label, φ, γ̇, seed) whatever order the session ran them in,
+    and compacting again after the sweep only rewrote its index (new timestamp, rows reversed
+    as --first would) leaves index.json byte for byte as it was: a watcher commits nothing."""
+    from shearnet.sweep.compact import compact_sweep
+    from shearnet.sweep.point import write_json
+
+    src, dest = tmp_path / "out", tmp_path / "dest"
+    shutil.copytree(sessions["d"] / "out_ref", src)
+    compact_sweep(src, dest, log=lambda s: None)
+    rates = [r["rate"] for r in read_index(dest)["points"]]
+    assert rates == [0.05, 0.1, 0.2]
+    before = (dest / "index.json").read_bytes()
+    idx = read_index(src)
+    write_json(src / "index.json", {**idx, "updated": idx["updated"] + 100.0, "points": idx["points"][::-1]})
+    assert compact_sweep(src, dest, log=lambda s: None) != []  # the points are still there ...
+    assert (dest / "index.json").read_bytes() == before  # ... and the index is not rewritten
 
 
 def test_dry_run_with_done_says_what_is_committed(sessions, capsys, tmp_path):

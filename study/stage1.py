@@ -1,7 +1,7 @@
 """Which rates get the second packing: the stage-1 cut of the production study written down as a
 rule and applied to the seed-1 points (docs/study.md §4, "Cost and the design cut").
 
-    .venv/bin/python study/stage1.py study/data/paper [study/paper.toml] [--part=paper]
+    .venv/bin/python study/stage1.py study/data/paper [study/paper.toml] [--part=paper] [--budget=HOURS]
 
 The sweep file lists a second packing (seed 2) at every fine-grid rate; the cut keeps, per φ,
 the candidates (the sweep file's seed-2 rates of that φ) within one grid step of a rate where
@@ -13,8 +13,15 @@ something decides a headline, measured on the seed-1 points of the folder:
 * the χ_σ peak (``stress_susceptibility``; findings 14, 15; Fig. 19).
 
 "One grid step" is a neighbour in the candidates' own rate list. Prints per φ the rates kept
-and why, the strain and the expected wall time (the seed-1 point's cost at that rate), and the
-``[[sweep.part]]`` tables to replace the seed-2 parts of the sweep file with.
+and why, the strain and the expected wall time (the seed-1 point's cost at that rate, else at the
+nearest measured rate of that φ), and the ``[[sweep.part]]`` tables to replace the seed-2 parts
+of the sweep file with.
+
+``--budget=HOURS`` cuts the kept rates to that many worker-hours, by tier (``tier``): first the
+rates that decide a headline themselves (the jump's bracket, the onset, the peak), then their
+grid neighbours, then the ⟨Z⟩ window; within the tier that does not fit whole, the cheapest
+first. The rates cut are printed with their tier; rates whose seed 2 is already in the folder are
+neither kept nor counted.
 """
 from __future__ import annotations
 
@@ -65,18 +72,54 @@ def keep(candidates, decided: dict[float, list[str]]) -> dict[float, list[str]]:
     return dict(sorted(out.items()))
 
 
+HEADLINES = ("η_r jump", "3-core onset", "χ_σ peak")
+
+
+def tier(why: list[str]) -> int:
+    """0: the rate decides a headline itself; 1: it is a grid neighbour of one; 2: only the ⟨Z⟩
+    window (or a neighbour of it) keeps it."""
+    def one(w: str) -> int:
+        head = any(h in w for h in HEADLINES)
+        return 2 if not head else (1 if w.startswith("next to") else 0)
+    return min(one(w) for w in why)
+
+
+def cut(kept: list[tuple[float, float, list[str], float]], budget: float):
+    """Split ``[(φ, γ̇, why, seconds)]`` into (chosen, dropped) within ``budget`` seconds: whole
+    tiers in order while they fit, the tier that does not fit cheapest first (ties by φ, γ̇)."""
+    order = sorted(kept, key=lambda k: (tier(k[2]), k[3], k[0], k[1]))
+    chosen, dropped, spent = [], [], 0.0
+    for k in order:
+        if spent + k[3] <= budget and not dropped:
+            chosen.append(k)
+            spent += k[3]
+        else:
+            dropped.append(k)
+    return chosen, dropped
+
+
+def nearest_cost(rate: float, wps: dict[float, float | None]) -> float:
+    """Wall seconds per unit strain of the measured rate nearest ``rate`` in ln γ̇ (nan if none)."""
+    known = {r: c for r, c in wps.items() if c}
+    if not known:
+        return math.nan
+    return float(known[min(known, key=lambda r: abs(math.log(r / rate)))])
+
+
 def main(argv: list[str]) -> int:
-    part = next((a.split("=", 1)[1] for a in argv if a.startswith("--part=")), None)
+    opts = dict(a[2:].split("=", 1) for a in argv if a.startswith("--") and "=" in a)
     args = [a for a in argv if not a.startswith("--")]
-    if not args:
+    if not args or set(opts) - {"part", "budget"}:
         print(__doc__)
         return 2
+    part = opts.get("part")
+    budget = float(opts["budget"]) * 3600 if "budget" in opts else math.inf
     spec = load_sweep(Path(args[1]) if len(args) > 1 else ROOT / "study" / "paper.toml")
     sd = D.load_sweep_dir(Path(args[0]), min_frames=20, part=part)
     print(f"{sd.name}: {sd.n_done} of {sd.n_planned} points finished")
     second = [p for p in spec.points if p.seed == 2 and (part is None or p.label == part)]
     strain = {(round(p.phi, 6), round(p.rate, 9)): p.strain for p in second}
-    total, tables = 0.0, []
+    kept_all = []  # (φ, γ̇, why, expected seconds)
     for phi, items in sd.by_phi().items():
         items = [t for t in items if 1 in t[1].get("seeds", [t[1].get("seed")])]
         cands = sorted({p.rate for p in second if math.isclose(p.phi, phi, abs_tol=1e-9)})
@@ -90,18 +133,29 @@ def main(argv: list[str]) -> int:
         onset = core_onset_rate(D.summaries(items), k=3)[0]
         kept = keep(cands, reasons(rate, Z, eta, onset, rate_of_max(np.array(rate), chi)))
         wps = {p.rate: r.get("wall_per_strain") for p, r, _ in items}
-        print(f"\nφ = {phi:g}: {len(kept)} of {len(cands)} candidates (seed-1 rates {rate})")
+        done = sorted(p.rate for p, r, _ in items if 2 in r.get("seeds", [r.get("seed")]))
+        print(f"φ = {phi:g}: {len(kept)} of {len(cands)} candidates (seed-1 rates {rate})"
+              + (f"; seed 2 done at {done}" if done else ""))
         for r, why in kept.items():
-            s = strain.get((round(phi, 6), round(r, 9)), math.nan)
-            cost = wps.get(r)
-            sec = s * float(cost) if cost else math.nan
-            total += sec if math.isfinite(sec) else 0.0
-            print(f"  {r:g}: {'; '.join(why)}; strain {s:g}, ≈ {sec / 60:.0f} min" if math.isfinite(sec)
-                  else f"  {r:g}: {'; '.join(why)}; strain {s:g}, cost not measured yet")
-        tables.append((phi, list(kept), sorted({strain[(round(phi, 6), round(r, 9))] for r in kept})))
-    print(f"\nexpected: {total / 3600:.1f} worker-hours at the seed-1 costs (points not yet measured not counted)\n")
+            if any(math.isclose(r, d, rel_tol=1e-9) for d in done):
+                continue
+            kept_all.append((phi, r, why, strain.get((round(phi, 6), round(r, 9)), math.nan) * nearest_cost(r, wps)))
+    chosen, dropped = cut([k for k in kept_all if math.isfinite(k[3])], budget)
+    unknown = [k for k in kept_all if not math.isfinite(k[3])]
+    for title, rows in (("kept", chosen + unknown), ("cut by the budget", dropped)):
+        if rows:
+            print(f"\n{title}:")
+        for phi, r, why, sec in sorted(rows, key=lambda k: (k[0], k[1])):
+            cost = f"≈ {sec / 60:.0f} min" if math.isfinite(sec) else "cost not measured yet"
+            print(f"  φ = {phi:g}, {r:g} (tier {tier(why)}): {'; '.join(why)}; {cost}")
+    total = sum(k[3] for k in chosen)
+    print(f"\nexpected: {total / 3600:.1f} worker-hours at the seed-1 costs"
+          + (f" (budget {budget / 3600:g})" if math.isfinite(budget) else "")
+          + (f"; {len(unknown)} point(s) without a measured cost not counted" if unknown else "") + "\n")
     label = part or (second[0].label if second else "")
-    for phi, rates, strains in tables:
+    for phi in sorted({k[0] for k in chosen + unknown}):
+        rates = sorted(k[1] for k in chosen + unknown if k[0] == phi)
+        strains = sorted({strain[(round(phi, 6), round(r, 9))] for r in rates})
         print(f'[[sweep.part]]\nlabel = "{label}"\nphi = [{phi:g}]\nrate = [{", ".join(f"{r:g}" for r in rates)}]\n'
               f"seed = [2]\nstrain = {strains[0]:g}\nstage = 1\n")
     return 0

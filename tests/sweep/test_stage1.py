@@ -35,3 +35,30 @@ def test_keep_takes_one_grid_step_either_side_and_brackets_an_off_grid_rate():
     assert kept[0.019] == ["next to 0.021 (⟨Z⟩ = 1.50)"]
     assert kept[0.025] == ["next to 0.024 (χ_σ peak)"]
     assert kept[0.035] == ["next to 0.05 (3-core onset)"]
+
+
+def test_tier_orders_headlines_then_their_neighbours_then_the_network_window():
+    assert S.tier(["⟨Z⟩ = 2.35", "χ_σ peak"]) == 0
+    assert S.tier(["η_r jump 0.019–0.021 (slope 7.37)"]) == 0
+    assert S.tier(["next to 0.021 (η_r jump 0.019–0.021 (slope 7.37), 3-core onset)", "⟨Z⟩ = 1.2"]) == 1
+    assert S.tier(["⟨Z⟩ = 1.15", "next to 0.035 (⟨Z⟩ = 1.71)"]) == 2
+
+
+def test_cut_fills_whole_tiers_in_order_and_the_last_one_cheapest_first():
+    head, near, band = ["3-core onset"], ["next to 0.02 (χ_σ peak)"], ["⟨Z⟩ = 1.5"]
+    kept = [(0.54, 0.045, head, 1200.0), (0.56, 0.019, head, 1700.0), (0.55, 0.023, near, 900.0),
+            (0.55, 0.027, near, 800.0), (0.54, 0.03, band, 100.0)]
+    chosen, dropped = S.cut(kept, budget=3700.0)
+    # tier 0 whole (2900 s), then tier 1 cheapest first: 0.027 (800 s) fits, 0.023 does not, and
+    # nothing after a rate that did not fit is taken (the cheap tier-2 point stays cut)
+    assert [(p, r) for p, r, _, _ in chosen] == [(0.54, 0.045), (0.56, 0.019), (0.55, 0.027)]
+    assert [(p, r) for p, r, _, _ in dropped] == [(0.55, 0.023), (0.54, 0.03)]
+    everything, none = S.cut(kept, budget=float("inf"))
+    assert len(everything) == 5 and none == []
+
+
+def test_nearest_cost_is_nearest_in_log_rate():
+    wps = {0.01: 100.0, 0.02: 200.0, 0.05: None}
+    assert S.nearest_cost(0.013, wps) == 100.0  # ln(0.013/0.01) = 0.26 < ln(0.02/0.013) = 0.43
+    assert S.nearest_cost(0.05, wps) == 200.0   # the unmeasured rate itself is skipped
+    assert np.isnan(S.nearest_cost(0.05, {0.05: None}))

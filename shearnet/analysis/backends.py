@@ -38,12 +38,13 @@ _ERRMSG = {K.ERR_RANGE: "particle index out of range", K.ERR_SELF: "a particle i
            K.ERR_DUP: "the same contact listed twice"}
 
 #: the primitives a backend can supply (degrees always come with the graph)
-PRIMITIVES = ("components", "coreness", "core_clusters", "geometry")
+PRIMITIVES = ("components", "coreness", "network_coreness", "core_clusters", "geometry")
 #: primitives the measure layer computes itself, frame by frame (not graph algorithms, opt-in:
 #: :func:`shearnet.analysis.measures.analyze`): the rigidity counts and the rigid clusters
 FRAME_PRIMITIVES = ("rigidity", "rigid_clusters")
 #: what each primitive is built on
-_REQUIRES = {"core_clusters": ("coreness",), "coreness": ("components",), "geometry": ("components",),
+_REQUIRES = {"core_clusters": ("coreness",), "coreness": ("components",), "network_coreness": ("coreness",),
+             "geometry": ("components",),
              "rigid_clusters": ("rigidity",)}
 
 
@@ -72,7 +73,8 @@ class Primitives:
     (particles with Z_i > 0; -1 for the others), ``n_clusters`` (T) their number, ``lcc``
     (T) the label of the largest (ties: the one holding the smallest particle; -1 for an
     empty network), ``lcc_size`` (T); ``coreness`` (T, N) within the scope (the LCC for
-    ``lcc_only``, paper §IV; 0 outside it); ``core_clusters`` (frame, k, size) of every
+    ``lcc_only``, paper §IV; 0 outside it); ``network_coreness`` (T, N) the coreness in the
+    whole network whatever the scope (the same pass: the scope only masks it); ``core_clusters`` (frame, k, size) of every
     connected component of every k-core of the scope; ``extent``, ``percolating`` (T, 3) of
     the LCC through the Lees–Edwards images (NaN / False without positions); ``rigidity``
     (T) the :class:`~shearnet.analysis.rigidity.FrameRigidity` of every frame (with its rigid
@@ -90,6 +92,7 @@ class Primitives:
     lcc: np.ndarray | None = None
     lcc_size: np.ndarray | None = None
     coreness: np.ndarray | None = None
+    network_coreness: np.ndarray | None = None
     core_clusters: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
     extent: np.ndarray | None = None
     percolating: np.ndarray | None = None
@@ -262,8 +265,11 @@ class GraphBackend(Configurable):
             if "coreness" not in needs:
                 continue
             scope = in_lcc if lcc_only else deg > 0
-            core = np.where(scope, np.asarray(self.core_numbers(g), dtype=np.int64), 0)
+            whole = np.asarray(self.core_numbers(g), dtype=np.int64)
+            core = np.where(scope, whole, 0)
             p.coreness[t] = core
+            if p.network_coreness is not None:
+                p.network_coreness[t] = np.where(deg > 0, whole, 0)
             if "core_clusters" not in needs:
                 continue
             # k = 0, 1: the k-core of the scope is the scope itself (its components)
@@ -293,6 +299,8 @@ def _empty_primitives(frames: Frames, use: np.ndarray, lcc_only: bool, needs) ->
         p.n_clusters, p.lcc, p.lcc_size = (np.zeros(T, np.int64), np.full(T, -1, np.int64), np.zeros(T, np.int64))
     if "coreness" in needs:
         p.coreness = np.zeros((T, n), np.int32)
+    if "network_coreness" in needs:
+        p.network_coreness = np.zeros((T, n), np.int32)
     if "geometry" in needs:
         p.extent = np.full((T, 3), np.nan)
         p.percolating = np.zeros((T, 3), np.bool_)
@@ -352,10 +360,12 @@ class NumbaBackend(GraphBackend):
         geom = "geometry" in needs and frames.positions is not None
         i64, i32 = np.zeros(1, np.int64), np.zeros((1, 1), np.int32)
         out = (p.degree, p.degree_sums, _or(p.labels, i32), _or(p.n_clusters, i64), _or(p.lcc, i64), _or(p.lcc_size, i64),
-               _or(p.coreness, i32), _or(p.extent, np.zeros((1, 3))), _or(p.percolating, np.zeros((1, 3), np.bool_)))
+               _or(p.coreness, i32), _or(p.network_coreness, i32), _or(p.extent, np.zeros((1, 3))),
+               _or(p.percolating, np.zeros((1, 3), np.bool_)))
         graph = (n, frames.pairs, frames.state, frames.offsets, use)
         pos = frames.positions if geom else np.zeros((1, 1, 3))
-        flags = ("components" in needs, "coreness" in needs, "core_clusters" in needs, geom, bool(lcc_only))
+        flags = ("components" in needs, "coreness" in needs, "core_clusters" in needs, geom, bool(lcc_only),
+                 "network_coreness" in needs)
 
         def run(t0, t1):
             return K.primitives_range(t0, t1, graph, (pos, frames.box, frames.le_offset), flags, out)

@@ -1,6 +1,6 @@
 """``shearnet analyze``: the network analysis of a run file or of LF_DEM outputs.
 
-    shearnet analyze RUN.h5 [--backend numba|igraph|networkx] [--overwrite]
+    shearnet analyze RUN.h5 [--backend numba|igraph|networkx] [--overwrite | --add]
     shearnet analyze --lfdem PAR INT [--pst PST] --out OUT.h5 [--overwrite]
     ... [--rigidity [--rigidity-states all|frictional] [--rolling]]   (docs/rigidity.md)
 
@@ -34,12 +34,15 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--pst", help="LF_DEM pst_ file (per-particle stresslets, for stress by core)")
     p.add_argument("--out", help="output HDF5 file for --lfdem")
     p.add_argument("--backend", default="numba", help="graph backend: numba (default), igraph, networkx")
-    p.add_argument("--scope", default="lcc", choices=("lcc", "network"),
+    p.add_argument("--scope", default=None, choices=("lcc", "network"),
                    help="coreness within the largest component (paper, default) or the whole network")
     p.add_argument("--discard-strain", type=float, default=None,
                    help=f"transient left out of the averages: strain < min(D, end/2), D = {DISCARD_STRAIN:g} "
                         "unless given (the rule of every table, docs/analysis.md)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing /analysis group")
+    p.add_argument("--add", action="store_true",
+                   help="keep the existing /analysis group and add only the measures it lacks (e.g. the ones a "
+                        "newer shearnet computes; with --rigidity the rigidity ones), at its own scope")
     rigidity_cli.add_arguments(p)
     p.set_defaults(func=main)
     return p
@@ -67,9 +70,17 @@ def _main(args) -> int:
         target, mode = Path(args.run), "a"
     t_read = time.perf_counter() - t0
     rig = rigidity_cli.options(args)  # None: the default measures only
+    names = default_measures() + ([] if rig is None else list(RIGIDITY_MEASURES))
+    scope = args.scope or "lcc"
+    if args.add:
+        if args.overwrite:
+            raise ConfigError("--add keeps the existing /analysis group, --overwrite replaces it: give one")
+        names, scope = _missing(target, names, args.scope)
+        if not names:
+            print(f"{target}:/analysis already holds every measure asked for: nothing to add")
+            return 0
     t0 = time.perf_counter()
-    res = analyze(frames, backend, None if rig is None else default_measures() + list(RIGIDITY_MEASURES),
-                  coreness_scope=args.scope, rigidity=rig)
+    res = analyze(frames, backend, names, coreness_scope=scope, rigidity=rig)
     t_an = time.perf_counter() - t0
     stats = RunStatistics(discard_strain=args.discard_strain).compute(res)
     try:
@@ -77,8 +88,14 @@ def _main(args) -> int:
     except OSError as exc:
         raise OutputError(f"{target}: cannot open for writing ({exc})") from None
     with h5:
+        if args.add:
+            res.write(h5, add=True)
+            print(f"{target}:/analysis: added {', '.join(m for m in names)} ({len(res.data) - 2} series; "
+                  f"analysis {t_an:.2f} s); the time averages in /analysis/stats are unchanged")
+            return 0
         if "analysis" in h5 and not args.overwrite:
-            raise OutputError(f"{target}: /analysis already exists; pass --overwrite to replace it")
+            raise OutputError(f"{target}: /analysis already exists; pass --overwrite to replace it, "
+                              "or --add to add only the measures it lacks")
         if args.lfdem:
             for k, v in (("format", "shearnet-analysis"), ("N", frames.n), ("box", frames.box),
                          ("source", frames.source)):
@@ -90,6 +107,27 @@ def _main(args) -> int:
         if args.rigidity:
             rigidity_cli.finish(res, stats, h5)
     return 0
+
+
+def _missing(target: Path, names: list[str], scope: str | None) -> tuple[list[str], str]:
+    """The measures of ``names`` with a series ``target``'s /analysis lacks, and the group's scope
+    (a different ``scope`` asked for is an error: one group holds one scope)."""
+    from .measures import MEASURES
+
+    try:
+        h5 = h5py.File(target, "r")
+    except OSError as exc:
+        raise OutputError(f"{target}: cannot open ({exc})") from None
+    with h5:
+        if "analysis" not in h5:
+            raise ConfigError(f"{target} has no /analysis group to add to: run shearnet analyze without --add")
+        g = h5["analysis"]
+        have = set(g)
+        theirs = str(g.attrs.get("coreness_scope", "lcc"))
+    if scope is not None and scope != theirs:
+        raise ConfigError(f"{target}:/analysis was computed with --scope {theirs}; --add keeps it "
+                          f"(asked: --scope {scope}; use --overwrite to recompute at another scope)")
+    return [m for m in names if not set(MEASURES[m].series) <= have], theirs
 
 
 def print_summary(res, stats, target, backend: str, t_read: float, t_an: float) -> None:

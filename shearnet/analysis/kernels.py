@@ -495,13 +495,15 @@ def primitives_range(t0, t1, graph, geom, flags, out):
     ``graph = (n, pairs, state, offsets, use_state)``: the contacts of all frames ((E, 2)
     ``pairs`` and their ``state``), frame t owning ``offsets[t]:offsets[t+1]``; a contact is an
     edge when ``use_state[state]``. ``geom = (positions (T, N, 3), box, le_offset (T))``.
-    ``flags = (components, coreness, core_clusters, geometry, lcc_only)`` say what to compute
-    (each implies the ones it is built on: the pipeline passes a closed set).
-    ``out = (degree, dsum, labels, n_clusters, lcc, lcc_size, coreness, extent, percolating)``:
+    ``flags = (components, coreness, core_clusters, geometry, lcc_only, network_coreness)`` say
+    what to compute (each implies the ones it is built on: the pipeline passes a closed set).
+    ``out = (degree, dsum, labels, n_clusters, lcc, lcc_size, coreness, network_coreness, extent,
+    percolating)``:
     Z_i (T, N) and per frame (T, 3) the number of particles with Z_i > 0, Σ Z_i, Σ Z_i²; canonical component labels of the network (particles with Z_i > 0, -1 for
     the others), their number, the LCC's label (-1 if none: ties go to the smallest
     particle) and size; coreness (T, N) within the LCC with ``lcc_only`` (paper §IV), else
-    within the whole network; LCC extent and percolation flags (T, 3)
+    within the whole network, and the whole network's always in ``network_coreness``; LCC
+    extent and percolation flags (T, 3)
     (:func:`component_geometry`). Arrays of what is not asked for are not touched.
     Releases the GIL, so disjoint frame ranges can run in parallel threads.
 
@@ -511,8 +513,8 @@ def primitives_range(t0, t1, graph, geom, flags, out):
     """
     n, pairs, state, offsets, use_state = graph
     positions, box, le_offset = geom
-    need_comp, need_core, need_clusters, need_geom, lcc_only = flags
-    degree, dsum, labels_out, n_clusters, lcc, lcc_size, coreness, extent, perc = out
+    need_comp, need_core, need_clusters, need_geom, lcc_only, need_core_net = flags
+    degree, dsum, labels_out, n_clusters, lcc, lcc_size, coreness, core_net, extent, perc = out
     cl_frame = np.empty(64, dtype=np.int64)
     cl_k = np.empty(64, dtype=np.int64)
     cl_size = np.empty(64, dtype=np.int64)
@@ -608,6 +610,8 @@ def primitives_range(t0, t1, graph, geom, flags, out):
             _core_numbers_csr(n, indptr, nbr, deg, cur, queue)
         km = 0
         for v in range(n):
+            if need_core_net:
+                core_net[t, v] = deg[v]
             if lcc_only and labels[v] != best:
                 deg[v] = 0
             coreness[t, v] = deg[v]

@@ -180,6 +180,19 @@ def _kcore(p):
             "shell_size": p.shell_size, "f_k": p.shell_size / p.N}
 
 
+@measure("kcore_network", needs=("network_coreness",), series={
+    "shell_size_network": Series("T x (kmax+1): particles with whole-network coreness exactly k (k = 0: Z_i = 0)",
+                                 axis="k"),
+    "f_k_network": Series("T x (kmax+1): shell_size_network / N", axis="k")})
+def _kcore_network(p):
+    """The other reading of §IV's shells: coreness in the whole network, every component's
+    k-cores counted (f_k with the LCC scope leaves out the cores of the smaller clusters and
+    counts their particles in f_0); f_0 = 1 − n."""
+    c = p.network_coreness
+    size = K.shell_counts(c, int(c.max()) + 1 if c.size else 1)
+    return {"shell_size_network": size, "f_k_network": size / p.N}
+
+
 @measure("core_clusters", needs=("core_clusters",), series={
     "n_core_clusters": Series("T x (kmax+1): connected components of the k-core of the LCC", axis="k"),
     "largest_core_cluster": Series("T x (kmax+1): particles in the largest of them", axis="k"),

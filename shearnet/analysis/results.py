@@ -125,8 +125,15 @@ class NetworkResult:
                 raise AssertionError(f"{name} differs at {tuple(i)}: {a[tuple(i)]} vs {b[tuple(i)]}")
 
     # -- HDF5 -------------------------------------------------------------------------
-    def write(self, h5file, *, overwrite: bool = False, group: str = "analysis", extra_attrs=None) -> None:
-        """Write the ``/analysis`` group into an open h5py file (other groups untouched)."""
+    def write(self, h5file, *, overwrite: bool = False, group: str = "analysis", extra_attrs=None,
+              add: bool = False) -> None:
+        """Write the ``/analysis`` group into an open h5py file (other groups untouched).
+
+        ``add``: into the existing group, only the series it does not hold yet (its frames must be
+        these: same N and T); the group's ``measures`` attribute gains this result's."""
+        if add and group in h5file:
+            self._add_to(h5file[group])
+            return
         if group in h5file:
             if not overwrite:
                 raise OutputError(f"{getattr(h5file, 'filename', '')}: /{group} already exists; "
@@ -140,12 +147,20 @@ class NetworkResult:
         for k, v in {**self.meta, **(extra_attrs or {})}.items():
             g.attrs[k] = v
         for name, arr in self.data.items():
-            spec = SERIES.get(name, Series(""))
-            arr = np.asarray(arr)
-            if spec.compact and arr.dtype.kind == "i":
-                arr = arr.astype(np.int16 if arr.size and np.abs(arr).max() < 32767 else np.int32)
-            ds = g.create_dataset(name, data=arr, compression="gzip" if arr.size > 4096 else None)
-            ds.attrs["description"] = spec.description
+            _write_series(g, name, arr)
+
+    def _add_to(self, g) -> None:
+        where = f"{getattr(g.file, 'filename', '')}:{g.name}"
+        for key, mine in (("N", self.N), ("T", self.T)):
+            if int(g.attrs.get(key, -1)) != mine:
+                raise OutputError(f"{where} was computed for {key} = {g.attrs.get(key)}, these frames have "
+                                  f"{key} = {mine} (the run went on since?): replace it with --overwrite")
+        for name, arr in self.data.items():
+            if name not in g:
+                _write_series(g, name, arr)
+        have = [m for m in str(g.attrs.get("measures", "")).split(",") if m]
+        new = [m for m in str(self.meta.get("measures", "")).split(",") if m and m not in have]
+        g.attrs["measures"] = ",".join(have + new)
 
     @classmethod
     def read(cls, h5file, group: str = "analysis") -> "NetworkResult":
@@ -173,3 +188,13 @@ class NetworkResult:
             data[name] = a.astype(np.int32) if spec.compact else a
         meta = {k: g.attrs[k] for k in g.attrs if k not in _ROOT_ATTRS}
         return cls(int(g.attrs["N"]), float(g.attrs.get("volume", np.nan)), data, meta)
+
+
+def _write_series(g, name: str, arr) -> None:
+    """One series as a dataset of ``g`` (compact integer series narrowed, large ones gzipped)."""
+    spec = SERIES.get(name, Series(""))
+    arr = np.asarray(arr)
+    if spec.compact and arr.dtype.kind == "i":
+        arr = arr.astype(np.int16 if arr.size and np.abs(arr).max() < 32767 else np.int32)
+    ds = g.create_dataset(name, data=arr, compression="gzip" if arr.size > 4096 else None)
+    ds.attrs["description"] = spec.description

@@ -81,6 +81,19 @@ def test_two_core_clusters_numbered_by_their_smallest_member(backend):
     assert lcc.core_cluster_sizes(0, 2).tolist() == [4] and lcc.coreness[0].tolist() == [1, 0, 0, 0, 2, 2, 2, 2]
 
 
+def test_whole_network_shells_beside_the_lcc_ones(backend):
+    """f_k_network counts every component's shells (the triangle's 2-core too), f_k the LCC's
+    alone (the triangle in f_0); with the network scope the two are the same series."""
+    edges = [(0, 4), (4, 5), (5, 6), (6, 7), (7, 4), (1, 2), (2, 3), (3, 1)]  # + particles 8, 9 alone
+    lcc = analyze(graph_frame(10, edges), backend)
+    assert lcc.shell_size[0].tolist() == [5, 1, 4]  # the triangle and the two loners: f_0
+    assert lcc.shell_size_network[0].tolist() == [2, 1, 7]  # f_0 = 1 - n: the loners only
+    np.testing.assert_allclose(lcc.f_k_network[0], [0.2, 0.1, 0.7])
+    net = analyze(graph_frame(10, edges), backend, coreness_scope="network")
+    assert net.shell_size[0].tolist() == net.shell_size_network[0].tolist() == [2, 1, 7]
+    np.testing.assert_allclose(net.f_k_network[0, 0], 1.0 - net.n[0])
+
+
 def test_two_three_cores_joined_by_a_path(backend):
     k4a = [(a, b) for a in range(4) for b in range(a + 1, 4)]
     k4b = [(a + 6, b + 6) for a, b in k4a]

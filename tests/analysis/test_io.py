@@ -250,6 +250,43 @@ def test_cli_run_file(tmp_path, capsys):
     assert _cli(["analyze", str(path), "--overwrite"]) == 0
 
 
+def test_cli_add_computes_only_the_missing_measures(tmp_path, capsys):
+    """--add on a group written before a measure existed (kcore_network deleted here) adds that
+    measure's series, equal to a full analysis, and leaves every other dataset byte for byte;
+    a second --add has nothing to do; a scope other than the group's, or --overwrite with it, is
+    an error naming the conflict."""
+    fr = random_frames(n=100, T=4, seed=5)
+    path = tmp_path / "run.h5"
+    write_run_h5(path, fr)
+    assert _cli(["analyze", str(path)]) == 0
+    with h5py.File(path, "a") as h5:
+        g = h5["analysis"]
+        del g["f_k_network"], g["shell_size_network"]
+        g.attrs["measures"] = g.attrs["measures"].replace(",kcore_network", "")
+        kept = {k: g[k][()].copy() for k in g if hasattr(g[k], "shape")}
+    capsys.readouterr()
+    assert _cli(["analyze", str(path), "--add"]) == 0
+    assert "added kcore_network (2 series" in capsys.readouterr().out
+    full = analyze(fr)
+    with h5py.File(path) as h5:
+        g = h5["analysis"]
+        np.testing.assert_array_equal(g["f_k_network"][()], full.f_k_network)
+        np.testing.assert_array_equal(g["shell_size_network"][()], full.shell_size_network)
+        for k, v in kept.items():
+            np.testing.assert_array_equal(g[k][()], v, err_msg=k)
+        assert "kcore_network" in g.attrs["measures"].split(",")
+    assert _cli(["analyze", str(path), "--add"]) == 0
+    assert "nothing to add" in capsys.readouterr().out
+    assert _cli(["analyze", str(path), "--add", "--scope", "network"]) == 2
+    assert "computed with --scope lcc" in capsys.readouterr().err
+    assert _cli(["analyze", str(path), "--add", "--overwrite"]) == 2
+    assert "give one" in capsys.readouterr().err
+    bare = tmp_path / "bare.h5"
+    write_run_h5(bare, fr)
+    assert _cli(["analyze", str(bare), "--add"]) == 2
+    assert "no /analysis group to add to" in capsys.readouterr().err
+
+
 def test_cli_lfdem(tmp_path, capsys, lfdem_frames):
     out = tmp_path / "lf.h5"
     par, int_ = glob.glob(str(REF / "par_*"))[0], glob.glob(str(REF / "int_*"))[0]
@@ -265,7 +302,7 @@ def test_cli_lfdem(tmp_path, capsys, lfdem_frames):
 
 def test_cli_main_is_callable_with_namespace(tmp_path):
     ns = argparse.Namespace(run=None, lfdem=None, pst=None, out=None, backend="numba", scope="lcc",
-                            discard_strain=0.0, overwrite=False)
+                            discard_strain=0.0, overwrite=False, add=False)
     assert main(ns) == 2
 
 

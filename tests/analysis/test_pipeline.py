@@ -36,7 +36,7 @@ class RecordingBackend(NumbaBackend):
 @pytest.mark.parametrize("cls, needs", [
     (Degrees, set()), (MolloyReed, set()), (LargestCluster, {"components", "geometry"}),
     (KCore, {"components", "coreness", "core_clusters"}), (CoreStress, {"components", "coreness"}),
-    (NetworkAnalysis, {"components", "coreness", "core_clusters", "geometry"})])
+    (NetworkAnalysis, {"components", "coreness", "network_coreness", "core_clusters", "geometry"})])
 def test_analysers_compute_only_what_they_report(cls, needs):
     be = RecordingBackend()
     a = cls(backend=be).compute(random_frames(n=60, T=2, seed=1))

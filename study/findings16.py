@@ -138,6 +138,15 @@ def shell(p, k: int) -> np.ndarray:
     return p.net.f_k[p.fsel][:, k] if p.net.kmax >= k else np.zeros(int(p.fsel.sum()))
 
 
+def shell_network(p, k: int) -> np.ndarray | None:
+    """The whole network's f_k per frame (``f_k_network``); None for a file analysed before it
+    existed (``shearnet analyze RUN.h5 --add`` adds it)."""
+    if "f_k_network" not in p.net.data:
+        return None
+    fk = np.asarray(p.net.series("f_k_network"), float)[p.fsel]
+    return fk[:, k] if fk.shape[1] > k else np.zeros(len(fk))
+
+
 def bimodal_verdict(x: np.ndarray) -> tuple[bool | None, str]:
     """(True / False / None = undecided, text) of the stated bimodality test."""
     try:
@@ -497,15 +506,20 @@ def row_2core_birth(sd) -> Row:
     """§IV, Fig. 14: "The 2-core emergence at Z_c,2 ≈ 0.28 can be seen to correspond closely to the
     maximum of f_1, indicating that 2-cores grow by the coalescence of 1-cores"."""
     r = Row("2-core born at the maximum of f_1 (§IV, Fig. 14)", "Z_c,2 ≈ 0.28 = Z_c",
-            f"Z of the maximum of the Z-binned 1-shell fraction f_1 (of the LCC; bins 0.05, ≥ 3 frames; the "
+            f"Z of the maximum of the Z-binned 1-shell fraction f_1 (of the LCC, §IV's decomposition of the "
+            f"largest component; bins 0.05, ≥ 3 frames; the "
             f"maximum must not be the first or last populated bin) over every frame of the φ, joint block-bootstrap interval; agrees "
-            f"if the interval meets [{0.28 / APPROX:.3g}, {0.28 * APPROX:.3g}] at every φ")
+            f"if the interval meets [{0.28 / APPROX:.3g}, {0.28 * APPROX:.3g}] at every φ; beside it, not in the verdict, "
+            f"the same of the whole network's f_1 (f_k_network: every component's 1-shell)")
     ours, parts = [], []
     for phi, items in sd.by_phi().items():
         runs = [np.column_stack([series(p, "Z"), shell(p, 1)]) for p, _, _ in items]
         iv = joint_block_bootstrap(runs, f1_peak, n_boot=300)
+        whole = [shell_network(p, 1) for p, _, _ in items]
+        net = ("" if any(w is None for w in whole) else "; whole network " + iv_str(joint_block_bootstrap(
+            [np.column_stack([series(p, "Z"), w]) for (p, _, _), w in zip(items, whole)], f1_peak, n_boot=300)))
         ours.append(f"φ={phi:g} ({', '.join(f'{p.rate:g}' for p, _, _ in items)}; "
-                    f"{sum(int(p.fsel.sum()) for p, _, _ in items)} frames): {iv_str(iv)}")
+                    f"{sum(int(p.fsel.sum()) for p, _, _ in items)} frames): LCC {iv_str(iv)}{net}")
         if not math.isfinite(iv.value):
             parts.append((f"φ={phi:g}", NOT_MEASURABLE, "f_1 has no maximum inside the sampled Z"))
         else:

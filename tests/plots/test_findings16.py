@@ -228,3 +228,20 @@ def test_pn_row_counts_unimodal_only_inside_the_papers_window():
     assert out.verdict.startswith("**not measurable here**")
     inside = F.row_pn_bimodal(sweep([point(0.56, 0.024, g, N=8)]))
     assert inside.verdict.startswith("**differs** (φ=0.56: unimodal at 0.024)")
+
+
+def test_2core_birth_row_gives_the_lcc_and_the_whole_network_readings():
+    """N = 18, six frames per rate: a pair (Z = 0.111), two pairs (0.222), a 3-edge path (0.333), a
+    triangle and a pair (0.444). The LCC's 1-shell f_1 = 2, 2, 4, 0 particles (the triangle is the
+    LCC, the second pair outside it) peaks at Z = 0.333 (bin centre 0.325); the whole network's
+    2, 4, 4, 2 first peaks at 0.222 (centre 0.225). A file without f_k_network gives the LCC only."""
+    graphs = [[(0, 1)], [(0, 1), (2, 3)], [(0, 1), (1, 2), (2, 3)], [(0, 1), (1, 2), (0, 2), (3, 4)]]
+    pts = [point(0.56, r, [g] * 6, N=18) for r, g in zip((0.01, 0.02, 0.03, 0.04), graphs)]
+    assert pts[3].net.f_k[0].tolist() == pytest.approx([15 / 18, 0.0, 3 / 18])
+    assert pts[3].net.f_k_network[0].tolist() == pytest.approx([13 / 18, 2 / 18, 3 / 18])
+    r = F.row_2core_birth(sweep(pts))
+    assert "LCC 0.325 [0.325, 0.325]; whole network 0.225 [0.225, 0.225]" in r.ours
+    assert r.verdict == "**agrees**"  # the LCC reading decides: 0.325 meets [0.224, 0.35]
+    del pts[0].net.data["f_k_network"]
+    r = F.row_2core_birth(sweep(pts))
+    assert "LCC 0.325 [0.325, 0.325]" in r.ours and "whole network" not in r.ours

@@ -114,6 +114,8 @@ def _missing(target: Path, names: list[str], scope: str | None) -> tuple[list[st
     (a different ``scope`` asked for is an error: one group holds one scope)."""
     from .measures import MEASURES
 
+    if not target.exists():
+        raise ConfigError(f"{target} does not exist: --add needs an /analysis group to add to")
     try:
         h5 = h5py.File(target, "r")
     except OSError as exc:

@@ -285,6 +285,9 @@ def test_cli_add_computes_only_the_missing_measures(tmp_path, capsys):
     write_run_h5(bare, fr)
     assert _cli(["analyze", str(bare), "--add"]) == 2
     assert "no /analysis group to add to" in capsys.readouterr().err
+    par, int_ = glob.glob(str(REF / "par_*"))[0], glob.glob(str(REF / "int_*"))[0]
+    assert _cli(["analyze", "--lfdem", par, int_, "--out", str(tmp_path / "none.h5"), "--add"]) == 2
+    assert "does not exist: --add needs an /analysis group" in capsys.readouterr().err
 
 
 def test_cli_lfdem(tmp_path, capsys, lfdem_frames):

@@ -19,7 +19,7 @@ import numpy as np
 from ..errors import ConfigError, OutputError, run_subcommand
 from .backends import get_backend
 from .frames import Frames
-from .measures import RIGIDITY_MEASURES, analyze, default_measures
+from .measures import RIGIDITY_MEASURES, analyze, default_measures, missing_measures
 from .rigidity import cli as rigidity_cli
 from .run import DISCARD_STRAIN, RunStatistics
 
@@ -112,8 +112,6 @@ def _main(args) -> int:
 def _missing(target: Path, names: list[str], scope: str | None) -> tuple[list[str], str]:
     """The measures of ``names`` with a series ``target``'s /analysis lacks, and the group's scope
     (a different ``scope`` asked for is an error: one group holds one scope)."""
-    from .measures import MEASURES
-
     if not target.exists():
         raise ConfigError(f"{target} does not exist: --add needs an /analysis group to add to")
     try:
@@ -124,12 +122,12 @@ def _missing(target: Path, names: list[str], scope: str | None) -> tuple[list[st
         if "analysis" not in h5:
             raise ConfigError(f"{target} has no /analysis group to add to: run shearnet analyze without --add")
         g = h5["analysis"]
-        have = set(g)
+        missing = missing_measures(g, names)
         theirs = str(g.attrs.get("coreness_scope", "lcc"))
     if scope is not None and scope != theirs:
         raise ConfigError(f"{target}:/analysis was computed with --scope {theirs}; --add keeps it "
                           f"(asked: --scope {scope}; use --overwrite to recompute at another scope)")
-    return [m for m in names if not set(MEASURES[m].series) <= have], theirs
+    return missing, theirs
 
 
 def print_summary(res, stats, target, backend: str, t_read: float, t_an: float) -> None:

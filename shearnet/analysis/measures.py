@@ -69,6 +69,14 @@ def default_measures() -> list[str]:
     return [m.name for m in MEASURES.values() if m.default]
 
 
+def missing_measures(group, names) -> list[str]:
+    """The measures of ``names`` with a series the ``/analysis`` group ``group`` (an open h5py
+    group) does not hold: what ``shearnet analyze --add`` and ``shearnet sweep --reanalyse
+    missing`` compute."""
+    have = set(group)
+    return [m for m in names if not set(MEASURES[m].series) <= have]
+
+
 def analyze(frames: Frame | Frames, backend: str | GraphBackend = "numba", measures=None, *,
             coreness_scope: str = "lcc", frictional_states=FRICTIONAL_STATES,
             rigidity: RigidityOptions | None = None) -> NetworkResult:

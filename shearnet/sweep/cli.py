@@ -30,9 +30,10 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--first", metavar="GLOB", action="append", default=[],
                    help="run the points whose id matches GLOB (fnmatch, e.g. '*rate0.024*') before the others, "
                         "in the order the options are given; repeatable. Only the order changes")
-    p.add_argument("--reanalyse", action="store_true",
+    p.add_argument("--reanalyse", nargs="?", const="all", default=False, choices=("all", "missing"),
                    help="only analyse the finished points again, with this version's analysis (simulations kept, "
-                        "unfinished points left): after an analysis change, before compacting")
+                        "unfinished points left): after an analysis change, before compacting; 'missing': only "
+                        "the measures a point's /analysis lacks (e.g. ones a newer shearnet added)")
     p.add_argument("--end-by", metavar="WHEN",
                    help="start a point only if it is expected to finish by WHEN (HH:MM, the next such time of day, "
                         "or +DURATION from now: +90m, +2h, +1h30m; expected: its strain x the wall time per unit "

@@ -250,13 +250,17 @@ def _describe(pt, rec: dict[str, Any]) -> str:
 def run_sweep(spec: SweepSpec, out: str | Path, *, scheduler: str | None = None, workers: int | None = None,
               processes: bool = True, progress: bool = True, client=None,
               on_result: Callable[[dict], None] | None = None, poll: float = 2.0,
-              done: str | Path | None = None, reanalyse: bool = False,
+              done: str | Path | None = None, reanalyse: bool | str = False,
               end_by: float | None = None) -> dict[str, Any]:
     """Run every point of ``spec`` that is not finished (in ``out``, or committed in ``done``,
     default ``spec.done``: see :func:`plan`; with ``reanalyse`` only the finished ones are
-    analysed again, nothing is simulated; with ``end_by``, epoch seconds, a point starts only if
+    analysed again, nothing is simulated — ``True`` or ``"all"``: the whole analysis,
+    ``"missing"``: only the measures their ``/analysis`` lacks; with ``end_by``, epoch seconds, a point starts only if
     expected to finish by then, :mod:`shearnet.sweep.budget`: the rest stay pending for the next
     session); return a summary (and write the index)."""
+    if reanalyse not in (False, True, "all", "missing"):
+        raise ConfigError(f"reanalyse must be 'all' or 'missing' (or a bool), got {reanalyse!r}")
+    reanalyse = "all" if reanalyse is True else reanalyse
     done = sweep_done(spec, done)
     out = Path(out).resolve()
     (out / "points").mkdir(parents=True, exist_ok=True)
@@ -323,7 +327,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, scheduler: str | None = None,
             p = paths(out, pt.id)
             task = {"id": pt.id, "config": pt.config, "strain": pt.strain, "discard_strain": spec.discard_strain,
                     "paths": {k: str(v) for k, v in p.items()}, "params": pt.params, "analysis": pt.analysis,
-                    "reanalyse": reanalyse and action == "analyse", "end_by": end_by,
+                    "reanalyse": reanalyse if action == "analyse" else False, "end_by": end_by,
                     "done": str(done) if done else None}
             fut = client.submit(execute_point, task, key=f"shearnet-point-{spec.name}-{pt.id}-{time.time_ns()}",
                                 pure=False, priority=len(todo) - i)

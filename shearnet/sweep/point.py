@@ -228,7 +228,8 @@ def run_task(task_path: str | Path) -> dict[str, Any]:
 
             # the [analysis] table the sweep asked for (a task of an older driver: the run's)
             ana = task.get("analysis") or cfg.get("analysis", {})
-            analyse_file(p["h5"], discard, backend=ana.get("backend", "numba"), rigidity=rigidity_options(ana))
+            analyse_file(p["h5"], discard, backend=ana.get("backend", "numba"), rigidity=rigidity_options(ana),
+                         add=task.get("reanalyse") == "missing")
         from .averages import point_averages
 
         rec["averages"] = point_averages(p["h5"], discard)
@@ -248,15 +249,34 @@ def run_task(task_path: str | Path) -> dict[str, Any]:
     return rec
 
 
-def analyse_file(h5: Path, discard: float, backend: str = "numba", rigidity=None) -> None:
+def analyse_file(h5: Path, discard: float, backend: str = "numba", rigidity=None, add: bool = False) -> None:
     """Network analysis of a finished run file into its ``/analysis`` group (replacing any);
     with ``rigidity`` (:class:`~shearnet.analysis.rigidity.frame.RigidityOptions`) the
-    rigidity measures too, and their lifetimes."""
+    rigidity measures too, and their lifetimes. ``add``: keep the group and compute only the
+    measures it lacks (``--reanalyse missing``; the time averages are left as they are)."""
     import h5py
 
-    from ..analysis import Frames, NetworkAnalysis, RunStatistics
+    from ..analysis import Frames, NetworkAnalysis, NetworkResult, RunStatistics, analyze
+    from ..analysis.measures import RIGIDITY_MEASURES, default_measures, missing_measures
     from ..analysis.rigidity.run import run_lifetimes, write_lifetimes
 
+    if add:
+        names = default_measures() + ([] if rigidity is None else list(RIGIDITY_MEASURES))
+        with h5py.File(h5, "r") as f:
+            if "analysis" not in f:  # nothing to add to: the whole analysis
+                return analyse_file(h5, discard, backend, rigidity)
+            g = f["analysis"]
+            scope, names = str(g.attrs.get("coreness_scope", "lcc")), missing_measures(g, names)
+            lifetimes = rigidity is not None and "lifetimes" not in g
+        if names:
+            part = analyze(Frames.from_h5(h5), backend, names, coreness_scope=scope, rigidity=rigidity)
+            with h5py.File(h5, "a") as f:
+                part.write(f, add=True)
+        if lifetimes:
+            with h5py.File(h5, "a") as f:
+                if lt := run_lifetimes(NetworkResult.read(f)):
+                    write_lifetimes(f, lt)
+        return None
     res = NetworkAnalysis(backend, rigidity=rigidity).compute(Frames.from_h5(h5)).result
     stats = RunStatistics(discard_strain=discard).compute(res)
     with h5py.File(h5, "a") as f:

@@ -742,6 +742,20 @@ def test_reanalyse_recomputes_the_analysis_and_keeps_the_simulation(tmp_path, cl
         assert np.array_equal(g["analysis/n"][()], n_ref) and n_ref.max() >= 0
         assert np.array_equal(g["rheology/viscosity"][()], rheo)
     assert rows_by_id(out)["phi0.5500_rate0.1_s3"]["steps"] == steps
+    # "missing": only the measures /analysis lacks — f_k_network comes back, the stale ⟨n⟩ stays
+    with h5py.File(h5, "a") as g:
+        fkn = g["analysis/f_k_network"][()]
+        del g["analysis/f_k_network"], g["analysis/shell_size_network"]
+        g["analysis/n"][...] = -1.0
+    s = run_sweep(load_sweep(f), out, client=client, progress=False, reanalyse="missing")
+    assert s["done"] == 1 and s["failed"] == 0
+    with h5py.File(h5, "r") as g:
+        assert np.array_equal(g["analysis/f_k_network"][()], fkn) and "shell_size_network" in g["analysis"]
+        assert np.all(g["analysis/n"][()] == -1.0)
+    from shearnet.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="reanalyse must be"):
+        run_sweep(load_sweep(f), out, client=client, progress=False, reanalyse="some")
     longer = load_sweep(f)
     longer.points[0].strain = 0.06  # now unfinished: not resumed by --reanalyse
     s = run_sweep(longer, out, client=client, progress=False, reanalyse=True)

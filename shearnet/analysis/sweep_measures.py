@@ -36,6 +36,8 @@ class RunSummary:
     viscosity: float = float("nan")  # time-averaged η_r
     Z: np.ndarray = field(default_factory=lambda: np.zeros(0))  # per frame
     f_k: np.ndarray = field(default_factory=lambda: np.zeros((0, 1)))  # per frame × k
+    #: the whole network's shells per frame × k (``f_k_network``; None for older files)
+    f_k_network: np.ndarray | None = None
     frame_rate: np.ndarray | None = None  # per-frame shear rate (rate control: constant)
     stress_sem: float = float("nan")
     source: str = ""
@@ -57,8 +59,10 @@ class RunSummary:
         fr = result.shear_rate[sel]
         if not np.all(np.isfinite(fr)):
             fr = np.full(sel.sum(), rate)
+        fkn = result.data.get("f_k_network")
         return cls(phi=phi, rate=rate, stress=stress, viscosity=viscosity, Z=result.Z[sel],
-                   f_k=result.f_k[sel], frame_rate=fr, **kw)
+                   f_k=result.f_k[sel], f_k_network=None if fkn is None else np.asarray(fkn)[sel],
+                   frame_rate=fr, **kw)
 
     @classmethod
     def from_h5(cls, path: str | Path, discard_strain: float | None = None) -> "RunSummary":
@@ -225,14 +229,18 @@ def z_conditioned(runs: Sequence[RunSummary], bins: int | np.ndarray = 40,
     """Average f_k and γ̇ over the frames of all ``runs`` binned by their instantaneous Z.
 
     Returns ``Z`` (bin centres), ``edges``, ``count`` (frames per bin), ``f_k`` (bins × k;
-    f_k^Z), ``core_fraction`` (bins × k) and ``rate`` (γ̇^Z), NaN for empty bins (Figs. 14–15).
+    f_k^Z), ``core_fraction`` (bins × k) and ``rate`` (γ̇^Z), NaN for empty bins (Figs. 14–15);
+    ``f_k_network`` the same of the whole network's shells when every run has them, else None.
     """
     if not runs:
         raise ConfigError("z_conditioned: no runs")
     Z = np.concatenate([np.asarray(r.Z, float) for r in runs])
-    K = max(np.atleast_2d(r.f_k).shape[1] for r in runs)
-    fk = np.concatenate([np.pad(np.atleast_2d(r.f_k), ((0, 0), (0, K - np.atleast_2d(r.f_k).shape[1])))
-                         for r in runs])
+
+    def joined(arrays):
+        K = max(np.atleast_2d(a).shape[1] for a in arrays)
+        return np.concatenate([np.pad(np.atleast_2d(a), ((0, 0), (0, K - np.atleast_2d(a).shape[1]))) for a in arrays])
+
+    fk = joined([r.f_k for r in runs])
     rate = np.concatenate([np.asarray(r.frame_rate if r.frame_rate is not None else np.full(len(r.Z), r.rate),
                                       float) for r in runs])
     edges = np.histogram_bin_edges(Z, bins=bins, range=z_range)
@@ -240,15 +248,22 @@ def z_conditioned(runs: Sequence[RunSummary], bins: int | np.ndarray = 40,
     inside = (Z >= edges[0]) & (Z <= edges[-1])
     nb = len(edges) - 1
     count = np.bincount(idx[inside], minlength=nb)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        f = np.stack([np.bincount(idx[inside], weights=fk[inside, k], minlength=nb) for k in range(K)], axis=1)
-        f = f / count[:, None]
-        g = np.bincount(idx[inside], weights=rate[inside], minlength=nb) / count
-    f[count == 0] = np.nan
-    g[count == 0] = np.nan
+
+    def binned(w):
+        with np.errstate(invalid="ignore", divide="ignore"):
+            m = np.bincount(idx[inside], weights=w[inside], minlength=nb) / count
+        m[count == 0] = np.nan
+        return m
+
+    f = np.stack([binned(fk[:, k]) for k in range(fk.shape[1])], axis=1)
+    g = binned(rate)
     cf = np.cumsum(f[:, ::-1], axis=1)[:, ::-1]
+    fn = None
+    if all(r.f_k_network is not None for r in runs):
+        fkn = joined([r.f_k_network for r in runs])
+        fn = np.stack([binned(fkn[:, k]) for k in range(fkn.shape[1])], axis=1)
     return {"Z": 0.5 * (edges[1:] + edges[:-1]), "edges": edges, "count": count, "f_k": f,
-            "core_fraction": cf, "rate": g}
+            "core_fraction": cf, "rate": g, "f_k_network": fn}
 
 
 def sweep_table(runs: Sequence[RunSummary], smoothing: int = 1, k: int = 3) -> dict[float, dict[str, object]]:

@@ -269,6 +269,10 @@ def fig14_fk_vs_Z(sd):
         for k in range(1, d["f_k"].shape[1]):
             ax.plot(d["Z"][ok], d["f_k"][ok, k], "o-", color=K_COLORS.get(k, "k"),
                     mfc=phi_color(phi), ms=3.5, alpha=0.8, label=f"k = {k}, φ = {phi:g}")
+        if d.get("f_k_network") is not None and d["f_k_network"].shape[1] > 1:
+            # the other reading of §IV (docs/analysis.md): every component's 1-shell, not the LCC's
+            ax.plot(d["Z"][ok], d["f_k_network"][ok, 1], "--", color=K_COLORS.get(1, "k"), lw=1.0,
+                    alpha=0.8, label=f"k = 1 whole network, φ = {phi:g}")
     ax.set_xlabel(r"$Z$ (instantaneous mean degree)")
     ax.set_ylabel(r"$f_k^Z$ (Z-averaged shell occupancy)")
     if ax.get_legend_handles_labels()[0]:  # a sweep without any k ≥ 1 frame has nothing to label
@@ -535,7 +539,7 @@ CAPTIONS = {
     "fig11_snapshot_3core": "Fig. 11: a frame whose largest coreness is 3 (the largest such 3-core): all particles, the frictional network (LCC), the 3-core.",
     "fig12_fk_vs_rate": "Fig. 12: ⟨f_k⟩ (fraction with coreness k within the LCC, k = 1, 2, 3) and η_r against γ̇.",
     "fig13_fk_distribution": "Fig. 13: P(f_2), P(f_3) at the highest rate of the paper's φ = 0.54 and φ = 0.55 (a φ the sweep lacks is replaced by its closest φ, named in the panel title; integral = fraction of time the shell exists).",
-    "fig14_fk_vs_Z": "Fig. 14: Z-conditioned shell occupancy f_k^Z, all rates of a φ together.",
+    "fig14_fk_vs_Z": "Fig. 14: Z-conditioned shell occupancy f_k^Z, all rates of a φ together (shells of the LCC, §IV; dashed: the whole network's 1-shell).",
     "fig15_f3_rate_vs_Z": "Fig. 15: Z-conditioned 3-core fraction f_3^Z (left axis) and rate γ̇^Z (right axis).",
     "fig16_f3_chi": "Fig. 16: ⟨f_3⟩ and χ_σ = ∂σ/∂γ̇ against γ̇; ringed: the 3-core onset (the lowest rate with a 3-core in ≥ 5 % of the frames).",
     "fig17_core_stress_onset": "Fig. 17: core-averaged stress σ̄^k(γ) (paper Eq. 2; k = 0: the particles without frictional contact) and P(σ̄^k) at the onset of thickening (lowest rate with a 2-shell in ≥ 1 % of the frames).",

@@ -157,6 +157,15 @@ def test_flow_curve_core_onset_and_z_conditioning():
     np.testing.assert_allclose(zc["rate"][[0, 2, 4, 6]], [0.01, 0.02, 0.03, 0.04])
     np.testing.assert_allclose(zc["f_k"][[0, 4], 3], [0.0, 0.5])
     assert np.isnan(zc["rate"][9]) and zc["count"][9] == 0
+    assert zc["f_k_network"] is None  # these runs carry no whole-network shells
+    # with them: binned the same way (here f_1 of the whole network = Z / 10 per frame)
+    for r in runs:
+        r.f_k_network = np.column_stack([1 - r.Z / 10, r.Z / 10])
+    zn = z_conditioned(runs, bins=np.arange(0, 10.5, 1.0))
+    Z, ok = np.concatenate([r.Z for r in runs]), zn["count"] > 0
+    want = [Z[(Z >= lo) & (Z < lo + 1)].mean() / 10 for lo in zn["edges"][:-1][ok]]
+    np.testing.assert_allclose(zn["f_k_network"][ok, 1], want)
+    np.testing.assert_array_equal(zn["f_k"], zc["f_k"])
     tab = sweep_table(runs)[0.55]
     assert tab["rate_core_onset"] == 0.03 and np.isfinite(tab["chi"]).all()
 

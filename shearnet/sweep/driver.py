@@ -155,6 +155,32 @@ QUIET_CLUSTER = {"distributed.worker.profile.enabled": False,
                  "distributed.worker.memory.monitor-interval": "5s"}
 
 
+def in_order(client, items, submit):
+    """Yield ``(item, future)`` as each finishes, submitting ``submit(item)`` in the order of
+    ``items`` whenever fewer are in flight than the cluster has threads (looked up again at
+    every completion, so workers that join are used). Dask assigns a submitted task to a worker
+    at once (tasks submitted one by one are not queued on the scheduler), so submitting every
+    point up front let a freed worker take a later point while the next one in order waited
+    behind a long point on the other worker: --first and the stage order held only to one
+    place per worker."""
+    from distributed import as_completed
+
+    queue, live, done = list(items), {}, as_completed()
+
+    def fill() -> None:
+        while queue and len(live) < max(1, sum(client.nthreads().values())):
+            item = queue.pop(0)
+            fut = submit(item)
+            live[fut] = item
+            done.add(fut)
+
+    fill()
+    for fut in done:
+        item = live.pop(fut)
+        fill()
+        yield item, fut
+
+
 def make_client(scheduler: str | None = None, workers: int | None = None, processes: bool = True):
     """A Dask client: an existing scheduler, or a local cluster of single-threaded workers (each
     point runs in its own process with one thread: :func:`~shearnet.sweep.point.pinned_env`)
@@ -319,23 +345,20 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, scheduler: str | None = None,
             rep.set_strain(finished_strain + sum(live_strain[p.id] - base_strain[p.id] for p, _, _ in todo
                                                  if index.rows[p.id]["status"] in ("pending", "running")))
 
-    from distributed import as_completed
+    def submit(item):
+        pt, action, _ = item
+        p = paths(out, pt.id)
+        task = {"id": pt.id, "config": pt.config, "strain": pt.strain, "discard_strain": spec.discard_strain,
+                "paths": {k: str(v) for k, v in p.items()}, "params": pt.params, "analysis": pt.analysis,
+                "reanalyse": reanalyse if action == "analyse" else False, "end_by": end_by,
+                "done": str(done) if done else None}
+        return client.submit(execute_point, task, key=f"shearnet-point-{spec.name}-{pt.id}-{time.time_ns()}",
+                             pure=False)
 
-    futures = {}
     try:
-        for i, (pt, action, strain) in enumerate(todo):
-            p = paths(out, pt.id)
-            task = {"id": pt.id, "config": pt.config, "strain": pt.strain, "discard_strain": spec.discard_strain,
-                    "paths": {k: str(v) for k, v in p.items()}, "params": pt.params, "analysis": pt.analysis,
-                    "reanalyse": reanalyse if action == "analyse" else False, "end_by": end_by,
-                    "done": str(done) if done else None}
-            fut = client.submit(execute_point, task, key=f"shearnet-point-{spec.name}-{pt.id}-{time.time_ns()}",
-                                pure=False, priority=len(todo) - i)
-            futures[fut] = pt
         thr = threading.Thread(target=poll_progress, daemon=True)
         thr.start()
-        for fut in as_completed(list(futures)):
-            pt = futures[fut]
+        for (pt, _, _), fut in in_order(client, todo, submit):
             try:
                 rec = fut.result()
             except Exception as exc:  # worker died, cancelled, ...

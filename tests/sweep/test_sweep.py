@@ -9,6 +9,7 @@ import csv
 import math
 import json
 import textwrap
+import time
 import shutil
 from pathlib import Path
 
@@ -518,6 +519,28 @@ def test_rigidity_asked_by_the_sweep_is_computed_after_the_run(tmp_path):
     assert len(got) == 4 and np.array_equal(got, ref.floppy_modes)
     # 40 particles, 6 velocity components each, minus 3 translations: with contacts fewer
     assert np.all(got <= 6 * 40 - 3) and got.min() >= 0
+
+
+def _sleep_then_report(i, seconds, t0):
+    start = time.time() - t0
+    time.sleep(seconds)
+    return i, start
+
+
+def test_points_start_in_their_order_whatever_worker_frees_first(client):
+    """Two workers, a long point first and five short ones: each short one starts when the one
+    before it in the order is running, never before it (dask had assigned point 2 to the worker
+    busy with point 0 at submission, so it started after points 3-5)."""
+    from shearnet.sweep.driver import in_order
+
+    t0 = time.time()
+    items = list(enumerate([2.0, 0.15, 0.15, 0.15, 0.15, 0.15]))
+    got = [fut.result() for _, fut in in_order(client, items, lambda it: client.submit(
+        _sleep_then_report, it[0], it[1], t0, pure=False))]
+    start = dict(got)
+    assert sorted(start, key=start.get) == [0, 1, 2, 3, 4, 5]
+    assert start[5] < 1.9  # the short points ran beside the long one, on the other worker
+    assert [i for i, _ in got][-1] == 0  # and the long one finished last
 
 
 def test_first_moves_matching_points_to_the_front(tmp_path):

@@ -263,11 +263,12 @@ def analyse_file(h5: Path, discard: float, backend: str = "numba", rigidity=None
     if add:
         names = default_measures() + ([] if rigidity is None else list(RIGIDITY_MEASURES))
         with h5py.File(h5, "r") as f:
-            if "analysis" not in f:  # nothing to add to: the whole analysis
-                return analyse_file(h5, discard, backend, rigidity)
-            g = f["analysis"]
-            scope, names = str(g.attrs.get("coreness_scope", "lcc")), missing_measures(g, names)
-            lifetimes = rigidity is not None and "lifetimes" not in g
+            g = f.get("analysis")
+            if g is not None:
+                scope, names = str(g.attrs.get("coreness_scope", "lcc")), missing_measures(g, names)
+                lifetimes = rigidity is not None and "lifetimes" not in g
+        if g is None:  # nothing to add to (the file is closed by now): the whole analysis
+            return analyse_file(h5, discard, backend, rigidity)
         if names:
             part = analyze(Frames.from_h5(h5), backend, names, coreness_scope=scope, rigidity=rigidity)
             with h5py.File(h5, "a") as f:

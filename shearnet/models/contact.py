@@ -25,7 +25,7 @@ if TYPE_CHECKING:  # pragma: no cover
 
 def _positive(name: str, value: float) -> float:
     if not (math.isfinite(value) and value > 0):
-        raise ConfigError(f"contact parameter {name} must be a positive finite number, got {value!r}")
+        raise ConfigError(f"[contact] {name} must be a positive finite number, got {value!r}")
     return value
 
 

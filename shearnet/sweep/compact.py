@@ -106,7 +106,8 @@ def compact_sweep(src: str | Path, dest: str | Path, log=print) -> list[dict]:
     (then its row and file are replaced); finished points only the old index lists stay. Rows are sorted by (label, φ, γ̇, seed)."""
     src, dest = Path(src), Path(dest)
     idx = read_index(src)
-    old = {r["id"]: r for r in (read_json(dest / "index.json") or {}).get("points", [])}
+    before = read_json(dest / "index.json") or {}
+    old = {r["id"]: r for r in before.get("points", [])}
     (dest / "points").mkdir(parents=True, exist_ok=True)
     kept, rows = [], []
     for row in idx["points"]:
@@ -139,7 +140,6 @@ def compact_sweep(src: str | Path, dest: str | Path, log=print) -> list[dict]:
                              int(r.get("seed", 0)), r["id"]))
     n_done = sum(r.get("status") == "done" and (dest / r["file"]).exists() for r in rows)
     new = {**idx, "points": rows, "compact": f"{n_done} finished points compacted by shearnet.sweep.compact"}
-    before = read_json(dest / "index.json") or {}
     same = (json.dumps({**before, "updated": None}, sort_keys=True, default=str)  # as text: NaN == NaN
             == json.dumps({**new, "updated": None}, sort_keys=True, default=str))
     if not same:

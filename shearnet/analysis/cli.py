@@ -57,22 +57,15 @@ def _main(args) -> int:
     if (args.run is None) == (args.lfdem is None):
         raise ConfigError("give either a run file (shearnet analyze RUN.h5) or --lfdem PAR INT --out OUT.h5")
     backend = get_backend(args.backend)
-    t0 = time.perf_counter()
-    if args.lfdem:
-        if not args.out:
-            raise ConfigError("--lfdem needs --out OUT.h5 (where /analysis is written)")
-        frames = Frames.from_lfdem(args.lfdem[0], args.lfdem[1], args.pst)
-        target, mode = Path(args.out), "a"
-    else:
-        if args.out:
-            raise ConfigError("--out is only for --lfdem; a run file gets its /analysis group in place")
-        frames = Frames.from_h5(args.run)
-        target, mode = Path(args.run), "a"
-    t_read = time.perf_counter() - t0
+    if args.lfdem and not args.out:
+        raise ConfigError("--lfdem needs --out OUT.h5 (where /analysis is written)")
+    if args.run and args.out:
+        raise ConfigError("--out is only for --lfdem; a run file gets its /analysis group in place")
+    target = Path(args.out if args.lfdem else args.run)
     rig = rigidity_cli.options(args)  # None: the default measures only
     names = default_measures() + ([] if rig is None else list(RIGIDITY_MEASURES))
     scope = args.scope or "lcc"
-    if args.add:
+    if args.add:  # before the frames are read: nothing to add reads nothing more
         if args.overwrite:
             raise ConfigError("--add keeps the existing /analysis group, --overwrite replaces it: give one")
         names, scope = _missing(target, names, args.scope)
@@ -80,11 +73,15 @@ def _main(args) -> int:
             print(f"{target}:/analysis already holds every measure asked for: nothing to add")
             return 0
     t0 = time.perf_counter()
+    frames = (Frames.from_lfdem(args.lfdem[0], args.lfdem[1], args.pst) if args.lfdem
+              else Frames.from_h5(args.run))
+    t_read = time.perf_counter() - t0
+    t0 = time.perf_counter()
     res = analyze(frames, backend, names, coreness_scope=scope, rigidity=rig)
     t_an = time.perf_counter() - t0
     stats = RunStatistics(discard_strain=args.discard_strain).compute(res)
     try:
-        h5 = h5py.File(target, mode)
+        h5 = h5py.File(target, "a")
     except OSError as exc:
         raise OutputError(f"{target}: cannot open for writing ({exc})") from None
     with h5:
@@ -115,15 +112,12 @@ def _missing(target: Path, names: list[str], scope: str | None) -> tuple[list[st
     if not target.exists():
         raise ConfigError(f"{target} does not exist: --add needs an /analysis group to add to")
     try:
-        h5 = h5py.File(target, "r")
+        found = missing_measures(target, names)
     except OSError as exc:
         raise OutputError(f"{target}: cannot open ({exc})") from None
-    with h5:
-        if "analysis" not in h5:
-            raise ConfigError(f"{target} has no /analysis group to add to: run shearnet analyze without --add")
-        g = h5["analysis"]
-        missing = missing_measures(g, names)
-        theirs = str(g.attrs.get("coreness_scope", "lcc"))
+    if found is None:
+        raise ConfigError(f"{target} has no /analysis group to add to: run shearnet analyze without --add")
+    missing, theirs = found
     if scope is not None and scope != theirs:
         raise ConfigError(f"{target}:/analysis was computed with --scope {theirs}; --add keeps it "
                           f"(asked: --scope {scope}; use --overwrite to recompute at another scope)")

@@ -69,12 +69,18 @@ def default_measures() -> list[str]:
     return [m.name for m in MEASURES.values() if m.default]
 
 
-def missing_measures(group, names) -> list[str]:
-    """The measures of ``names`` with a series the ``/analysis`` group ``group`` (an open h5py
-    group) does not hold: what ``shearnet analyze --add`` and ``shearnet sweep --reanalyse
-    missing`` compute."""
-    have = set(group)
-    return [m for m in names if not set(MEASURES[m].series) <= have]
+def missing_measures(path, names) -> tuple[list[str], str] | None:
+    """``(the measures of names with a series the file's /analysis group lacks, the group's
+    coreness scope)``, None when the file has no such group: what ``shearnet analyze --add``
+    and ``shearnet sweep --reanalyse missing`` compute (the file is closed on return)."""
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        g = f.get("analysis")
+        if g is None:
+            return None
+        have = set(g)
+        return [m for m in names if not set(MEASURES[m].series) <= have], str(g.attrs.get("coreness_scope", "lcc"))
 
 
 def analyze(frames: Frame | Frames, backend: str | GraphBackend = "numba", measures=None, *,

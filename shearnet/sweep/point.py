@@ -260,23 +260,15 @@ def analyse_file(h5: Path, discard: float, backend: str = "numba", rigidity=None
     from ..analysis.measures import RIGIDITY_MEASURES, default_measures, missing_measures
     from ..analysis.rigidity.run import run_lifetimes, write_lifetimes
 
-    if add:
-        names = default_measures() + ([] if rigidity is None else list(RIGIDITY_MEASURES))
-        with h5py.File(h5, "r") as f:
-            g = f.get("analysis")
-            if g is not None:
-                scope, names = str(g.attrs.get("coreness_scope", "lcc")), missing_measures(g, names)
-                lifetimes = rigidity is not None and "lifetimes" not in g
-        if g is None:  # nothing to add to (the file is closed by now): the whole analysis
-            return analyse_file(h5, discard, backend, rigidity)
-        if names:
-            part = analyze(Frames.from_h5(h5), backend, names, coreness_scope=scope, rigidity=rigidity)
-            with h5py.File(h5, "a") as f:
+    found = add and missing_measures(h5, default_measures() + ([] if rigidity is None else list(RIGIDITY_MEASURES)))
+    if found:  # else nothing to add to: the whole analysis
+        names, scope = found
+        part = analyze(Frames.from_h5(h5), backend, names, coreness_scope=scope, rigidity=rigidity) if names else None
+        with h5py.File(h5, "a") as f:
+            if part is not None:
                 part.write(f, add=True)
-        if lifetimes:
-            with h5py.File(h5, "a") as f:
-                if lt := run_lifetimes(NetworkResult.read(f)):
-                    write_lifetimes(f, lt)
+            if rigidity is not None and "lifetimes" not in f["analysis"] and (lt := run_lifetimes(NetworkResult.read(f))):
+                write_lifetimes(f, lt)
         return None
     res = NetworkAnalysis(backend, rigidity=rigidity).compute(Frames.from_h5(h5)).result
     stats = RunStatistics(discard_strain=discard).compute(res)

@@ -290,6 +290,22 @@ def test_cli_add_computes_only_the_missing_measures(tmp_path, capsys):
     assert "does not exist: --add needs an /analysis group" in capsys.readouterr().err
 
 
+def test_analyse_file_add_without_an_analysis_group_runs_the_whole_analysis(tmp_path):
+    """``--reanalyse missing`` on a run file whose /analysis is absent: the full analysis and its
+    time averages, equal to a plain analyse_file (the read-only probe is closed before the write)."""
+    from shearnet.sweep.point import analyse_file
+
+    fr = random_frames(n=60, T=4, seed=7)
+    a, b = tmp_path / "a.h5", tmp_path / "b.h5"
+    write_run_h5(a, fr)
+    write_run_h5(b, fr)
+    analyse_file(a, 0.0, add=True)
+    analyse_file(b, 0.0)
+    with h5py.File(a, "r") as ga, h5py.File(b, "r") as gb:
+        assert "stats" in ga["analysis"] and set(ga["analysis"]) == set(gb["analysis"])
+        np.testing.assert_array_equal(ga["analysis/f_k_network"][()], gb["analysis/f_k_network"][()])
+
+
 def test_cli_lfdem(tmp_path, capsys, lfdem_frames):
     out = tmp_path / "lf.h5"
     par, int_ = glob.glob(str(REF / "par_*"))[0], glob.glob(str(REF / "int_*"))[0]

@@ -786,26 +786,6 @@ def test_reanalyse_recomputes_the_analysis_and_keeps_the_simulation(tmp_path, cl
     assert rows_by_id(out)["phi0.5500_rate0.1_s3"]["steps"] == steps
 
 
-def test_analyse_file_add_without_an_analysis_group_runs_the_whole_analysis(tmp_path):
-    """``--reanalyse missing`` on a run file whose /analysis is absent: the full analysis and its
-    time averages, equal to a plain analyse_file (the read-only probe is closed before the write)."""
-    import sys
-
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "analysis"))
-    from analysis_helpers import random_frames, write_run_h5
-    from shearnet.sweep.point import analyse_file
-
-    fr = random_frames(n=60, T=4, seed=7)
-    a, b = tmp_path / "a.h5", tmp_path / "b.h5"
-    write_run_h5(a, fr)
-    write_run_h5(b, fr)
-    analyse_file(a, 0.0, add=True)
-    analyse_file(b, 0.0)
-    with h5py.File(a, "r") as ga, h5py.File(b, "r") as gb:
-        assert "stats" in ga["analysis"] and set(ga["analysis"]) == set(gb["analysis"])
-        np.testing.assert_array_equal(ga["analysis/f_k_network"][()], gb["analysis/f_k_network"][()])
-
-
 def test_log_names_the_part_of_each_point():
     """Two parts at the same φ, rate and seed (the pilot's variants) must not log the same line:
     the calibration sweep's queue showed three identical "phi=0.56 rate=0.024 seed=1" lines."""

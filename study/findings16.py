@@ -134,16 +134,13 @@ def core3(p) -> np.ndarray:
     return p.net.core_fraction[p.fsel][:, 3] if p.net.kmax >= 3 else np.zeros(int(p.fsel.sum()))
 
 
-def shell(p, k: int) -> np.ndarray:
-    return p.net.f_k[p.fsel][:, k] if p.net.kmax >= k else np.zeros(int(p.fsel.sum()))
-
-
-def shell_network(p, k: int) -> np.ndarray | None:
-    """The whole network's f_k per frame (``f_k_network``); None for a file analysed before it
-    existed (``shearnet analyze RUN.h5 --add`` adds it)."""
-    if "f_k_network" not in p.net.data:
+def shell(p, k: int, name: str = "f_k") -> np.ndarray | None:
+    """Per frame (after the transient): the k-shell fraction of ``f_k`` (the LCC's, §IV) or of
+    ``f_k_network`` (the whole network's); None for a file analysed before ``name`` existed
+    (``shearnet analyze RUN.h5 --add`` adds it)."""
+    if name not in p.net.data:
         return None
-    fk = np.asarray(p.net.series("f_k_network"), float)[p.fsel]
+    fk = np.asarray(p.net.series(name), float)[p.fsel]
     return fk[:, k] if fk.shape[1] > k else np.zeros(len(fk))
 
 
@@ -515,7 +512,7 @@ def row_2core_birth(sd) -> Row:
     for phi, items in sd.by_phi().items():
         runs = [np.column_stack([series(p, "Z"), shell(p, 1)]) for p, _, _ in items]
         iv = joint_block_bootstrap(runs, f1_peak, n_boot=300)
-        whole = [shell_network(p, 1) for p, _, _ in items]
+        whole = [shell(p, 1, "f_k_network") for p, _, _ in items]
         net = ("" if any(w is None for w in whole) else "; whole network " + iv_str(joint_block_bootstrap(
             [np.column_stack([series(p, "Z"), w]) for (p, _, _), w in zip(items, whole)], f1_peak, n_boot=300)))
         ours.append(f"φ={phi:g} ({', '.join(f'{p.rate:g}' for p, _, _ in items)}; "

@@ -299,8 +299,8 @@ def _empty_primitives(frames: Frames, use: np.ndarray, lcc_only: bool, needs) ->
         p.n_clusters, p.lcc, p.lcc_size = (np.zeros(T, np.int64), np.full(T, -1, np.int64), np.zeros(T, np.int64))
     if "coreness" in needs:
         p.coreness = np.zeros((T, n), np.int32)
-    if "network_coreness" in needs:
-        p.network_coreness = np.zeros((T, n), np.int32)
+    if "network_coreness" in needs:  # with the network scope it is the coreness itself
+        p.network_coreness = np.zeros((T, n), np.int32) if lcc_only else p.coreness
     if "geometry" in needs:
         p.extent = np.full((T, 3), np.nan)
         p.percolating = np.zeros((T, 3), np.bool_)

@@ -13,8 +13,9 @@ something decides a headline, measured on the seed-1 points of the folder:
 * the χ_σ peak (``stress_susceptibility``; findings 14, 15; Fig. 19).
 
 "One grid step" is a neighbour in the candidates' own rate list. Prints per φ the rates kept
-and why, the strain and the expected wall time (the seed-1 point's cost at that rate, else at the
-nearest measured rate of that φ), and the ``[[sweep.part]]`` tables to replace the seed-2 parts
+and why, the strain and the expected wall time (``shearnet.sweep.budget.cost_per_strain``, the
+estimate ``--end-by`` starts points by: the slower of the finished neighbours in rate at that φ),
+and the ``[[sweep.part]]`` tables to replace the seed-2 parts
 of the sweep file with.
 
 ``--budget=HOURS`` cuts the kept rates to that many worker-hours, by tier (``tier``): first the
@@ -33,6 +34,7 @@ import numpy as np
 
 from shearnet.analysis.sweep_measures import core_onset_rate, rate_of_max, stress_susceptibility
 from shearnet.plots import data as D
+from shearnet.sweep.budget import cost_per_strain, known_costs
 from shearnet.sweep.spec import load_sweep
 
 Z_WINDOW = (1.0, 3.0)
@@ -98,14 +100,6 @@ def cut(kept: list[tuple[float, float, list[str], float]], budget: float):
     return chosen, dropped
 
 
-def nearest_cost(rate: float, wps: dict[float, float | None]) -> float:
-    """Wall seconds per unit strain of the measured rate nearest ``rate`` in ln γ̇ (nan if none)."""
-    known = {r: c for r, c in wps.items() if c}
-    if not known:
-        return math.nan
-    return float(known[min(known, key=lambda r: abs(math.log(r / rate)))])
-
-
 def main(argv: list[str]) -> int:
     opts = dict(a[2:].split("=", 1) for a in argv if a.startswith("--") and "=" in a)
     args = [a for a in argv if not a.startswith("--")]
@@ -119,6 +113,7 @@ def main(argv: list[str]) -> int:
     print(f"{sd.name}: {sd.n_done} of {sd.n_planned} points finished")
     second = [p for p in spec.points if p.seed == 2 and (part is None or p.label == part)]
     strain = {(round(p.phi, 6), round(p.rate, 9)): p.strain for p in second}
+    rows = known_costs(Path(args[0]))
     kept_all = []  # (φ, γ̇, why, expected seconds)
     for phi, items in sd.by_phi().items():
         items = [t for t in items if 1 in t[1].get("seeds", [t[1].get("seed")])]
@@ -132,14 +127,15 @@ def main(argv: list[str]) -> int:
         chi = stress_susceptibility(np.array(rate), np.array([a["stress"] for _, _, a in items]))
         onset = core_onset_rate(D.summaries(items), k=3)[0]
         kept = keep(cands, reasons(rate, Z, eta, onset, rate_of_max(np.array(rate), chi)))
-        wps = {p.rate: r.get("wall_per_strain") for p, r, _ in items}
         done = sorted(p.rate for p, r, _ in items if 2 in r.get("seeds", [r.get("seed")]))
         print(f"φ = {phi:g}: {len(kept)} of {len(cands)} candidates (seed-1 rates {rate})"
               + (f"; seed 2 done at {done}" if done else ""))
         for r, why in kept.items():
             if any(math.isclose(r, d, rel_tol=1e-9) for d in done):
                 continue
-            kept_all.append((phi, r, why, strain.get((round(phi, 6), round(r, 9)), math.nan) * nearest_cost(r, wps)))
+            wps = cost_per_strain(rows, part or second[0].label, phi, r)
+            kept_all.append((phi, r, why, strain.get((round(phi, 6), round(r, 9)), math.nan)
+                             * (math.nan if wps is None else wps)))
     chosen, dropped = cut([k for k in kept_all if math.isfinite(k[3])], budget)
     unknown = [k for k in kept_all if not math.isfinite(k[3])]
     for title, rows in (("kept", chosen + unknown), ("cut by the budget", dropped)):
@@ -149,7 +145,7 @@ def main(argv: list[str]) -> int:
             cost = f"≈ {sec / 60:.0f} min" if math.isfinite(sec) else "cost not measured yet"
             print(f"  φ = {phi:g}, {r:g} (tier {tier(why)}): {'; '.join(why)}; {cost}")
     total = sum(k[3] for k in chosen)
-    print(f"\nexpected: {total / 3600:.1f} worker-hours at the seed-1 costs"
+    print(f"\nexpected: {total / 3600:.1f} worker-hours at the finished points' costs"
           + (f" (budget {budget / 3600:g})" if math.isfinite(budget) else "")
           + (f"; {len(unknown)} point(s) without a measured cost not counted" if unknown else "") + "\n")
     label = part or (second[0].label if second else "")

@@ -55,10 +55,3 @@ def test_cut_fills_whole_tiers_in_order_and_the_last_one_cheapest_first():
     assert [(p, r) for p, r, _, _ in dropped] == [(0.55, 0.023), (0.54, 0.03)]
     everything, none = S.cut(kept, budget=float("inf"))
     assert len(everything) == 5 and none == []
-
-
-def test_nearest_cost_is_nearest_in_log_rate():
-    wps = {0.01: 100.0, 0.02: 200.0, 0.05: None}
-    assert S.nearest_cost(0.013, wps) == 100.0  # ln(0.013/0.01) = 0.26 < ln(0.02/0.013) = 0.43
-    assert S.nearest_cost(0.05, wps) == 200.0   # the unmeasured rate itself is skipped
-    assert np.isnan(S.nearest_cost(0.05, {0.05: None}))

@@ -113,7 +113,7 @@ def main(argv: list[str]) -> int:
     print(f"{sd.name}: {sd.n_done} of {sd.n_planned} points finished")
     second = [p for p in spec.points if p.seed == 2 and (part is None or p.label == part)]
     strain = {(round(p.phi, 6), round(p.rate, 9)): p.strain for p in second}
-    rows = known_costs(Path(args[0]))
+    index_rows = known_costs(Path(args[0]))  # what the sweep's --end-by costs points by
     kept_all = []  # (φ, γ̇, why, expected seconds)
     for phi, items in sd.by_phi().items():
         items = [t for t in items if 1 in t[1].get("seeds", [t[1].get("seed")])]
@@ -133,7 +133,7 @@ def main(argv: list[str]) -> int:
         for r, why in kept.items():
             if any(math.isclose(r, d, rel_tol=1e-9) for d in done):
                 continue
-            wps = cost_per_strain(rows, part or second[0].label, phi, r)
+            wps = cost_per_strain(index_rows, part or second[0].label, phi, r)
             kept_all.append((phi, r, why, strain.get((round(phi, 6), round(r, 9)), math.nan)
                              * (math.nan if wps is None else wps)))
     chosen, dropped = cut([k for k in kept_all if math.isfinite(k[3])], budget)

@@ -113,6 +113,7 @@ def main(argv: list[str]) -> int:
     print(f"{sd.name}: {sd.n_done} of {sd.n_planned} points finished")
     second = [p for p in spec.points if p.seed == 2 and (part is None or p.label == part)]
     strain = {(round(p.phi, 6), round(p.rate, 9)): p.strain for p in second}
+    label = part or (second[0].label if second else "")
     index_rows = known_costs(Path(args[0]))  # what the sweep's --end-by costs points by
     kept_all = []  # (φ, γ̇, why, expected seconds)
     for phi, items in sd.by_phi().items():
@@ -133,7 +134,7 @@ def main(argv: list[str]) -> int:
         for r, why in kept.items():
             if any(math.isclose(r, d, rel_tol=1e-9) for d in done):
                 continue
-            wps = cost_per_strain(index_rows, part or second[0].label, phi, r)
+            wps = cost_per_strain(index_rows, label, phi, r)
             kept_all.append((phi, r, why, strain.get((round(phi, 6), round(r, 9)), math.nan)
                              * (math.nan if wps is None else wps)))
     chosen, dropped = cut([k for k in kept_all if math.isfinite(k[3])], budget)
@@ -148,7 +149,6 @@ def main(argv: list[str]) -> int:
     print(f"\nexpected: {total / 3600:.1f} worker-hours at the finished points' costs"
           + (f" (budget {budget / 3600:g})" if math.isfinite(budget) else "")
           + (f"; {len(unknown)} point(s) without a measured cost not counted" if unknown else "") + "\n")
-    label = part or (second[0].label if second else "")
     for phi in sorted({k[0] for k in chosen + unknown}):
         rates = sorted(k[1] for k in chosen + unknown if k[0] == phi)
         strains = sorted({strain[(round(phi, 6), round(r, 9))] for r in rates})

@@ -268,7 +268,7 @@ class GraphBackend(Configurable):
             whole = np.asarray(self.core_numbers(g), dtype=np.int64)
             core = np.where(scope, whole, 0)
             p.coreness[t] = core
-            if p.network_coreness is not None:
+            if lcc_only and p.network_coreness is not None:  # else it is p.coreness, just written
                 p.network_coreness[t] = np.where(deg > 0, whole, 0)
             if "core_clusters" not in needs:
                 continue
@@ -364,8 +364,9 @@ class NumbaBackend(GraphBackend):
                _or(p.percolating, np.zeros((1, 3), np.bool_)))
         graph = (n, frames.pairs, frames.state, frames.offsets, use)
         pos = frames.positions if geom else np.zeros((1, 1, 3))
+        # with the network scope network_coreness is the coreness array: the kernel writes it once
         flags = ("components" in needs, "coreness" in needs, "core_clusters" in needs, geom, bool(lcc_only),
-                 "network_coreness" in needs)
+                 "network_coreness" in needs and bool(lcc_only))
 
         def run(t0, t1):
             return K.primitives_range(t0, t1, graph, (pos, frames.box, frames.le_offset), flags, out)

@@ -263,6 +263,8 @@ def analyse_file(h5: Path, discard: float, backend: str = "numba", rigidity=None
     found = add and missing_measures(h5, default_measures() + ([] if rigidity is None else list(RIGIDITY_MEASURES)))
     if found:  # else nothing to add to: the whole analysis
         names, scope = found
+        if not names and rigidity is None:  # every measure there, no lifetimes asked: nothing to write
+            return None
         part = analyze(Frames.from_h5(h5), backend, names, coreness_scope=scope, rigidity=rigidity) if names else None
         with h5py.File(h5, "a") as f:
             if part is not None:
